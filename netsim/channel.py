@@ -39,6 +39,11 @@ One hop, from a node deciding to transmit until a neighbour holds the message::
   recovers with P_BG; then the reception is lost with probability ``loss`` in Good
   and ``LOSS_BAD`` in Bad. Chains start in their stationary distribution, so the
   average loss is ``GilbertElliott.mean_loss(loss)`` from the first frame on.
+- **Frame size** (``mtu_bytes``, default 1500): the largest frame a radio carries.
+  1500 bytes is the IP MTU of the Wi-Fi and mesh radios UAV swarms fly with; a
+  SiK-class telemetry radio (57.6 kbit/s) carries about 250 (``--mtu 252``). The
+  network refuses a larger frame (a protocol that sends one has a bug); protocols
+  are told the MTU and split what they send.
 - **Relaying** (``ttl``, ``routing``): ``ttl`` is the hop limit of a flood whose
   Transmit has ``hops=None``; ``routing`` says how unicasts travel: ``"flood"``
   (flooded, only the destination delivers) or ``"shortest"`` (hop by hop along a
@@ -58,6 +63,7 @@ from typing import Literal, Protocol
 import numpy as np
 
 from netsim.errors import UserError
+from protocol.base import MIN_MTU_BYTES
 
 Routing = Literal["flood", "shortest"]
 ROUTINGS: tuple[str, ...] = ("flood", "shortest")
@@ -235,6 +241,7 @@ class ChannelConfig:
     bitrate_bps : transmitter bitrate in bit/s, None for infinite (default).
     ttl : hop limit of floods sent with ``hops=None`` (default 16).
     routing : ``"flood"`` (default) or ``"shortest"``, how unicasts travel.
+    mtu_bytes : largest frame on the air, bytes (default 1500; at least ``MIN_MTU_BYTES``).
     """
 
     latency: LatencyModel = ConstantLatency(0.005)
@@ -245,6 +252,7 @@ class ChannelConfig:
     bitrate_bps: float | None = None
     ttl: int = 16
     routing: Routing = "flood"
+    mtu_bytes: int = 1500
 
     def __post_init__(self) -> None:
         if not isinstance(self.latency, tuple(_LATENCY_MODELS.values())):
@@ -266,6 +274,14 @@ class ChannelConfig:
         if self.routing not in ROUTINGS:
             raise ChannelError(
                 f"routing must be one of {', '.join(ROUTINGS)}, got {self.routing!r}"
+            )
+        if (
+            isinstance(self.mtu_bytes, bool)
+            or not isinstance(self.mtu_bytes, int)
+            or self.mtu_bytes < MIN_MTU_BYTES
+        ):
+            raise ChannelError(
+                f"mtu_bytes must be an integer >= {MIN_MTU_BYTES} bytes, got {self.mtu_bytes!r}"
             )
 
     def loss_process(self, n_nodes: int, rng: np.random.Generator) -> LossProcess:

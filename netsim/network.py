@@ -33,9 +33,17 @@ that cannot go on the air at once (processing delay, busy transmitter) costs one
 more event. ``in_flight`` counts these pending events, which
 is how the simulation knows that nothing is still travelling.
 
-Memory: every node remembers the key of every message it has handled, so a run
-holds O(messages x nodes) keys (one small int each); no key is ever forgotten,
-because with random latencies no age bound on a copy in flight exists.
+Memory: a node remembers the key of every *relayed* message it has handled (a
+message with a hop limit above 1), so a flooding run holds O(messages x nodes)
+keys (one small int each); no such key is ever forgotten, because with random
+latencies no age bound on a copy in flight exists. A one-hop message cannot reach a
+node twice, so it leaves no key behind.
+
+Frames and the transmitter. A frame larger than the channel's ``mtu_bytes`` is
+refused (ValueError: the protocol must split what it sends). When a frame a node
+*originated* has left its transmitter (after processing, queueing and airtime), the
+network calls ``transmitted(node)`` if it was given one: the transmit-done signal
+with which an agent paces itself to the radio instead of queueing behind it.
 
 Counters
 --------
@@ -43,8 +51,9 @@ Counters
 relays included), ``relays`` (transmissions by a node other than the origin),
 ``receptions`` (frames that arrived at a live node, duplicates included),
 ``delivered`` (handed to an agent), ``duplicates`` (suppressed copies), ``dropped``
-(receptions lost by the channel), ``unroutable`` and ``bytes_sent``. Per node, a
-transmission is charged to its sender and a reception (or loss) to its receiver.
+(receptions lost by the channel), ``unroutable``, ``bytes_sent`` and
+``max_frame_bytes`` (the largest frame put on the air). Per node, a transmission is
+charged to its sender and a reception (or loss) to its receiver.
 """
 
 from __future__ import annotations
@@ -61,6 +70,7 @@ from netsim.channel import ChannelConfig, ConstantLatency, DrawBuffer
 from protocol.base import Message, Transmit
 
 Deliver = Callable[[int, Message], None]
+Transmitted = Callable[[int], None]
 
 
 @dataclass(frozen=True)
@@ -76,10 +86,16 @@ class TrafficCounters:
     dropped: int = 0
     unroutable: int = 0
     bytes_sent: int = 0
+    max_frame_bytes: int = 0
 
     def __add__(self, other: TrafficCounters) -> TrafficCounters:
+        summed = {
+            f.name: getattr(self, f.name) + getattr(other, f.name)
+            for f in fields(self)
+            if f.name != "max_frame_bytes"
+        }
         return TrafficCounters(
-            *(getattr(self, f.name) + getattr(other, f.name) for f in fields(self))
+            **summed, max_frame_bytes=max(self.max_frame_bytes, other.max_frame_bytes)
         )
 
 
@@ -148,6 +164,8 @@ class Network:
     deliver : ``deliver(node, message)`` hands a message to the node's agent.
     log_transmissions : keep a :class:`TransmissionRecord` per frame (off by
         default: the log costs memory and time on the hot path).
+    transmitted : ``transmitted(node)`` is called when a frame ``node`` originated
+        has left its transmitter (None: no such signal, and no event for it).
     """
 
     def __init__(
@@ -159,6 +177,7 @@ class Network:
         deliver: Deliver,
         *,
         log_transmissions: bool = False,
+        transmitted: Transmitted | None = None,
     ) -> None:
         n = graph.number_of_nodes()
         if set(graph.nodes) != set(range(n)):
@@ -188,6 +207,7 @@ class Network:
         self._airtime_s_per_byte = 0.0 if channel.bitrate_bps is None else 8.0 / channel.bitrate_bps
         self._next_hop: dict[int, dict[int, int]] = {}
         self._log: list[TransmissionRecord] | None = [] if log_transmissions else None
+        self._transmitted = transmitted
         self.in_flight = 0
         """Pending network events: receptions on their way and frames waiting to go on air."""
 
@@ -196,10 +216,17 @@ class Network:
     def send(self, node: int, transmit: Transmit) -> None:
         """Originate ``transmit`` at ``node`` now (a no-op if ``node`` is dead).
 
-        Raises ValueError for ``hops < 1`` or a destination that is not another node.
+        Raises ValueError for ``hops < 1``, a destination that is not another node, or
+        a frame larger than the channel's MTU.
         """
         if not self._alive[node]:
             return
+        size = transmit.message.size_bytes
+        if size > self._channel.mtu_bytes:
+            raise ValueError(
+                f"node {node}: a {size}-byte {type(transmit.message).__name__} exceeds the "
+                f"{self._channel.mtu_bytes}-byte MTU"
+            )
         hops = self._channel.ttl if transmit.hops is None else transmit.hops
         if isinstance(hops, bool) or not isinstance(hops, int) or hops < 1:
             raise ValueError(f"Transmit.hops must be an integer >= 1 or None, got {hops!r}")
@@ -212,7 +239,8 @@ class Network:
         seq = self._next_seq[node]
         self._next_seq[node] = seq + 1
         key = seq * self._n + node
-        self._seen[node].add(key)
+        if hops > 1:
+            self._seen[node].add(key)
         self._tally[node].originated += 1
         routed = destination is not None and self._channel.routing == "shortest"
         packet = _Packet(node, seq, key, transmit.message, destination, hops, routed)
@@ -294,9 +322,16 @@ class Network:
             return
         tally = self._tally[node]
         tally.transmissions += 1
-        tally.bytes_sent += packet.message.size_bytes
+        size = packet.message.size_bytes
+        tally.bytes_sent += size
+        if size > tally.max_frame_bytes:
+            tally.max_frame_bytes = size
         if node != packet.origin:
             tally.relays += 1
+        elif self._transmitted is not None:
+            self.in_flight += 1
+            done = simpy.Timeout(self._env, airtime_s, node)
+            done.callbacks.append(self._on_transmitted)
         if link_to is None:
             candidates = self._neighbours[node]
         else:
@@ -334,6 +369,11 @@ class Network:
             event = simpy.Timeout(env, airtime_s + self._latency_s(), (packet, hop, received))
             event.callbacks.append(self._arrive)
 
+    def _on_transmitted(self, event: simpy.Event) -> None:
+        self.in_flight -= 1
+        if self._alive[event.value]:
+            self._transmitted(event.value)
+
     def _arrive(self, event: simpy.Event) -> None:
         """Receptions complete (in index order): suppress duplicates, relay, deliver."""
         self.in_flight -= 1
@@ -343,11 +383,12 @@ class Network:
                 continue
             tally = self._tally[receiver]
             tally.receptions += 1
-            seen = self._seen[receiver]
-            if packet.key in seen:
-                tally.duplicates += 1
-                continue
-            seen.add(packet.key)
+            if packet.limit > 1:
+                seen = self._seen[receiver]
+                if packet.key in seen:
+                    tally.duplicates += 1
+                    continue
+                seen.add(packet.key)
             # Relay before delivering: forwarding is the radio's job and must not
             # wait on (or be reordered by) what the agent sends in reply.
             at_destination = receiver == packet.destination

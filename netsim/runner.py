@@ -5,11 +5,23 @@ scenario and the topology, builds one protocol agent per UAV, runs
 :func:`netsim.simulation.simulate`, and scores what the swarm decided against the
 exact optimum and against the protocol's own perfect-information reference.
 
-What "converged" means. The simulator stops when every live UAV's agent is
-finished and nothing is in flight. A run *converged* only if, in addition, every
-live UAV holds the same view of the whole decision: under total loss or a
-partition each UAV still reaches a final local decision (the protocols guarantee
-it), but the swarm has not agreed, and ``end_reason`` says ``disagreement``.
+What "converged" means (:func:`judge`). "Converged" is a claim about the
+decision, not the traffic. The simulator stops when every live UAV's agent is
+finished and nothing is in flight; the run *converged* only if, in addition,
+
+1. every live UAV holds the same view of the whole decision, and its own decision
+   is its entry in that view;
+2. every UAV the decision uses was alive when it committed (a UAV killed before
+   its commit cannot be in the decision; one killed after it can, and its strike
+   is lost in flight);
+3. the decision breaks no structural constraint: no target attacked by more or
+   fewer than N_j UAVs, no infeasible pair. (Eq. 7's priority is a matter of
+   quality, not of structure: it is reported among the violations but does not
+   make a decision invalid.)
+
+Every other ending has its own :class:`EndReason`. Under total loss or a partition
+each UAV still reaches a final local decision (the protocols guarantee it), but
+the swarm has not agreed: ``disagreement``.
 
 Every knob of a run is a field of :class:`RunConfig`, with its unit and default.
 One ``numpy.random.Generator`` seeded with ``RunConfig.seed`` makes every random
@@ -22,13 +34,15 @@ from __future__ import annotations
 import math
 import time
 from collections import Counter
+from collections.abc import Sequence
 from dataclasses import dataclass
+from enum import StrEnum
 from typing import Any
 
 import networkx as nx
 import numpy as np
 
-from analysis.objective import Evaluation, evaluate
+from analysis.objective import Evaluation, evaluate, violations
 from analysis.optimum import Optimum, optimal_assignment
 from netsim.channel import ChannelConfig, parse_burst, parse_latency
 from netsim.engagement import Engagement, compute_engagement
@@ -38,13 +52,35 @@ from netsim.simulation import SimResult, simulate
 from netsim.topology import build_topology
 from protocol.base import Agent
 from protocol.cbaa import CbaaAgent, CbaaConfig, filled_assignment, sequential_greedy, slot_targets
-from protocol.dcsdm import solve_reference
+from protocol.dcsdm import Rules, Variant, solve_reference
 from protocol.dcsdm_agent import DcsdmAgent, DcsdmConfig
+from protocol.gossip import SharedRounds
 from protocol.problem import AllocationProblem, Assignment
 from scenarios.builtin import get_scenario
 from scenarios.model import Scenario
 
-PROTOCOLS = ("dcsdm", "cbaa")
+PROTOCOLS = ("dcsdm", "dcsdm-vector", "cbaa")
+"""``dcsdm`` is the paper's exchange, ``dcsdm-vector`` the full-information variant
+(``protocol.dcsdm.Variant``), ``cbaa`` the consensus-based auction."""
+
+
+class EndReason(StrEnum):
+    """Why a run ended, judged on its decision (module docstring)."""
+
+    CONVERGED = "converged"
+    """Agreed, consistent, alive at commit and structurally valid."""
+    DISAGREEMENT = "disagreement"
+    """Every live agent finished, but their views differ, or a UAV's own decision is
+    not its entry in the common view."""
+    INVALID_DECISION = "invalid_decision"
+    """Agreed, but the decision breaks a structural constraint or uses a UAV that died
+    before it committed."""
+    TIME_BOUND = "time_bound"
+    """``until_s`` was reached while some live agent was still deciding."""
+    STALLED = "stalled"
+    """Nothing was left to happen, yet some live agent was unfinished."""
+    NO_UAV_ALIVE = "no_uav_alive"
+    """Every UAV was killed."""
 
 
 @dataclass(frozen=True)
@@ -67,6 +103,7 @@ class RunConfig:
     seed : seed of the run's one random generator.
     until_s : simulated-time bound of the decision phase, seconds (default 300).
     kills : ((UAV id, time s), ...): UAVs that die, by their 1-based scenario id.
+    mtu_bytes : largest frame, bytes (default 1500, see ``netsim.channel``).
     round_timeout_s, resend_interval_s : DCSDM agent timing (see ``DcsdmConfig``).
     log_transmissions : keep every frame (for recordings).
     fly : fly the decision afterwards (``netsim.flight``), default True.
@@ -82,6 +119,7 @@ class RunConfig:
     bitrate_bps: float | None = None
     ttl: int = 16
     routing: str = "flood"
+    mtu_bytes: int = 1500
     protocol: str = "dcsdm"
     seed: int = 0
     until_s: float = 300.0
@@ -102,6 +140,7 @@ class RunConfig:
             bitrate_bps=self.bitrate_bps,
             ttl=self.ttl,
             routing=self.routing,
+            mtu_bytes=self.mtu_bytes,
         )
 
 
@@ -113,6 +152,10 @@ class PartitionReport:
         targets struck by more than N_j, or by some but fewer than N_j.
     decided_alone : UAV indices alone in their network component.
     views : number of distinct final beliefs among live UAVs (1 = agreement).
+    knew_disagreement : live UAVs whose agent had evidence that a neighbour ended
+        with another view (``knows_disagreement``).
+    inconsistent : live UAVs whose own decision is not their entry in the common
+        view (only when the views agree).
     per_component : for each component (sorted UAV indices), the assignment its
         members chose, target index -> sorted UAV indices.
     """
@@ -121,12 +164,31 @@ class PartitionReport:
     under_struck: dict[int, int]
     decided_alone: tuple[int, ...]
     views: int
+    knew_disagreement: int
+    inconsistent: tuple[int, ...]
     per_component: tuple[tuple[tuple[int, ...], dict[int, tuple[int, ...]]], ...]
 
 
 @dataclass(frozen=True)
+class Verdict:
+    """How a run ended (:func:`judge`): the reason, and what is wrong, in words."""
+
+    end_reason: EndReason
+    problems: tuple[str, ...]
+
+    @property
+    def converged(self) -> bool:
+        return self.end_reason is EndReason.CONVERGED
+
+
+@dataclass(frozen=True)
 class RunResult:
-    """Everything one run produced (see :func:`run`)."""
+    """Everything one run produced (see :func:`run`).
+
+    ``assignment`` is the decision the swarm committed to: each UAV's own committed
+    target, including UAVs killed after they committed (their strike is lost in
+    flight, not their place in the decision).
+    """
 
     config: RunConfig
     scenario: Scenario
@@ -138,6 +200,7 @@ class RunResult:
     optimum: Optimum
     evaluation: Evaluation
     partition: PartitionReport
+    verdict: Verdict
     flight: FlightResult | None
     wall_s: float
 
@@ -147,15 +210,13 @@ class RunResult:
 
     @property
     def converged(self) -> bool:
-        """Finished, quiet, and every live UAV holds the same view of the decision."""
-        return self.sim.converged and self.partition.views == 1
+        """True only for an agreed, consistent, valid decision (module docstring)."""
+        return self.verdict.converged
 
     @property
     def end_reason(self) -> str:
-        """``converged``, ``disagreement``, ``time_bound`` or ``stalled``."""
-        if self.sim.converged and not self.converged:
-            return "disagreement"
-        return str(self.sim.end_reason)
+        """One of :class:`EndReason`'s values."""
+        return str(self.verdict.end_reason)
 
     def to_json(self) -> dict[str, Any]:
         """The ``netsim run --json`` document (ids are the scenario's, 1-based)."""
@@ -176,23 +237,36 @@ def parse_kill(text: str, scenario: Scenario) -> tuple[int, float]:
     return uav_id, t_s
 
 
+def dcsdm_config(protocol: str, config: RunConfig) -> DcsdmConfig:
+    """The DCSDM agent knobs of ``config`` for ``dcsdm`` or ``dcsdm-vector``."""
+    return DcsdmConfig(
+        variant=Variant.VECTOR if protocol == "dcsdm-vector" else Variant.PAPER,
+        mtu_bytes=config.mtu_bytes,
+        round_timeout_s=config.round_timeout_s,
+        max_round_timeout_s=max(DcsdmConfig.max_round_timeout_s, config.round_timeout_s),
+        resend_interval_s=config.resend_interval_s,
+    )
+
+
 def build_agents(protocol: str, problem: AllocationProblem, config: RunConfig) -> list[Agent]:
-    """One agent per UAV for ``protocol`` (``dcsdm`` or ``cbaa``)."""
-    if protocol == "dcsdm":
-        dcsdm = DcsdmConfig(
-            round_timeout_s=config.round_timeout_s, resend_interval_s=config.resend_interval_s
-        )
-        return [DcsdmAgent(k, problem, dcsdm) for k in range(problem.n_uavs)]
+    """One agent per UAV for ``protocol`` (one of :data:`PROTOCOLS`)."""
+    if protocol in ("dcsdm", "dcsdm-vector"):
+        dcsdm = dcsdm_config(protocol, config)
+        shared = SharedRounds()
+        return [DcsdmAgent(k, problem, dcsdm, shared) for k in range(problem.n_uavs)]
     if protocol == "cbaa":
         cbaa = CbaaConfig(max_time_s=min(CbaaConfig.max_time_s, config.until_s))
-        return [CbaaAgent(k, problem, cbaa) for k in range(problem.n_uavs)]
+        return [
+            CbaaAgent(k, problem, cbaa, mtu_bytes=config.mtu_bytes) for k in range(problem.n_uavs)
+        ]
     raise UserError(f"unknown protocol {protocol!r} (choose from {', '.join(PROTOCOLS)})")
 
 
 def reference_assignment(protocol: str, problem: AllocationProblem) -> Assignment:
     """What ``protocol`` decides with perfect information (its agents' target)."""
-    if protocol == "dcsdm":
-        return solve_reference(problem).assignment
+    if protocol in ("dcsdm", "dcsdm-vector"):
+        variant = Variant.VECTOR if protocol == "dcsdm-vector" else Variant.PAPER
+        return solve_reference(problem, Rules(variant=variant)).assignment
     winners = sequential_greedy(problem)
     return filled_assignment(winners, slot_targets(problem.required), problem.n_uavs)
 
@@ -234,13 +308,11 @@ def run(config: RunConfig) -> RunResult:
         kills,
         log_transmissions=config.log_transmissions,
     )
-    # A dead UAV strikes nothing, whatever it had decided before it died.
-    assignment = tuple(
-        d if alive else None for d, alive in zip(sim.decisions, sim.alive, strict=True)
-    )
+    assignment = sim.decisions
     optimum = optimal_assignment(problem)
     evaluation = evaluate(problem, assignment, optimum.G)
     partition = _partition_report(problem, assignment, agents, sim)
+    verdict = judge(problem, agents, sim)
     flight = _fly(scenario, engagement, sim, kills) if config.fly else None
     return RunResult(
         config=config,
@@ -253,9 +325,54 @@ def run(config: RunConfig) -> RunResult:
         optimum=optimum,
         evaluation=evaluation,
         partition=partition,
+        verdict=verdict,
         flight=flight,
         wall_s=time.perf_counter() - start,
     )
+
+
+def judge(problem: AllocationProblem, agents: Sequence[Agent], sim: SimResult) -> Verdict:
+    """Decide how a run ended, on its decision (module docstring, "What converged means").
+
+    Parameters
+    ----------
+    problem : the allocation problem.
+    agents : the run's agents, by UAV index, in their final state.
+    sim : the simulation result.
+
+    Returns
+    -------
+    A :class:`Verdict`; ``problems`` says in words what is wrong (ids 1-based).
+    """
+    uid, tid = problem.uav_ids, problem.target_ids
+    live = [k for k, alive in enumerate(sim.alive) if alive]
+    if not live:
+        return Verdict(EndReason.NO_UAV_ALIVE, ("every UAV was killed",))
+    if not sim.converged:
+        reason = EndReason(str(sim.end_reason))
+        return Verdict(reason, (f"the decision phase ended at the {reason} with UAVs deciding",))
+    views = {agents[k].view for k in live}
+    if len(views) > 1:
+        return Verdict(EndReason.DISAGREEMENT, (f"{len(views)} different views of the decision",))
+    (view,) = views
+    inconsistent = [k for k in live if agents[k].decision != view[k]]
+    if inconsistent:
+        names = ", ".join(f"UAV {uid[k]}" for k in inconsistent)
+        return Verdict(
+            EndReason.DISAGREEMENT, (f"{names} committed to other targets than the common view",)
+        )
+    problems = []
+    committed_at_death = sim.decisions
+    for k, alive in enumerate(sim.alive):
+        if not alive and view[k] is not None and committed_at_death[k] != view[k]:
+            problems.append(
+                f"UAV {uid[k]} is in the decision for target {tid[view[k]]} but was killed "
+                "before it committed"
+            )
+    problems += violations(problem, view, priority=False)
+    if problems:
+        return Verdict(EndReason.INVALID_DECISION, tuple(problems))
+    return Verdict(EndReason.CONVERGED, ())
 
 
 def commit_times_s(sim: SimResult) -> tuple[float | None, ...]:
@@ -294,12 +411,19 @@ def _partition_report(
         per_component.append(
             (tuple(members), {j: tuple(sorted(ks)) for j, ks in sorted(chosen.items())})
         )
-    live_views = {agent.view for agent, alive in zip(agents, sim.alive, strict=True) if alive}
+    live = [k for k, alive in enumerate(sim.alive) if alive]
+    live_views = {agents[k].view for k in live}
+    inconsistent: tuple[int, ...] = ()
+    if len(live_views) == 1:
+        (view,) = live_views
+        inconsistent = tuple(k for k in live if agents[k].decision != view[k])
     return PartitionReport(
         over_struck=over,
         under_struck=under,
         decided_alone=tuple(m[0] for m in components if len(m) == 1),
         views=len(live_views),
+        knew_disagreement=sum(bool(getattr(agents[k], "knows_disagreement", False)) for k in live),
+        inconsistent=inconsistent,
         per_component=tuple(per_component),
     )
 
@@ -337,9 +461,11 @@ def run_json(result: RunResult) -> dict[str, Any]:
             "bitrate_bps": config.bitrate_bps,
             "ttl": config.ttl,
             "routing": config.routing,
+            "mtu_bytes": config.mtu_bytes,
         },
         "converged": result.converged,
         "end_reason": result.end_reason,
+        "problems": list(result.verdict.problems),
         "end_time_s": sim.end_s,
         "decision_time_s": sim.decision_time_s,
         "commit_time_s": {str(k): t for k, t in sorted(commit.items())},
@@ -351,9 +477,12 @@ def run_json(result: RunResult) -> dict[str, Any]:
             "dropped": counters.dropped,
             "duplicates": counters.duplicates,
             "bytes": counters.bytes_sent,
+            "max_frame_bytes": counters.max_frame_bytes,
         },
         "assignment": _teams(problem, result.assignment),
-        "unassigned_uavs": [uid[k] for k, j in enumerate(result.assignment) if j is None],
+        "unassigned_uavs": [
+            uid[k] for k, j in enumerate(result.assignment) if j is None and sim.alive[k]
+        ],
         "killed_uavs": [uid[k] for k, alive in enumerate(sim.alive) if not alive],
         "reference": {
             "assignment": _teams(problem, result.reference),
@@ -364,6 +493,8 @@ def run_json(result: RunResult) -> dict[str, Any]:
         "violations": list(ev.violations),
         "agreement": {
             "views": part.views,
+            "knew_disagreement": part.knew_disagreement,
+            "inconsistent": [uid[k] for k in part.inconsistent],
             "over_struck": {str(tid[j]): n for j, n in part.over_struck.items()},
             "under_struck": {str(tid[j]): n for j, n in part.under_struck.items()},
             "decided_alone": [uid[k] for k in part.decided_alone],
@@ -382,6 +513,7 @@ def run_json(result: RunResult) -> dict[str, Any]:
             "diameter": sim.network.diameter,
         },
         "simpy_events": sim.simpy_events,
+        "dead_timer_events": sim.dead_timer_events,
     }
     if result.flight is not None:
         document["flight"] = result.flight.metrics()

@@ -12,10 +12,16 @@ Choices
   state machine, so a process per UAV would only add an inbox and two context
   switches per message; as callbacks, one delivered message costs exactly the one
   reception event the network already schedules.
-- **Timers** are ``simpy.Timeout`` events tagged with a generation number. Setting
-  a key gives it a fresh generation (unique per host, never reused); an expiry whose
-  generation is no longer the key's is stale and ignored, so re-arming needs no
-  cancellation and a stale expiry can never fire a later timer of the same key.
+- **Timers** are ``simpy.Timeout`` events, at most one queued per key. Re-arming a
+  key to a later time only moves its deadline: when the queued event fires early it
+  queues itself again for the rest, so the event queue never fills with dead
+  expiries (agents re-arm their timers on every message). Re-arming to an *earlier*
+  time queues a fresh event, tagged with a new generation number; the old one is
+  then dead and is ignored when it fires (``SimResult.dead_timer_events`` counts
+  them, so a protocol that moves timers earlier shows up).
+- **Transmit done.** When an agent has ``on_transmitted``, the host asks the
+  network for the transmit-done signal of the frames it originates and passes it
+  on (``protocol.base``), so the agent can pace itself to its radio.
 - **Start and kills.** All agents start at t = 0, in UAV order. A UAV killed at time T
   does nothing at or after T: kill events are scheduled before anything else, so at
   equal times they run first (SimPy orders equal times by scheduling order). A UAV
@@ -96,6 +102,7 @@ class SimResult:
     counters : network totals; ``node_counters`` the same per UAV index.
     transmissions : per-frame log, empty unless ``log_transmissions`` was set.
     simpy_events : number of SimPy events processed (the cost of the run).
+    dead_timer_events : timer expiries that found their timer superseded.
     network : summary of the communication graph.
     """
 
@@ -112,19 +119,32 @@ class SimResult:
     node_counters: tuple[TrafficCounters, ...]
     transmissions: tuple[TransmissionRecord, ...]
     simpy_events: int
+    dead_timer_events: int
     network: NetworkSummary
 
 
 class _Progress:
     """What hosts report to the run loop: unfinished live UAVs, logs, decision changes."""
 
-    __slots__ = ("changes", "log", "unfinished")
+    __slots__ = ("changes", "dead_timers", "log", "unfinished")
 
     def __init__(self, n_uavs: int) -> None:
         # A UAV that has not started yet counts as unfinished.
         self.unfinished = n_uavs
         self.log: list[LogEntry] = []
         self.changes: list[DecisionChange] = []
+        self.dead_timers = 0
+
+
+class _Timer:
+    """One armed timer key: its deadline, when its queued event fires, its generation."""
+
+    __slots__ = ("deadline_s", "due_s", "generation")
+
+    def __init__(self, deadline_s: float, generation: int) -> None:
+        self.deadline_s = deadline_s
+        self.due_s = deadline_s
+        self.generation = generation
 
 
 class _Host:
@@ -142,8 +162,9 @@ class _Host:
         self._network = network
         self._progress = progress
         self._decision = agent.decision
-        self._armed: dict[str, int] = {}
+        self._timers: dict[str, _Timer] = {}
         self._generation = 0
+        self._on_transmitted = getattr(agent, "on_transmitted", None)
 
     def start(self, _event: simpy.Event) -> None:
         if self.alive:
@@ -153,8 +174,13 @@ class _Host:
         if self.alive:
             self._react(self.agent.on_message(message, self._env.now))
 
+    def transmitted(self) -> None:
+        if self.alive and self._on_transmitted is not None:
+            self._react(self._on_transmitted(self._env.now))
+
     def kill(self, _event: simpy.Event) -> None:
         self.alive = False
+        self._timers.clear()
         self._network.kill(self.uav)
         if not self.finished:
             self._progress.unfinished -= 1
@@ -162,9 +188,20 @@ class _Host:
 
     def _expire(self, event: simpy.Event) -> None:
         key, generation = event.value
-        if self.alive and self._armed.get(key) == generation:
-            del self._armed[key]
-            self._react(self.agent.on_timer(key, self._env.now))
+        timer = self._timers.get(key)
+        if timer is None or timer.generation != generation:
+            if self.alive:
+                self._progress.dead_timers += 1
+            return
+        now = self._env.now
+        if timer.deadline_s > now:
+            # Re-armed to a later time since this event was queued: wait for the rest.
+            timer.due_s = timer.deadline_s
+            again = simpy.Timeout(self._env, timer.deadline_s - now, event.value)
+            again.callbacks.append(self._expire)
+            return
+        del self._timers[key]
+        self._react(self.agent.on_timer(key, now))
 
     def _react(self, actions: list[Action]) -> None:
         now = self._env.now
@@ -193,8 +230,13 @@ class _Host:
                 f"agent {self.uav}: SetTimer({timer.key!r}).delay_s must be a finite "
                 f"number of seconds >= 0, got {timer.delay_s}"
             )
+        deadline_s = self._env.now + timer.delay_s
+        armed = self._timers.get(timer.key)
+        if armed is not None and armed.due_s <= deadline_s:
+            armed.deadline_s = deadline_s
+            return
         self._generation += 1
-        self._armed[timer.key] = self._generation
+        self._timers[timer.key] = _Timer(deadline_s, self._generation)
         event = simpy.Timeout(self._env, timer.delay_s, (timer.key, self._generation))
         event.callbacks.append(self._expire)
 
@@ -245,6 +287,7 @@ def simulate(
     env = simpy.Environment()
     progress = _Progress(n)
     hosts: list[_Host] = []
+    paced = any(hasattr(agent, "on_transmitted") for agent in agents)
     network = Network(
         env,
         graph,
@@ -252,6 +295,7 @@ def simulate(
         rng,
         lambda node, message: hosts[node].receive(message),
         log_transmissions=log_transmissions,
+        transmitted=(lambda node: hosts[node].transmitted()) if paced else None,
     )
     hosts.extend(_Host(agent, env, network, progress) for agent in agents)
     # Kills first, so that a kill precedes every other event at the same instant.
@@ -289,5 +333,6 @@ def simulate(
         node_counters=network.node_counters(),
         transmissions=network.transmission_log(),
         simpy_events=events,
+        dead_timer_events=progress.dead_timers,
         network=describe_network(graph),
     )

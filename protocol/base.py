@@ -16,7 +16,8 @@ Actions
 :class:`SetTimer`
     Ask to be called back with ``on_timer(key)`` after ``delay_s`` simulated
     seconds. Setting a key that is already armed re-arms it (the old expiry is
-    forgotten), so an agent never has to cancel a timer.
+    forgotten), so an agent never has to cancel a timer. Carriers make re-arming to
+    a later time cheap (no dead expiry is left queued), so agents may re-arm freely.
 :class:`Note`
     A protocol event worth showing a person (bid, spokesperson elected, invitation,
     accept, decline, commit ...). Carriers log notes; they never change behaviour.
@@ -24,7 +25,6 @@ Actions
 
 from __future__ import annotations
 
-from collections.abc import Hashable
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
@@ -71,17 +71,31 @@ class Note:
 
 Action = Transmit | SetTimer | Note
 
+MIN_MTU_BYTES = 64
+"""Smallest frame limit (MTU) a carrier may impose and every agent must work within."""
+
 
 @runtime_checkable
 class Agent(Protocol):
     """One UAV's decision process.
 
-    ``decision`` is the target index the UAV currently means to strike (``None``:
-    none); ``finished`` becomes True once the agent's decision is final and it
-    will not change its mind. A carrier measures decision time from the changes of
-    ``decision`` and convergence from ``finished``. ``view`` is the agent's belief
-    about the *whole* decision (any hashable value); agents agree when their views
-    are equal.
+    ``decision`` is the target index the UAV has *committed* to, i.e. promised the
+    swarm to strike (``None``: none, or not yet); a carrier measures decision and
+    commit times from its changes. ``finished`` becomes True once the agent's
+    decision is final and it will not change its mind. ``view`` is the agent's
+    belief about the *whole* decision, as an assignment (one entry per UAV: its
+    target index or ``None``); agents agree when their views are equal, and a
+    consistent agent's own entry is its ``decision``.
+
+    Optional members, which a carrier uses when present:
+
+    ``on_transmitted(now_s)``
+        Called when the radio has finished putting on the air the last frame this
+        agent handed it (a transmit-done interrupt), so that an agent can build its
+        next frame just in time instead of queueing frames behind a slow radio.
+    ``knows_disagreement``
+        True when the agent has evidence that some neighbour ended with a different
+        view of the decision.
     """
 
     uav: int
@@ -93,7 +107,7 @@ class Agent(Protocol):
     def finished(self) -> bool: ...
 
     @property
-    def view(self) -> Hashable: ...
+    def view(self) -> tuple[int | None, ...]: ...
 
     def start(self, now_s: float) -> list[Action]:
         """Called once when the UAV begins deciding."""

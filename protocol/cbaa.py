@@ -47,10 +47,12 @@ table (not just the set of winners) is unique.
 
 Messages and traffic
 --------------------
-One message kind, :class:`BidTable`: the sender's table. Encoding (little-endian,
-no padding): kind u8, sender u16, slot count u16, then per slot the winner u16
-(0xFFFF = none) and the bid as float64 -- 5 + 10 S bytes. The bid travels at full
-precision because ties are decided by exact equality of scores.
+One message kind, :class:`BidTable`: the sender's table, or a run of its slots
+when the whole table does not fit in one frame (``mtu_bytes``; partial tables merge
+slot by slot like whole ones). Encoding (little-endian, no padding): kind u8 (top
+bit: probe), sender u16, first slot u16, slot count u16, then per slot the winner
+u16 (0xFFFF = none) and the bid as float64 -- 7 + 10 s bytes for s slots. The bid
+travels at full precision because ties are decided by exact equality of scores.
 
 Tables go to neighbours only (``Transmit(destination=None, hops=1)``); a
 consensus exchange costs O(N) transmissions (one broadcast per agent whose
@@ -59,30 +61,42 @@ table changed) of O(S) bytes each. An agent broadcasts
 * at start, if it placed a bid;
 * ``coalesce_s`` after its table changed (every merge and its own re-bid within
   the delay go out as one broadcast);
-* ``coalesce_s`` after it received a table lacking something it holds (an
-  *answer*: it repairs a neighbour that missed earlier broadcasts);
+* ``coalesce_s`` after it received a table lacking something it holds, or a
+  *probe* (an *answer*: it repairs a neighbour that missed earlier broadcasts, or
+  tells a prober what it holds);
 * ``repeats`` more times, ``rebroadcast_s`` apart, after each broadcast that
-  carried a change (recovers losses without periodic traffic).
+  carried a change (recovers losses without periodic traffic);
+* a probe when it is ready to commit (below).
 
 With nothing new, an agent is silent: a converged swarm falls quiet, and a
 simulator that waits for "nothing in flight" ends.
 
-Termination
------------
-An agent is ``finished`` once its table has been unchanged for ``settle_s``, or
-``max_time_s`` after its start, whichever comes first (one re-armed timer), on
-every channel. Its decision is then frozen: it stops bidding (a later outbid is
-noted but not acted on, so a UAV that committed too early can leave a target
-over- or under-filled; the simulator reports it) but keeps merging, answering and
-re-broadcasting changes, so the agents still deciding converge. Before it
-finishes, ``decision`` is the outcome (rule 3) of its current table.
+Termination: commit on local consensus
+---------------------------------------
+CBAA's consensus rule is that the tables agree. An agent therefore commits
+(``finished``, its ``decision`` frozen) only when its table has been unchanged
+for ``settle_s`` *and* every neighbour it knows has, since the agent's last
+change, sent a table equal to its own. When ``settle_s`` passes without that
+evidence it probes (broadcasts its table with the probe flag, which every
+neighbour answers with its own) and waits ``settle_s / 2`` again; a neighbour
+that leaves ``probes`` probes in a row unanswered is taken to be gone (dead or out
+of range) and no longer waited for. A table that changes restarts the wait. In a
+connected swarm whose tables all stopped changing, neighbours agreeing everywhere
+means every table is the same. ``max_time_s`` after its start an agent commits
+regardless, on every channel: that bound is what makes every run end, and a swarm
+cut short by it is reported as not converged when its tables still differ.
+
+Before an agent commits, ``decision`` is None (it has promised nothing); after,
+it is the outcome (rule 3) of its table at that moment, and stays so. It then stops
+bidding (a later outbid is noted but not acted on, so a UAV that committed too
+early can leave its view and its decision apart; the simulator reports it) but
+keeps merging, answering and re-broadcasting changes, so the agents still
+deciding converge. ``view`` is always the outcome of the current table.
 
 Knobs (:class:`CbaaConfig`, seconds of simulated time)
 ------------------------------------------------------
 ``coalesce_s`` = 0.002, ``rebroadcast_s`` = 0.05, ``repeats`` = 3,
-``settle_s`` = 1.0, ``max_time_s`` = 20.0. ``settle_s`` must exceed the longest
-quiet spell of a still-converging agent (a few diameters of per-hop delay plus
-``coalesce_s``); otherwise agents commit early and may disagree.
+``settle_s`` = 1.0, ``probes`` = 3, ``max_time_s`` = 20.0.
 
 Notes emitted: ``bid`` (the agent claims a slot), ``outbid`` (it lost its slot),
 ``commit`` (it finished; the text names its frozen decision).
@@ -108,7 +122,7 @@ SEND_TIMER = "send"
 REPEAT_TIMER = "repeat"
 SETTLE_TIMER = "settle"
 
-_HEADER = struct.Struct("<BHH")  # kind, sender, slot count
+_HEADER = struct.Struct("<BHHH")  # kind (top bit: probe), sender, first slot, slot count
 _SLOT = struct.Struct("<Hd")  # winner (0xFFFF = none), bid
 _NO_WINNER_CODE = 0xFFFF
 
@@ -214,8 +228,11 @@ class CbaaConfig:
     rebroadcast_s : spacing of the repeats after a changed broadcast. Default 0.05.
     repeats : number of such repeats (0: none; enough on a lossless channel).
         Default 3.
-    settle_s : the agent finishes once its table is unchanged this long. Default 1.0.
-    max_time_s : hard bound: the agent finishes this long after its start at the
+    settle_s : the agent commits once its table is unchanged this long and its
+        neighbours agree (module docstring). Default 1.0.
+    probes : unanswered probes in a row after which a neighbour is taken to be gone.
+        Default 3.
+    max_time_s : hard bound: the agent commits this long after its start at the
         latest. Default 20.0.
     """
 
@@ -223,6 +240,7 @@ class CbaaConfig:
     rebroadcast_s: float = 0.05
     repeats: int = 3
     settle_s: float = 1.0
+    probes: int = 3
     max_time_s: float = 20.0
 
     def __post_init__(self) -> None:
@@ -233,18 +251,24 @@ class CbaaConfig:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
         if not isinstance(self.repeats, int) or self.repeats < 0:
             raise ValueError(f"repeats must be a non-negative integer, got {self.repeats!r}")
+        if not isinstance(self.probes, int) or self.probes < 1:
+            raise ValueError(f"probes must be a positive integer, got {self.probes!r}")
 
 
 @dataclass(frozen=True)
 class BidTable:
-    """A UAV's whole slot table: per slot the winner it believes in and the bid.
+    """A run of a UAV's slot table: per slot the winner it believes in and the bid.
 
-    ``winners[s]`` is a UAV index or ``None`` (empty slot, whose bid is 0.0).
+    Slots ``first .. first + len(winners) - 1``; ``winners[i]`` is a UAV index or
+    ``None`` (empty slot, whose bid is 0.0). ``probe`` asks every neighbour to answer
+    with its own table.
     """
 
     sender: int
     winners: tuple[int | None, ...]
     bids: tuple[float, ...]
+    first: int = 0
+    probe: bool = False
 
     def __post_init__(self) -> None:
         if len(self.winners) != len(self.bids):
@@ -252,13 +276,29 @@ class BidTable:
 
     @property
     def size_bytes(self) -> int:
-        """Encoded size: 5-byte header plus 10 bytes (u16 winner, f64 bid) per slot."""
+        """Encoded size: 7-byte header plus 10 bytes (u16 winner, f64 bid) per slot."""
         return _HEADER.size + _SLOT.size * len(self.winners)
+
+
+def slots_per_frame(mtu_bytes: int) -> int:
+    """How many slots one :class:`BidTable` frame of at most ``mtu_bytes`` carries."""
+    return max(1, (mtu_bytes - _HEADER.size) // _SLOT.size)
 
 
 def _key(winner: int | None, bid: float) -> tuple[float, int]:
     """Order of entries: higher bid first, then lower UAV index; empty is lowest."""
     return (-math.inf, 0) if winner is None else (bid, -winner)
+
+
+class _Peer:
+    """What an agent knows of one neighbour: agreement since its last change, probes."""
+
+    __slots__ = ("agree", "gone", "unanswered")
+
+    def __init__(self) -> None:
+        self.agree = 0  # slots (bit mask) the neighbour sent equal to ours since our change
+        self.unanswered = 0
+        self.gone = False
 
 
 class CbaaAgent:
@@ -270,6 +310,8 @@ class CbaaAgent:
     problem : the agent reads only ``gain[uav]`` (its own row), ``required`` and
         ``target_ids`` (public target data) and ``n_uavs``/``uav_ids`` (roster).
     config : timing knobs (default :class:`CbaaConfig`).
+    mtu_bytes : largest frame (default 1500); a table that does not fit is sent in
+        runs of slots.
 
     Raises
     ------
@@ -278,7 +320,12 @@ class CbaaAgent:
     """
 
     def __init__(
-        self, uav: int, problem: AllocationProblem, config: CbaaConfig | None = None
+        self,
+        uav: int,
+        problem: AllocationProblem,
+        config: CbaaConfig | None = None,
+        *,
+        mtu_bytes: int = 1500,
     ) -> None:
         if not 0 <= uav < problem.n_uavs:
             raise ValueError(f"uav must be in [0, {problem.n_uavs}), got {uav}")
@@ -296,6 +343,8 @@ class CbaaAgent:
             j: [s for s, t in enumerate(self._slot_target) if t == j]
             for j in set(self._slot_target)
         }
+        self._all_slots = (1 << len(self._slot_target)) - 1
+        self._chunk = slots_per_frame(mtu_bytes)
         self._n_uavs = problem.n_uavs
         self._uav_ids = problem.uav_ids
         self._target_ids = problem.target_ids
@@ -308,14 +357,15 @@ class CbaaAgent:
         self._send_armed = False
         self._changed = False  # table changed since the last broadcast
         self._repeats_left = 0
+        self._probing = False  # the next broadcast asks for answers
+        self._peers: dict[int, _Peer] = {}
 
     # --- the Agent interface -------------------------------------------------------
 
     @property
     def decision(self) -> int | None:
-        if self._finished:
-            return self._final
-        return self._outcome()
+        """The committed target: None until the agent commits, then frozen."""
+        return self._final
 
     @property
     def finished(self) -> bool:
@@ -328,13 +378,21 @@ class CbaaAgent:
 
     @property
     def view(self) -> tuple[int | None, ...]:
-        """The agent's belief about the whole decision: its winner table."""
-        return self.winners
+        """The agent's belief about the whole decision: the outcome of its table."""
+        return filled_assignment(self._winners, self._slot_target, self._n_uavs)
 
     @property
     def bids(self) -> tuple[float, ...]:
         """This agent's belief of the winning bid per slot (0.0 where empty)."""
         return tuple(self._bids)
+
+    @property
+    def knows_disagreement(self) -> bool:
+        """Finished, and a neighbour's last table or its own frozen decision differs."""
+        if not self._finished:
+            return False
+        disagree = any(p.agree != self._all_slots for p in self._peers.values() if not p.gone)
+        return disagree or self._final != self.view[self.uav]
 
     def start(self, now_s: float) -> list[Action]:
         self._deadline_s = now_s + self.config.max_time_s
@@ -346,15 +404,17 @@ class CbaaAgent:
     def on_message(self, message: Message, now_s: float) -> list[Action]:
         if not isinstance(message, BidTable):
             raise TypeError(f"CBAA agent got a foreign message {type(message).__name__}")
-        if len(message.winners) != len(self._winners):
+        first, count = message.first, len(message.winners)
+        if first < 0 or first + count > len(self._winners):
             raise ValueError(
-                f"BidTable from UAV index {message.sender} has {len(message.winners)} slots, "
-                f"expected {len(self._winners)}"
+                f"BidTable from UAV index {message.sender} covers slots {first}..."
+                f"{first + count - 1}, the table has {len(self._winners)}"
             )
         if message.sender == self.uav:
             return []
         changed = lacking = False
-        for s, (k, bid) in enumerate(zip(message.winners, message.bids, strict=True)):
+        for i, (k, bid) in enumerate(zip(message.winners, message.bids, strict=True)):
+            s = first + i
             theirs, mine = _key(k, bid), _key(self._winners[s], self._bids[s])
             if theirs > mine:
                 self._winners[s], self._bids[s] = k, bid
@@ -373,11 +433,17 @@ class CbaaAgent:
                     f" ({self._bids[s]:.1f})",
                 )
             )
+        peer = self._peers.setdefault(message.sender, _Peer())
+        peer.unanswered, peer.gone = 0, False
         if changed:
             self._changed = True
+            for other in self._peers.values():
+                other.agree = 0
             if not self._finished:
                 actions.append(self._settle_timer(now_s))
-        if (changed or lacking) and not self._send_armed:
+        chunk = ((1 << count) - 1) << first
+        peer.agree = peer.agree | chunk if not lacking else peer.agree & ~chunk
+        if (changed or lacking or message.probe) and not self._send_armed:
             self._send_armed = True
             actions.append(SetTimer(SEND_TIMER, self.config.coalesce_s))
         return actions
@@ -389,7 +455,7 @@ class CbaaAgent:
         if key == REPEAT_TIMER:
             return self._repeat()
         if key == SETTLE_TIMER:
-            return self._finish()
+            return self._settle(now_s)
         raise ValueError(f"unknown timer {key!r}")
 
     # --- auction, broadcast, termination --------------------------------------------------
@@ -405,13 +471,15 @@ class CbaaAgent:
                     self._winners[s], self._bids[s] = self.uav, score
                     self._slot = s
                     self._changed = True
+                    for peer in self._peers.values():
+                        peer.agree = 0
                     note = Note("bid", f"{self._me()} bids {score:.1f} on {self._slot_name(s)}")
                     return [note, self._settle_timer(now_s)]
         return []
 
     def _broadcast(self) -> list[Action]:
         """Send the table; a broadcast carrying a change starts a cycle of repeats."""
-        actions: list[Action] = [self._transmit()]
+        actions: list[Action] = self._transmit()
         if self._changed:
             self._changed = False
             self._repeats_left = self.config.repeats
@@ -423,23 +491,49 @@ class CbaaAgent:
         if self._repeats_left == 0:
             return []
         self._repeats_left -= 1
-        actions: list[Action] = [self._transmit()]
+        actions: list[Action] = self._transmit()
         if self._repeats_left:
             actions.append(SetTimer(REPEAT_TIMER, self.config.rebroadcast_s))
         return actions
 
-    def _transmit(self) -> Transmit:
-        table = BidTable(self.uav, tuple(self._winners), tuple(self._bids))
-        return Transmit(table, destination=None, hops=1)
+    def _transmit(self) -> list[Action]:
+        """The whole table, in runs of slots that fit one frame each."""
+        probe, self._probing = self._probing, False
+        return [
+            Transmit(
+                BidTable(
+                    self.uav,
+                    tuple(self._winners[first : first + self._chunk]),
+                    tuple(self._bids[first : first + self._chunk]),
+                    first=first,
+                    probe=probe,
+                ),
+                destination=None,
+                hops=1,
+            )
+            for first in range(0, len(self._winners), self._chunk)
+        ]
 
-    def _settle_timer(self, now_s: float) -> SetTimer:
-        """(Re-)arm the one termination timer: settle_s from now, capped at the deadline."""
-        delay_s = min(self.config.settle_s, self._deadline_s - now_s)
-        return SetTimer(SETTLE_TIMER, max(delay_s, 0.0))
+    def _settle_timer(self, now_s: float, wait_s: float | None = None) -> SetTimer:
+        """(Re-)arm the one termination timer, capped at the deadline."""
+        wait_s = self.config.settle_s if wait_s is None else wait_s
+        return SetTimer(SETTLE_TIMER, max(min(wait_s, self._deadline_s - now_s), 0.0))
 
-    def _finish(self) -> list[Action]:
+    def _settle(self, now_s: float) -> list[Action]:
+        """The table has been stable: commit if the neighbours agree, else probe them."""
         if self._finished:
             return []
+        if now_s < self._deadline_s:
+            waiting = [p for p in self._peers.values() if not p.gone and p.agree != self._all_slots]
+            for peer in waiting:
+                peer.unanswered += 1
+                peer.gone = peer.unanswered > self.config.probes
+            if any(not p.gone for p in waiting):
+                self._probing = True
+                return [*self._transmit(), self._settle_timer(now_s, self.config.settle_s / 2)]
+        return self._finish()
+
+    def _finish(self) -> list[Action]:
         self._final = self._outcome()
         self._finished = True
         if self._final is not None:
@@ -454,7 +548,7 @@ class CbaaAgent:
     # --- helpers ----------------------------------------------------------------------------
 
     def _outcome(self) -> int | None:
-        return filled_assignment(self._winners, self._slot_target, self._n_uavs)[self.uav]
+        return self.view[self.uav]
 
     def _me(self) -> str:
         return f"UAV {self._uav_ids[self.uav]}"

@@ -5,9 +5,9 @@ spokesperson competition (Eq. 20), invitation, accept-the-best-invitation. It
 leaves the message protocol open. This module fixes it as a *replicated public
 state machine* advanced in rounds:
 
-* every round, some UAVs (the round's *expected* speakers, a function of the
-  public state) each publish one :class:`Record` computed from the public state
-  and their own private gain row;
+* every round, some UAVs (the round's *speakers*, a function of the public state)
+  each publish one :class:`Record` computed from the public state and their own
+  private gain row;
 * every UAV that has the round's records applies the same pure transition
   :func:`advance` to its copy of the public state.
 
@@ -15,12 +15,28 @@ The reference solver (:func:`solve_reference`) runs exactly that loop with every
 record in hand; the protocol agent (``protocol.dcsdm_agent``) runs it with the
 records it has received. On a perfect channel both therefore reach the same
 decision by construction, and under loss, delay or partition the agents' copies
-of the public state drift apart in ways the simulator can measure.
+drift apart in ways the simulator can measure. Every state carries a
+``fingerprint`` that names the whole history that produced it, so two copies with
+equal fingerprints are equal, and a record computed on one copy is never applied
+to another (the agent tags records with the fingerprint of their round's state).
 
 Notation: UAV k, target j (indices; lower index = smaller number = wins ties).
 a_kj = ``problem.gain[k, j]``; a pair is *eligible* when it is feasible and
-a_kj > 0 (the paper's "worth attacking"). O is the set of targets open in the
-current epoch; O_k the eligible open targets of UAV k.
+a_kj > 0 (see "Eligibility" below). O is the set of targets open in the current
+epoch; a target of O is *available* while it has no spokesperson.
+
+Two variants (:class:`Variant`)
+-------------------------------
+``paper`` (the default) is the exchange the paper describes: in every
+competition round each UAV still competing broadcasts one bid, its Eq. 20
+competitiveness for its best available target, recomputed over what is still
+available; spokespersons invite from the UAVs that bid on their target; invitees
+reply. ``vector`` is this project's first version: one record per UAV and epoch
+carries its competitiveness for *every* open target (C = a cos 1 for all but its
+best), and the whole competition is then computed locally. Since C / cos 1 = a,
+that record reveals the UAV's whole gain row, so the later rounds add no
+information; it stays as a named option because it shows what that full
+information buys (README, "DCSDM variants").
 
 The rules, as numbered steps
 ----------------------------
@@ -28,65 +44,91 @@ The rules, as numbered steps
    all), targets are taken in tiers of equal value V_j, highest first: a tier is
    finished before the next is opened, so scarce UAVs serve higher-value targets
    first. Otherwise all targets form one tier.
-2. **Epoch start, information update (round INFO).** Every free UAV (not yet
-   committed, not absent) publishes its competitiveness for each target in O_k:
-   ``C_kj = a_kj * cos(x_kj)``, ``x_kj = clip(max_{l in O_k, l != j} a_kl / a_kj, 0, 1)``
-   (x = 0 when j is its only option). For k's best target this is exactly
-   Eq. 20 (x = second best / best); for any other target x = 1. Since
-   ``C_best >= a_best cos 1 >= a_other cos 1``, ordering targets by C orders them
-   by net gain, so the published C vector is all the others need: every later
-   step is computed from it (choice: the paper recomputes bids in each
-   competition round; publishing the vector once per epoch replaces those
-   rounds by local computation and gives the same bids).
-3. **Pruning.** A target with fewer than N_j eligible free UAVs is closed for good
-   (the pool of free UAVs only shrinks, so it can never be filled).
-4. **Spokesperson competition (local).** Repeat: every free UAV that is not yet a
-   spokesperson bids C_kj on its best target (highest C, then lower j) among the
-   open targets that have no spokesperson; for each target drawing bids, the
-   highest bid wins (ties: lower UAV number) and the winner becomes its
-   spokesperson (a member, committed to it for the epoch). Losers move on to
-   their next target. Ends when no target without spokesperson draws a bid
-   (at most |O| repetitions). A target with N_j = 1 is filled by its spokesperson.
-5. **Invitation (round INVITE).** The spokesperson of each unfilled target j
-   invites the ``N_j - |members|`` most competitive *candidates*: free UAVs
-   eligible for j that are neither spokespersons nor members of any target and
-   have not declined j, ranked by C_kj (ties: lower UAV number).
-6. **Reply (round REPLY).** Each invited UAV accepts the invitation of greatest
+2. **Spokesperson competition** (``paper``: rounds BID). Every free UAV competes.
+   In each BID round every competing UAV k publishes a :class:`Bid`: with j its
+   best eligible available target and j* its second best (net gain descending,
+   then lower index), ``C = a_kj cos(x)``, ``x = a_kj* / a_kj`` (x = 0 when j is its
+   only option) -- Eq. 20 over what is still available -- or "no bid" when it has
+   no eligible available target. For each target drawing bids, the highest bid
+   wins (ties: lower UAV number): the winner is its spokesperson (a member,
+   committed to it for the epoch) and the other bidders, in bid order, are its
+   *candidates*. Winners and UAVs without a bid stop competing; losers compete in
+   the next round. The competition ends when nobody competes or no open target is
+   available. Scores travel as float32 (4 bytes), and everybody, the author
+   included, compares the rounded value, so ties are decided identically.
+   (``vector``: one round INFO instead; each free UAV publishes
+   ``C_kj = a_kj cos(x_kj)`` for every eligible open j, ``x_kj = clip(max_{l != j}
+   a_kl / a_kj, 0, 1)``, and the same competition runs locally on those scores
+   with every fallback bid at x = 1; a target with fewer than N_j eligible free
+   UAVs is closed for good, and j's candidates are all free UAVs eligible for j.)
+3. **Invitation (round INVITE).** The spokesperson of each unfilled target j
+   invites the ``N_j - |team|`` first *candidates* that are free, neither a
+   spokesperson nor a member of any target, and have not declined j.
+4. **Reply (round REPLY).** Each invited UAV accepts the invitation of greatest
    own net gain a_kj (ties: lower target index) and declines the others;
    accepting makes it a member for the rest of the epoch.
-7. Steps 5-6 repeat while some unfilled target with a present spokesperson has
+5. Steps 3-4 repeat while some unfilled target with a present spokesperson has
    candidates (re-invitation after refusals).
-8. **Epoch end (local).** Filled targets are committed for good (their UAVs are
-   no longer free). Members of unfilled targets are released. If the epoch filled
-   at least one target, targets deferred earlier in this tier are reopened.
-   Otherwise the lowest-priority open target (lowest V, then highest index) is
-   *released*: deferred if other targets are open (it lost the competition for
-   UAVs), closed for good if it was alone (it cannot be filled). When no target is
-   open, deferred ones are reopened, else the next tier starts, else the
-   decision is complete (round DONE). No free UAVs left also ends it.
+6. **Confirmation (round CONFIRM).** Every member of every filled team publishes
+   a :class:`Confirm`: its promise to strike. This is the instant the UAV
+   commits. A team whose members all confirmed is committed for good; a team with
+   a member found absent is released and its target re-offered in the next epoch
+   (a spokesperson or invitee that died after the invitations therefore never
+   leaves a team short).
+7. **Epoch end (local).** Members of unfilled teams are released. If the epoch
+   committed at least one target, targets deferred earlier in this tier are
+   reopened. Otherwise, if some UAV was found absent during the epoch, the same
+   targets are offered again (the pool changed). Otherwise the lowest-priority
+   open target (lowest V, then highest index) is *released*: deferred if other
+   targets are open, closed for good if it was alone (it cannot be filled). When
+   no target is open, deferred ones are reopened, else the next tier starts, else
+   the decision is complete (phase DONE). No free UAVs left also ends it.
 
-Absent UAVs: a UAV whose record a round expected but did not get (the agent's
-round timer expired) is *absent* from then on: it is no longer waited for,
-invited or counted. In the reference solver nobody is ever absent.
+Absence and rejoining
+---------------------
+A UAV whose record a round expected but did not get (the agent's round timer
+expired) is *absent* from then on: it is no longer waited for, invited or
+counted. An absent UAV that is still alive learns that it was left out (the agent
+does, see ``protocol.dcsdm_agent``) and broadcasts a :class:`JoinRequest`;
+speakers copy the requests they have heard into the ``rejoin`` field of their own
+records, and at the next epoch start the UAVs requested in the records of any
+round of the epoch are free again. A UAV rejoins at most ``max_rejoins`` times
+(:class:`Rules`), which bounds the run. In the reference solver nobody is ever
+absent.
+
+Eligibility
+-----------
+A UAV bids, and is invited, only where a_kj > 0. Eq. 20's competitiveness is "not
+less than 0" and the paper's UAV "judges whether the target is worth attacking":
+a UAV does not volunteer for a strike that costs more than its share V_j / N_j.
+This is individual rationality, and it can leave value on the table: a two-UAV
+target with shares 90 and -10 pays 80 as a team but is never formed. The exact
+optimum (``analysis.optimum``) has no such rule, so the gap shows up in G/G*
+(README, "DCSDM variants").
 
 Termination and the round bound
 -------------------------------
-Each round is one call of :func:`advance`; a round is INFO, INVITE or REPLY.
-*Epochs.* Let Phi = number of targets of the tier committed or closed. An epoch
-either commits a target or closes one (Phi grows), or defers one. Deferrals
-between two growths of Phi are at most the number m of targets still in play,
-since each one shrinks the open set and a lone open target is closed rather than
-deferred. A tier of T targets therefore has at most ``sum_{m=1..T} m =
-T(T+1)/2`` epochs, and all tiers together at most ``N_t(N_t+1)/2``.
-*Rounds per epoch.* One INFO round, then INVITE/REPLY pairs; in every pair each
-still-inviting target invites at least one candidate it never invited before,
-and a target has at most N_u candidates, so at most N_u pairs.
-Hence **rounds <= N_t (N_t + 1) / 2 * (1 + 2 N_u)** (:func:`round_bound`). In
-practice a decision takes a handful of epochs (see the tests and the README).
+Each round is one call of :func:`advance`. *Epochs.* Let Phi = number of targets
+committed or closed. An epoch commits a target (Phi grows), or finds a UAV absent,
+or releases one target. Absences are at most ``A = N_u (1 + max_rejoins)`` in a
+run (a UAV is free again only by rejoining). Releases between two growths of Phi
+are at most the number m of targets still in play (each one shrinks the open set
+and a lone open target is closed rather than deferred), so the epochs number at
+most ``N_t (N_t + 1) / 2 + A``. *Rounds per epoch.* At most N_t + 1 BID rounds
+(each round with a bid gives an available target a spokesperson; a round without
+one ends the competition), or one INFO round; then INVITE/REPLY pairs, in each of
+which every still-inviting target invites a candidate it never invited before
+and stops inviting for good once it stops, so at most N_u pairs; then one CONFIRM
+round. Hence **rounds <= (N_t (N_t + 1) / 2 + A) (N_t + 3 + 2 N_u)**
+(:func:`round_bound`). In practice a decision takes a few epochs (README).
 
-Message complexity of the records: an INFO round carries one record per free UAV
-(6 + 6 |O_k| bytes), INVITE/REPLY rounds one per spokesperson/invitee; how they
-cross the network is the agent's business (``protocol.dcsdm_agent``).
+Record sizes (bytes, what :attr:`size_bytes` counts): every record starts with
+the author (u16) and a kind byte whose top bit says a ``rejoin`` list follows
+(u8 count, u16 each); then Bid: target u16 (0xFFFF = none), C f32; Competitiveness:
+count u8/u16 and (target u16, C f32) each; Invitation: target u16, count u16, u16
+per invitee; Reply: accepted u16, count u16, u16 per decline; Confirm: target u16;
+JoinRequest: nothing. The round and the state fingerprint travel once per frame
+section (``protocol.gossip``), not per record.
 """
 
 from __future__ import annotations
@@ -101,29 +143,81 @@ import numpy as np
 
 from protocol.problem import AllocationProblem, Assignment
 
-RECORD_HEADER_BYTES = 5  # uav (u16), round (u16), kind (u8)
+RECORD_HEADER_BYTES = 3  # author u16, kind u8 (top bit: a rejoin list follows)
+
+
+class Variant(StrEnum):
+    """Which exchange the UAVs run (module docstring, "Two variants")."""
+
+    PAPER = "paper"
+    VECTOR = "vector"
 
 
 class Phase(StrEnum):
     """What the current round is for."""
 
+    BID = "bid"
     INFO = "info"
     INVITE = "invite"
     REPLY = "reply"
+    CONFIRM = "confirm"
     DONE = "done"
 
 
 @dataclass(frozen=True)
+class Rules:
+    """The public parameters every copy of the state machine shares.
+
+    variant : the exchange (:class:`Variant`), default ``paper``.
+    max_rejoins : how often one UAV may be readmitted after being found absent,
+        default 2. Bounds the run (module docstring, "Termination").
+    """
+
+    variant: Variant = Variant.PAPER
+    max_rejoins: int = 2
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.max_rejoins, int) or self.max_rejoins < 0:
+            raise ValueError(f"max_rejoins must be an integer >= 0, got {self.max_rejoins!r}")
+        object.__setattr__(self, "variant", Variant(self.variant))
+
+
+def _float32(x: float) -> float:
+    """``x`` as it survives a float32 field on the wire."""
+    return float(np.float32(x))
+
+
+def _rejoin_bytes(rejoin: tuple[int, ...]) -> int:
+    return 1 + 2 * len(rejoin) if rejoin else 0
+
+
+@dataclass(frozen=True)
+class Bid:
+    """BID record: UAV ``uav``'s Eq. 20 bid ``score`` on ``target`` (None: no bid)."""
+
+    uav: int
+    round: int
+    target: int | None
+    score: float
+    rejoin: tuple[int, ...] = ()
+
+    @property
+    def size_bytes(self) -> int:
+        return RECORD_HEADER_BYTES + 6 + _rejoin_bytes(self.rejoin)
+
+
+@dataclass(frozen=True)
 class Competitiveness:
-    """INFO record: UAV ``uav``'s C_kj for each eligible open target j."""
+    """INFO record (``vector``): UAV ``uav``'s C_kj for each eligible open target j."""
 
     uav: int
     round: int
     scores: tuple[tuple[int, float], ...]
+    rejoin: tuple[int, ...] = ()
 
     @property
     def size_bytes(self) -> int:
-        return RECORD_HEADER_BYTES + 1 + 6 * len(self.scores)  # count; (u16 target, f32 C) each
+        return RECORD_HEADER_BYTES + 2 + 6 * len(self.scores) + _rejoin_bytes(self.rejoin)
 
     # A record is shared by every UAV that receives it, so what they all derive from it
     # is derived once. Treat both as read-only.
@@ -146,10 +240,11 @@ class Invitation:
     round: int
     target: int
     invitees: tuple[int, ...]
+    rejoin: tuple[int, ...] = ()
 
     @property
     def size_bytes(self) -> int:
-        return RECORD_HEADER_BYTES + 3 + 2 * len(self.invitees)
+        return RECORD_HEADER_BYTES + 4 + 2 * len(self.invitees) + _rejoin_bytes(self.rejoin)
 
 
 @dataclass(frozen=True)
@@ -160,14 +255,65 @@ class Reply:
     round: int
     accepted: int
     declined: tuple[int, ...]
+    rejoin: tuple[int, ...] = ()
 
     @property
     def size_bytes(self) -> int:
-        return RECORD_HEADER_BYTES + 3 + 2 * len(self.declined)
+        return RECORD_HEADER_BYTES + 4 + 2 * len(self.declined) + _rejoin_bytes(self.rejoin)
 
 
-Record = Competitiveness | Invitation | Reply
-_RECORD_FOR_PHASE = {Phase.INFO: Competitiveness, Phase.INVITE: Invitation, Phase.REPLY: Reply}
+@dataclass(frozen=True)
+class Confirm:
+    """CONFIRM record: UAV ``uav`` promises to strike ``target`` with its team."""
+
+    uav: int
+    round: int
+    target: int
+    rejoin: tuple[int, ...] = ()
+
+    @property
+    def size_bytes(self) -> int:
+        return RECORD_HEADER_BYTES + 2 + _rejoin_bytes(self.rejoin)
+
+
+@dataclass(frozen=True)
+class JoinRequest:
+    """An absent UAV asks to be readmitted (not a speaker's record: never waited for)."""
+
+    uav: int
+    round: int
+
+    @property
+    def size_bytes(self) -> int:
+        return RECORD_HEADER_BYTES
+
+
+Record = Bid | Competitiveness | Invitation | Reply | Confirm | JoinRequest
+_RECORD_FOR_PHASE = {
+    Phase.BID: Bid,
+    Phase.INFO: Competitiveness,
+    Phase.INVITE: Invitation,
+    Phase.REPLY: Reply,
+    Phase.CONFIRM: Confirm,
+}
+
+
+def mask_of(uavs: Iterable[int]) -> int:
+    """The bit mask with bit k set for every UAV index k in ``uavs``."""
+    mask = 0
+    for k in uavs:
+        mask |= 1 << k
+    return mask
+
+
+def bits(mask: int) -> list[int]:
+    """The UAV indices whose bits are set in ``mask``, ascending."""
+    out = []
+    while mask:
+        low = mask & -mask
+        out.append(low.bit_length() - 1)
+        mask ^= low
+    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -175,10 +321,12 @@ class PublicState:
     """Everything every UAV knows in common. Never mutated: :func:`advance` copies.
 
     Target sets hold target indices, UAV sets UAV indices. The per-epoch tables
-    (``scores`` .. ``ranking``) are emptied at every epoch start; ``elected``
+    (``contending`` .. ``confirming``) are emptied at every epoch start; ``elected``
     keeps the latest election's spokespersons past the end of its epoch, for reports.
+    ``fingerprint`` names the history that produced the state (module docstring).
     """
 
+    rules: Rules
     value: tuple[float, ...]
     required: tuple[int, ...]
     round: int
@@ -191,12 +339,18 @@ class PublicState:
     committed: Mapping[int, frozenset[int]]
     free: frozenset[int]
     absent: frozenset[int]
+    fingerprint: int
+    rejoined: Mapping[int, int] = field(default_factory=dict)
+    pending_rejoin: frozenset[int] = frozenset()
+    absent_this_epoch: bool = False
+    contending: frozenset[int] = frozenset()
     scores: Mapping[int, Mapping[int, float]] = field(default_factory=dict)
     spokes: Mapping[int, int] = field(default_factory=dict)
+    ranking: Mapping[int, tuple[int, ...]] = field(default_factory=dict)
     members: Mapping[int, frozenset[int]] = field(default_factory=dict)
     declined: Mapping[int, frozenset[int]] = field(default_factory=dict)
     invitations: Mapping[int, tuple[int, ...]] = field(default_factory=dict)
-    ranking: Mapping[int, tuple[int, ...]] = field(default_factory=dict)
+    confirming: Mapping[int, frozenset[int]] = field(default_factory=dict)
     elected: Mapping[int, int] = field(default_factory=dict)
 
     @property
@@ -205,8 +359,13 @@ class PublicState:
 
     # Derived tables, computed once per state (a state is never mutated).
     @cached_property
+    def available(self) -> frozenset[int]:
+        """Open targets without a spokesperson (what a BID round competes for)."""
+        return self.open - self.spokes.keys()
+
+    @cached_property
     def candidates(self) -> dict[int, tuple[int, ...]]:
-        """Step 5's ranked candidates for each target that has a spokesperson."""
+        """Step 3's candidates, in order, for each target that has a spokesperson."""
         busy = set(self.spokes.values()).union(*self.members.values())
         ranked = {}
         for j in self.spokes:
@@ -230,24 +389,47 @@ class PublicState:
     @cached_property
     def speakers(self) -> frozenset[int]:
         """UAVs whose record the current round waits for."""
+        if self.phase is Phase.BID:
+            return self.contending
         if self.phase is Phase.INFO:
             return self.free
         if self.phase is Phase.INVITE:
             return frozenset(self.spokes[j] for j in self.inviting)
         if self.phase is Phase.REPLY:
             return frozenset().union(*self.invitations.values()) & self.free
+        if self.phase is Phase.CONFIRM:
+            return frozenset().union(*self.confirming.values())
         return frozenset()
+
+    @cached_property
+    def speaker_mask(self) -> int:
+        """:attr:`speakers` as a bit mask (bit k: UAV k)."""
+        return mask_of(self.speakers)
+
+    @cached_property
+    def _team_of(self) -> dict[int, int]:
+        return {k: j for j, team in self.committed.items() for k in team}
 
     def target_of(self, uav: int) -> int | None:
         """The target ``uav`` is committed to, or None."""
-        for j, team in self.committed.items():
+        return self._team_of.get(uav)
+
+    def promised_target(self, uav: int) -> int | None:
+        """The target ``uav`` has promised to strike: committed, or confirming now."""
+        committed = self._team_of.get(uav)
+        if committed is not None or self.phase is not Phase.CONFIRM:
+            return committed
+        for j, team in self.confirming.items():
             if uav in team:
                 return j
         return None
 
 
-def initial_state(value: Iterable[float], required: Iterable[int], n_uavs: int) -> PublicState:
+def initial_state(
+    value: Iterable[float], required: Iterable[int], n_uavs: int, rules: Rules | None = None
+) -> PublicState:
     """The public state before the first round (public data only)."""
+    rules = rules or Rules()
     value = tuple(float(v) for v in value)
     required = tuple(int(n) for n in required)
     targets = range(len(value))
@@ -257,10 +439,11 @@ def initial_state(value: Iterable[float], required: Iterable[int], n_uavs: int) 
     else:
         tiers = (frozenset(targets),)
     state = PublicState(
+        rules=rules,
         value=value,
         required=required,
         round=0,
-        phase=Phase.INFO,
+        phase=Phase.DONE,
         epoch=0,
         open=frozenset(),
         deferred=frozenset(),
@@ -269,20 +452,53 @@ def initial_state(value: Iterable[float], required: Iterable[int], n_uavs: int) 
         committed={},
         free=frozenset(range(n_uavs)),
         absent=frozenset(),
+        fingerprint=hash((str(rules.variant), rules.max_rejoins, value, required, n_uavs)),
     )
     return _next_epoch(state, round_=0, epoch=0)
 
 
-def round_bound(n_uavs: int, n_targets: int) -> int:
+def round_bound(n_uavs: int, n_targets: int, rules: Rules | None = None) -> int:
     """Upper bound on the number of rounds of any run (module docstring)."""
-    return n_targets * (n_targets + 1) // 2 * (1 + 2 * n_uavs)
+    rules = rules or Rules()
+    absences = n_uavs * (1 + rules.max_rejoins)
+    epochs = n_targets * (n_targets + 1) // 2 + absences
+    return epochs * (n_targets + 3 + 2 * n_uavs)
 
 
 # --- what a UAV says ---------------------------------------------------------------
 
 
+def _eligible_by_gain(gain_row: np.ndarray, options: Iterable[int]) -> list[int]:
+    """Eligible ``options`` (finite, a > 0), best first: gain descending, then index."""
+    return sorted(
+        (j for j in options if math.isfinite(gain_row[j]) and gain_row[j] > 0.0),
+        key=lambda j: (-gain_row[j], j),
+    )
+
+
+def eq20_bid(gain_row: np.ndarray, available: Iterable[int]) -> tuple[int | None, float]:
+    """Step 2's bid: the best eligible available target and its Eq. 20 competitiveness.
+
+    Parameters
+    ----------
+    gain_row : (N_t,) net gains a_kj of the UAV (NaN where infeasible).
+    available : targets still without a spokesperson.
+
+    Returns
+    -------
+    (target, C) with C = a_best cos(a_second / a_best) rounded to float32 (x = 0 with
+    no second option), or (None, 0.0) when no available target is eligible.
+    """
+    ranked = _eligible_by_gain(gain_row, available)
+    if not ranked:
+        return None, 0.0
+    best = ranked[0]
+    x = gain_row[ranked[1]] / gain_row[best] if len(ranked) > 1 else 0.0
+    return best, _float32(gain_row[best] * math.cos(x))
+
+
 def competitiveness(gain_row: np.ndarray, options: Iterable[int]) -> dict[int, float]:
-    """C_kj over the eligible ``options`` of one UAV (step 2; Eq. 20 for its best).
+    """The ``vector`` variant's C_kj over the eligible ``options`` of one UAV (step 2).
 
     Parameters
     ----------
@@ -291,71 +507,167 @@ def competitiveness(gain_row: np.ndarray, options: Iterable[int]) -> dict[int, f
 
     Returns
     -------
-    dict target -> C_kj, only for eligible targets (finite, a_kj > 0).
+    dict target -> C_kj (float32 values), only for eligible targets (finite, a_kj > 0):
+    Eq. 20 for the best target, x = 1 for the others.
     """
-    eligible = sorted(
-        (j for j in options if math.isfinite(gain_row[j]) and gain_row[j] > 0.0),
-        key=lambda j: (-gain_row[j], j),
-    )
+    eligible = _eligible_by_gain(gain_row, options)
     result = {}
     for rank, j in enumerate(eligible):
         # The best alternative to j is the UAV's best target, or its second best for the best.
         other = eligible[1] if rank == 0 and len(eligible) > 1 else eligible[0]
         x = 0.0 if other == j else min(1.0, gain_row[other] / gain_row[j])
-        result[j] = float(gain_row[j] * math.cos(x))
+        result[j] = _float32(gain_row[j] * math.cos(x))
     return result
 
 
-def expected_speakers(state: PublicState) -> frozenset[int]:
-    """UAVs whose record the current round waits for."""
-    return state.speakers
+def own_record(
+    state: PublicState, uav: int, gain_row: np.ndarray, rejoin: Iterable[int] = ()
+) -> Record | None:
+    """The record ``uav`` publishes in the current round, or None if it is not a speaker.
 
-
-def own_record(state: PublicState, uav: int, gain_row: np.ndarray) -> Record | None:
-    """The record ``uav`` publishes in the current round, or None if it has none.
-
-    Uses only the public state and the UAV's own gain row.
+    Uses only the public state and the UAV's own gain row. ``rejoin`` lists the
+    absent UAVs whose :class:`JoinRequest` the author has heard; only those the state
+    can still readmit are copied into the record.
     """
-    if uav not in expected_speakers(state):
+    if uav not in state.speakers:
         return None
+    asks = tuple(
+        sorted(
+            k
+            for k in set(rejoin)
+            if k in state.absent
+            and k not in state.pending_rejoin
+            and state.rejoined.get(k, 0) < state.rules.max_rejoins
+        )
+    )
+    r = state.round
+    if state.phase is Phase.BID:
+        target, score = eq20_bid(gain_row, sorted(state.available))
+        return Bid(uav, r, target, score, asks)
     if state.phase is Phase.INFO:
         scores = competitiveness(gain_row, sorted(state.open))
-        return Competitiveness(uav, state.round, tuple(sorted(scores.items())))
+        return Competitiveness(uav, r, tuple(sorted(scores.items())), asks)
     if state.phase is Phase.INVITE:
         target = next(j for j in state.inviting if state.spokes[j] == uav)
-        need = state.required[target] - 1 - len(state.members.get(target, ()))
-        return Invitation(uav, state.round, target, state.candidates[target][:need])
-    offers = sorted(j for j, team in state.invitations.items() if uav in team)
-    accepted = min(offers, key=lambda j: (-gain_row[j], j))
-    return Reply(uav, state.round, accepted, tuple(j for j in offers if j != accepted))
+        need = state.required[target] - _team_size(state, target)
+        return Invitation(uav, r, target, state.candidates[target][:need], asks)
+    if state.phase is Phase.REPLY:
+        offers = sorted(j for j, team in state.invitations.items() if uav in team)
+        accepted = min(offers, key=lambda j: (-gain_row[j], j))
+        return Reply(uav, r, accepted, tuple(j for j in offers if j != accepted), asks)
+    target = next(j for j, team in state.confirming.items() if uav in team)
+    return Confirm(uav, r, target, asks)
 
 
 # --- the transition ------------------------------------------------------------------
 
 
-def advance(state: PublicState, records: Mapping[int, Record]) -> PublicState:
+def advance(
+    state: PublicState, records: Mapping[int, Record], present: int | None = None
+) -> PublicState:
     """Apply one round: the records received for it -> the next public state.
 
-    Records from UAVs the round did not expect, or of the wrong kind or round,
-    are ignored; expected UAVs without a record become absent (step "Absent").
+    Parameters
+    ----------
+    state : the state of the round.
+    records : uav -> record. Records from UAVs the round did not expect, or of the
+        wrong kind or round, are ignored.
+    present : bit mask of the speakers accounted for (default: those with a valid
+        record). In a BID round a copy may hold only the bids that can matter
+        (:func:`bid_table`) and still know that the others spoke; every speaker not
+        present is found absent.
+
+    Returns
+    -------
+    The next state. Its fingerprint is derived from this state's and ``present``,
+    which fix the result (a BID round uses only the :func:`bid_table` of the
+    present speakers' bids), so equal inputs give equal fingerprints on every copy.
     """
     if state.done:
         return state
-    speakers = expected_speakers(state)
     kind = _RECORD_FOR_PHASE[state.phase]
     valid = {
         k: r
         for k, r in records.items()
-        if k in speakers and isinstance(r, kind) and r.round == state.round
+        if k in state.speakers and isinstance(r, kind) and r.round == state.round
     }
-    missing = speakers - valid.keys()
-    if missing:
-        state = replace(state, absent=state.absent | missing, free=state.free - missing)
-    if state.phase is Phase.INFO:
-        return _after_info(state, valid)
-    if state.phase is Phase.INVITE:
-        return _after_invite(state, valid)
-    return _after_reply(state, valid)
+    present_mask = mask_of(valid) if present is None else present & state.speaker_mask
+    if mask_of(valid) & ~present_mask:
+        raise ValueError("a record was given for a speaker that is not present")
+    fingerprint = hash((state.fingerprint, state.round, present_mask))
+    missing = state.speakers - frozenset(bits(present_mask))
+    asks = {k for r in valid.values() for k in r.rejoin}
+    readmit = frozenset(
+        k for k in asks if k in state.absent and state.rejoined.get(k, 0) < state.rules.max_rejoins
+    )
+    if missing or readmit - state.pending_rejoin:
+        state = replace(
+            state,
+            absent=state.absent | missing,
+            free=state.free - missing,
+            absent_this_epoch=state.absent_this_epoch or bool(missing),
+            pending_rejoin=state.pending_rejoin | readmit,
+        )
+    step = {
+        Phase.BID: _after_bid,
+        Phase.INFO: _after_info,
+        Phase.INVITE: _after_invite,
+        Phase.REPLY: _after_reply,
+        Phase.CONFIRM: _after_confirm,
+    }[state.phase]
+    return replace(step(state, valid), fingerprint=fingerprint)
+
+
+def bid_depth(required: Sequence[int]) -> int:
+    """K = sum N_j: how many bids per target a BID round keeps (module docstring)."""
+    return int(sum(required))
+
+
+def bid_table(state: PublicState, bids: Iterable[Record]) -> dict[int, list[Bid]]:
+    """The bids that can matter: per available target, the best K, best first.
+
+    Parameters
+    ----------
+    state : a state in phase BID.
+    bids : records of its round (anything but a bid on an available target is ignored).
+
+    Returns
+    -------
+    target -> up to :func:`bid_depth` bids on it, by (score desc, UAV asc).
+    """
+    depth = bid_depth(state.required)
+    available = state.available
+    table: dict[int, list[Bid]] = {}
+    for record in bids:
+        if isinstance(record, Bid) and record.target in available and record.round == state.round:
+            table.setdefault(record.target, []).append(record)
+    for offers in table.values():
+        offers.sort(key=lambda b: (-b.score, b.uav))
+        del offers[depth:]
+    return table
+
+
+def _after_bid(state: PublicState, records: Mapping[int, Bid]) -> PublicState:
+    table = bid_table(state, records.values())
+    spokes = dict(state.spokes)
+    ranking = dict(state.ranking)
+    for j, ordered in table.items():
+        spokes[j] = ordered[0].uav
+        ranking[j] = tuple(b.uav for b in ordered[1:])
+    # Everyone who did not win keeps competing: a copy that holds only the bid table
+    # cannot tell a loser from a UAV without a bid, and such a UAV simply says so again.
+    contending = (state.contending & state.free) - {spokes[j] for j in table}
+    state = replace(
+        state,
+        spokes=spokes,
+        ranking=ranking,
+        elected=spokes,
+        contending=frozenset(contending),
+        round=state.round + 1,
+    )
+    if table and contending and state.available:
+        return state  # another BID round
+    return _invite_or_confirm(state)
 
 
 def _after_info(state: PublicState, records: Mapping[int, Competitiveness]) -> PublicState:
@@ -382,6 +694,7 @@ def _after_info(state: PublicState, records: Mapping[int, Competitiveness]) -> P
         )
     preferences = {k: r.preference for k, r in records.items()}
     spokes = elect_spokespersons(scores, open_, preferences)
+    ranking = {j: tuple(k for k in ranking[j] if k != spokes[j]) for j in spokes}
     state = replace(
         state,
         open=frozenset(open_),
@@ -390,11 +703,9 @@ def _after_info(state: PublicState, records: Mapping[int, Competitiveness]) -> P
         ranking=ranking,
         spokes=spokes,
         elected=spokes,
-        members={},
-        declined={},
-        invitations={},
+        round=state.round + 1,
     )
-    return _invite_or_end(state)
+    return _invite_or_confirm(state)
 
 
 def _after_invite(state: PublicState, records: Mapping[int, Invitation]) -> PublicState:
@@ -404,10 +715,10 @@ def _after_invite(state: PublicState, records: Mapping[int, Invitation]) -> Publ
         if record is not None and record.target == j:
             allowed = set(state.candidates[j])
             invitations[j] = tuple(k for k in record.invitees if k in allowed)
-    state = replace(state, invitations=invitations)
+    state = replace(state, invitations=invitations, round=state.round + 1)
     if not any(invitations.values()):
-        return _end_epoch(replace(state, round=state.round + 1))
-    return replace(state, round=state.round + 1, phase=Phase.REPLY)
+        return _confirm_or_end(state)
+    return replace(state, phase=Phase.REPLY)
 
 
 def _after_reply(state: PublicState, records: Mapping[int, Reply]) -> PublicState:
@@ -425,30 +736,50 @@ def _after_reply(state: PublicState, records: Mapping[int, Reply]) -> PublicStat
         members={j: frozenset(t) for j, t in members.items()},
         declined={j: frozenset(t) for j, t in declined.items()},
         invitations={},
+        round=state.round + 1,
     )
-    return _invite_or_end(state)
+    return _invite_or_confirm(state)
 
 
-def _invite_or_end(state: PublicState) -> PublicState:
-    state = replace(state, round=state.round + 1)
+def _invite_or_confirm(state: PublicState) -> PublicState:
     if state.inviting:
         return replace(state, phase=Phase.INVITE)
-    return _end_epoch(state)
+    return _confirm_or_end(state)
 
 
-def _end_epoch(state: PublicState) -> PublicState:
-    filled = sorted(j for j in state.open if _team_size(state, j) == state.required[j])
+def _confirm_or_end(state: PublicState) -> PublicState:
+    """Step 6: ask every filled team to confirm, or end the epoch if none is filled."""
+    filled = {
+        j: frozenset({state.spokes[j]}) | state.members.get(j, frozenset())
+        for j in sorted(state.spokes)
+        if state.spokes[j] in state.free and _team_size(state, j) == state.required[j]
+    }
+    if not filled:
+        return _end_epoch(state, committed_now={})
+    return replace(state, phase=Phase.CONFIRM, confirming=filled)
+
+
+def _after_confirm(state: PublicState, records: Mapping[int, Confirm]) -> PublicState:
+    confirmed = {
+        j: team
+        for j, team in state.confirming.items()
+        if all(k in records and records[k].target == j for k in team)
+    }
+    return _end_epoch(replace(state, round=state.round + 1), committed_now=confirmed)
+
+
+def _end_epoch(state: PublicState, committed_now: Mapping[int, frozenset[int]]) -> PublicState:
+    """Step 7: commit confirmed teams, release the rest, re-offer, defer or close."""
     committed = dict(state.committed)
-    for j in filled:
-        committed[j] = frozenset({state.spokes[j]}) | state.members.get(j, frozenset())
-    taken = frozenset(k for j in filled for k in committed[j])
-    open_ = set(state.open) - set(filled)
+    committed.update(committed_now)
+    taken = frozenset().union(*committed_now.values())
+    open_ = set(state.open) - committed_now.keys()
     deferred = set(state.deferred)
     closed = set(state.closed)
-    if filled:
+    if committed_now:
         open_ |= deferred
         deferred.clear()
-    else:
+    elif not state.absent_this_epoch and open_:
         lowest = max(open_, key=lambda j: (-state.value[j], j))
         open_.discard(lowest)
         (deferred if open_ else closed).add(lowest)
@@ -464,18 +795,23 @@ def _end_epoch(state: PublicState) -> PublicState:
 
 
 def _next_epoch(state: PublicState, round_: int, epoch: int) -> PublicState:
-    """Open the next epoch's targets (reopening deferred ones, then the next tier)."""
+    """Readmit requested UAVs, open the next epoch's targets, or finish."""
+    free, absent, rejoined = state.free, state.absent, dict(state.rejoined)
+    for k in state.pending_rejoin:
+        rejoined[k] = rejoined.get(k, 0) + 1
+    free, absent = free | state.pending_rejoin, absent - state.pending_rejoin
     open_, deferred, tiers = state.open, state.deferred, state.tiers
     if not open_ and deferred:
         open_, deferred = deferred, frozenset()
     while not open_ and tiers:
         open_, tiers = tiers[0], tiers[1:]
-    phase = Phase.INFO if open_ and state.free else Phase.DONE
-    if phase is Phase.DONE:
+    if open_ and free:
+        phase = Phase.BID if state.rules.variant is Variant.PAPER else Phase.INFO
+        closed = state.closed
+    else:
+        phase = Phase.DONE
         closed = state.closed | open_ | deferred | frozenset().union(*tiers)
         open_, deferred, tiers = frozenset(), frozenset(), ()
-    else:
-        closed = state.closed
     return replace(
         state,
         round=round_,
@@ -485,12 +821,19 @@ def _next_epoch(state: PublicState, round_: int, epoch: int) -> PublicState:
         deferred=deferred,
         closed=closed,
         tiers=tiers,
+        free=free,
+        absent=absent,
+        rejoined=rejoined,
+        pending_rejoin=frozenset(),
+        absent_this_epoch=False,
+        contending=free if phase is Phase.BID else frozenset(),
         scores={},
         spokes={},
+        ranking={},
         members={},
         declined={},
         invitations={},
-        ranking={},
+        confirming={},
     )
 
 
@@ -502,7 +845,7 @@ def elect_spokespersons(
     open_targets: Iterable[int],
     preferences: Mapping[int, Sequence[int]] | None = None,
 ) -> dict[int, int]:
-    """Step 4: the spokesperson of every open target that draws a bid.
+    """The ``vector`` variant's local competition: the spokesperson of every open target.
 
     Parameters
     ----------
@@ -512,7 +855,7 @@ def elect_spokespersons(
 
     Returns
     -------
-    dict target -> spokesperson UAV.
+    dict target -> spokesperson UAV, for every open target that draws a bid.
     """
     open_set = set(open_targets)
     if preferences is None:
@@ -549,7 +892,7 @@ def elect_spokespersons(
 
 
 def _team_size(state: PublicState, j: int) -> int:
-    if j not in state.spokes or state.spokes[j] in state.absent:
+    if j not in state.spokes or state.spokes[j] not in state.free:
         return 0
     return 1 + len(state.members.get(j, ()))
 
@@ -562,16 +905,18 @@ class ReferenceResult:
     """Outcome of :func:`solve_reference`.
 
     ``assignment[k]`` is UAV k's target index or None; ``rounds`` and ``epochs``
-    count what the protocol would need on a perfect network.
+    count what the protocol needs on a perfect network; ``records`` lists every
+    record of the run, round by round (what must cross the network at the least).
     """
 
     assignment: Assignment
     rounds: int
     epochs: int
     closed: frozenset[int]
+    records: tuple[tuple[Record, ...], ...]
 
 
-def solve_reference(problem: AllocationProblem) -> ReferenceResult:
+def solve_reference(problem: AllocationProblem, rules: Rules | None = None) -> ReferenceResult:
     """DCSDM with perfect, instantaneous information.
 
     Runs the rounds of this module with every UAV's record in hand, which is the
@@ -580,27 +925,28 @@ def solve_reference(problem: AllocationProblem) -> ReferenceResult:
     Parameters
     ----------
     problem : the gains, feasibility, values and required counts.
+    rules : the variant and rejoin budget (default :class:`Rules`).
 
     Returns
     -------
     ReferenceResult
     """
-    state = initial_state(problem.value, problem.required, problem.n_uavs)
-    bound = round_bound(problem.n_uavs, problem.n_targets)
+    rules = rules or Rules()
+    state = initial_state(problem.value, problem.required, problem.n_uavs, rules)
+    bound = round_bound(problem.n_uavs, problem.n_targets, rules)
+    rounds: list[tuple[Record, ...]] = []
     while not state.done:
         if state.round > bound:  # pragma: no cover - the proof says this cannot happen
             raise RuntimeError(f"DCSDM exceeded its round bound {bound}")
-        records = {}
-        for k in expected_speakers(state):
-            record = own_record(state, k, problem.gain[k])
-            if record is not None:
-                records[k] = record
+        records = {k: own_record(state, k, problem.gain[k]) for k in sorted(state.speakers)}
+        rounds.append(tuple(records.values()))
         state = advance(state, records)
     return ReferenceResult(
         assignment=assignment_of(state, problem.n_uavs),
         rounds=state.round,
         epochs=state.epoch,
         closed=state.closed,
+        records=tuple(rounds),
     )
 
 

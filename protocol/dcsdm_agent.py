@@ -1,142 +1,227 @@
 """The DCSDM protocol agent: one UAV's side of the rounds of ``protocol.dcsdm``.
 
 Each agent keeps its own copy of the public state and advances it with
-:func:`protocol.dcsdm.advance` whenever it holds every record the current round
-expects, or when the round's timer expires (missing speakers become absent). The
-agent knows only its own gain row, the targets' public data (V_j, N_j, ids) and
-the roster size; it learns everything else from messages.
+:func:`protocol.dcsdm.advance` whenever it has accounted for every speaker of the
+current round, or when the round's timer expires (missing speakers become absent).
+The agent knows only its own gain row, the targets' public data (V_j, N_j, ids) and
+the roster size; it learns everything else from frames (``protocol.gossip``).
 
-How records cross the network: aggregate gossip
------------------------------------------------
-There is one message kind, :class:`Digest`: the sender's current round and all
-the records it knows for that round and the previous one (or, for a neighbour it
-saw lagging behind, from that neighbour's round on). Digests go to neighbours
-only (``Transmit(hops=1)``); receivers merge records by (round, uav), which is
-idempotent and commutative, so duplicated, reordered and delayed digests change
-nothing. An agent transmits:
+When it sends
+-------------
+Frames go to neighbours only (``Transmit(hops=1)``) and every agent forwards what
+it learns, so a round's records flood the swarm. An agent builds a frame at the
+moment its radio can take one, never queues a second behind it (it waits for
+``on_transmitted``), and puts in it what is worth sending *now*:
 
-* when it enters a round (its own record, if it has one),
-* ``forward_delay_s`` after it learned something new, or saw a neighbour that
-  lacks records it holds or lags behind (anti-entropy; several triggers within
-  the delay coalesce into one transmission),
-* every ``resend_interval_s`` while its round is incomplete (recovers losses).
+* **push**: records of the rounds it has entered that it holds and has never sent
+  (its own at round entry; in a BID round only bids that can matter),
+  ``forward_delay_s`` after learning something, so that what arrives together
+  leaves together. Each record therefore leaves each UAV at most once unless asked
+  for: a flood. (Skipping a record that every neighbour already advertised would
+  save frames, but an agent only knows the neighbours it has heard, so it cannot
+  tell "every neighbour".)
+* **pull**: it broadcasts its summary with the flag ``pull`` as soon as a
+  neighbour's summary shows records of its round that it lacks, and, while its
+  round is incomplete, every retransmission timeout (RTO); the RTO follows measured round
+  trips (the time until a neighbour's summary shows the agent's own record), is at
+  least ``min_rto_s`` and doubles after a pull that brought nothing (twice at most,
+  and never beyond ``max_rto_s`` or an eighth of the round timeout): a congested
+  channel, whose queues show in the round trips, is asked less often, not more;
+* **answer**: to a neighbour's pull, or to a summary that still lacks records the
+  agent sent more than a round trip ago (a lost frame, not one in flight), the
+  records it lacks; a neighbour lagging behind gets its round and the rounds after
+  it, from the agent's history, as far as they fit.
 
-Once finished it stops its periodic resends and only answers neighbours that
-lack something, so a converged swarm falls silent.
+Records of rounds the agent has not reached are kept but not forwarded (their
+state is unknown, so they could not be pruned). A record too large for one frame
+goes as fragments (``protocol.gossip.Fragment``). Once finished, an agent sends
+a final frame with the fingerprint of its decision (and repeats it
+:data:`FINAL_REPEATS` times) and afterwards only answers pulls, so a converged
+swarm falls silent.
 
-Message complexity. Flooding each record separately would cost N transmissions
-per record, N^2 per INFO round. With aggregation, one wave of a round costs
-O(N) transmissions (each UAV forwards roughly once per batch of new records,
-about once per hop of the diameter D in a wave), so a round costs O(N D)
-transmissions of O(N) records each at most; resends add O(N) per
-``resend_interval_s`` of waiting. The measured growth with N is in the README.
+Rounds, timeouts, absence
+-------------------------
+A round ends when the agent has accounted for every speaker, or after a *round
+timeout* T in which nothing new of that round arrived (an inactivity timeout: a
+slow network still delivering is waited for, a silent one is not), unless a
+missing speaker was itself heard from within the last T (a new record of it, of
+any round): it is then alive and behind -- on a long line the far end can enter a
+round two network crossings after the near end -- or a neighbour's summary accounts
+for it, or a neighbour is already past the round (its records exist; a lossy
+channel is slow to deliver them): the wait is then extended, up to
+``max_round_timeout_s`` after the round began. T adapts to the
+network: ``T = clip(max(round_timeout_s, timeout_multiple * longest round seen to
+complete, 8 * RTO once a round trip is measured), round_timeout_s,
+max_round_timeout_s)``. A round has at most N_u speakers, each new one re-arms the
+timeout and an extension ends ``max_round_timeout_s`` after the round began, so it
+lasts at most ``(N_u + 2) * max_round_timeout_s``, and the rounds
+are at most :func:`protocol.dcsdm.round_bound` whatever is lost: every agent is
+finished within :func:`decision_bound_s` of its start, alone in its component or not.
 
-Termination. A round ends when the agent holds every record it expects, or after
-a *timeout* T in which no new record of that round arrived (an inactivity
-timeout: a slow network that is still delivering the round is waited for, a
-silent one is not). T adapts to the network like a TCP retransmission timer:
-``T = clip(timeout_multiple * longest round seen to complete, round_timeout_s,
-max_round_timeout_s)``, so rounds with few, distant speakers (INVITE, REPLY) wait
-long enough for records that have to cross the whole graph. A round has at most
-N_u records, so it lasts at most ``(N_u + 1) * max_round_timeout_s``; the number of
-rounds is bounded by :func:`protocol.dcsdm.round_bound` whatever is lost
-(absences only shrink the sets the bound counts). An agent is therefore finished
-within ``round_bound(N_u, N_t) * (N_u + 1) * max_round_timeout_s`` of its start
-(:func:`decision_bound_s`), alone in its component or not. Alone, it waits one
-``round_timeout_s``, marks the others absent and then decides by itself.
-
-(The first version used a fixed 1 s deadline per round. Sweeps on ``paper``
-showed that it made DCSDM fail whenever diameter x per-hop latency approached the
-deadline -- at 200 ms per hop nothing converged even without loss -- because
-rounds were cut while their records were still on the way.)
+Branches. Frames name the state of their round by fingerprint, so a copy that
+closed a round with a different set of speakers is recognised (it is on another
+*branch*) and its records are never mixed into this one. When a neighbour's branch
+left out speakers that this copy included -- the typical case: this UAV's own
+record was lost to everyone and the others closed the round without it -- and the
+agent is not finished, it recomputes the branch that leaves out both copies'
+absentees (``_try_adopt``) from its own records and adopts it; every copy that
+meets it does the same, so the swarm converges on one branch. (Leaving a speaker
+out, not waiting for it, is the rule every copy can apply alone: including a record
+needs the record. The price is that one impatient copy can cost a UAV its place
+until the next epoch.) An agent that finds itself absent asks to
+rejoin (its frames carry a join request); speakers copy the request into their
+records and the state readmits it at the next epoch. Any other difference is
+noted and makes ``knows_disagreement`` true; so does a neighbour's final frame
+naming a different decision.
 
 Notes emitted: ``bid``, ``spokesperson``, ``invite``, ``accept``, ``decline``,
-``commit``, ``release``, ``timeout``, ``done``.
+``confirm``, ``commit``, ``release``, ``timeout``, ``adopt``, ``rejoin``, ``done``.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
-from functools import cached_property
 
-from protocol.base import Action, Message, Note, SetTimer, Transmit
+from protocol.base import MIN_MTU_BYTES, Action, Message, Note, SetTimer, Transmit
 from protocol.dcsdm import (
+    Bid,
     Competitiveness,
+    Confirm,
     Invitation,
     Phase,
     PublicState,
     Record,
     Reply,
-    advance,
-    expected_speakers,
+    Rules,
+    Variant,
+    assignment_of,
+    bid_depth,
+    bid_table,
+    bits,
     initial_state,
+    mask_of,
     own_record,
     round_bound,
 )
+from protocol.gossip import (
+    DONE_BYTES,
+    FRAME_HEADER_BYTES,
+    JOIN_BYTES,
+    SECTION_HEADER_BYTES,
+    WIRE_MASK,
+    Fragment,
+    Frame,
+    RttEstimator,
+    Section,
+    SharedRounds,
+    bitmap_bytes,
+    fragment_count,
+)
 from protocol.problem import AllocationProblem
 
-DIGEST_HEADER_BYTES = 8  # sender (u16), round (u16), record count (u16), crc (u16)
+FINAL_REPEATS = 2
+"""How many more times a finished agent repeats its final frame (RTO, then 2 RTO, apart)."""
+MIN_TIMER_S = 1e-3
+"""Lower bound of every DCSDM timer option, seconds: below it a timer is a busy loop."""
 
 
 @dataclass(frozen=True)
 class DcsdmConfig:
-    """Timing knobs of the DCSDM agent (seconds of simulated time).
+    """Knobs of the DCSDM agent (times in seconds of simulated time).
 
-    round_timeout_s : the shortest round timeout: a round in which no new record
-        arrived for the current timeout ends without the missing speakers, who
-        become absent. Default 1.0.
+    variant : ``paper`` (default) or ``vector`` (``protocol.dcsdm.Variant``).
+    max_rejoins : readmissions per UAV after being found absent. Default 2.
+    mtu_bytes : largest frame the agent builds. Default 1500 (an IP MTU, what the
+        Wi-Fi and mesh radios of UAV swarms carry); >= 64.
+    round_timeout_s : the shortest round timeout. Default 1.0.
     timeout_multiple : the timeout is at least this multiple of the longest round
-        the agent has seen complete. Default 2.0.
+        the agent has seen complete. A round's last record can leave up to
+        one network crossing after this agent entered the round (the speaker entered
+        late) and take another crossing to arrive, the longest round seen is about one
+        crossing, and latency has tails. Default 4.0.
     max_round_timeout_s : the longest round timeout. Default 10.0.
-    resend_interval_s : period of re-broadcasts while a round is incomplete.
-        Default 0.05.
+    resend_interval_s : the first retransmission timeout, before any round trip is
+        measured. Default 0.05 (a radio hop is milliseconds, not the Internet's second;
+        the first sample arrives one round trip after the first record is sent).
+    min_rto_s, max_rto_s : bounds of the retransmission timeout. Defaults 0.01, 2.0;
+        the timeout is also kept below an eighth of the current round timeout, so a
+        stuck round is asked about several times before it gives up.
     forward_delay_s : coalescing delay before forwarding new records. Default 0.002.
+
+    Every timer but ``forward_delay_s`` (which may be 0) must be at least
+    :data:`MIN_TIMER_S`.
     """
 
+    variant: Variant = Variant.PAPER
+    max_rejoins: int = 2
+    mtu_bytes: int = 1500
     round_timeout_s: float = 1.0
-    timeout_multiple: float = 2.0
+    timeout_multiple: float = 4.0
     max_round_timeout_s: float = 10.0
     resend_interval_s: float = 0.05
+    min_rto_s: float = 0.01
+    max_rto_s: float = 2.0
     forward_delay_s: float = 0.002
 
     def __post_init__(self) -> None:
-        for name in ("round_timeout_s", "resend_interval_s", "forward_delay_s"):
-            if not getattr(self, name) > 0.0:
-                raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
+        object.__setattr__(self, "variant", Variant(self.variant))
+        for name in ("round_timeout_s", "resend_interval_s", "min_rto_s", "max_rto_s"):
+            value = getattr(self, name)
+            if not (value >= MIN_TIMER_S and value < float("inf")):
+                raise ValueError(f"{name} must be a finite time >= {MIN_TIMER_S} s, got {value}")
+        if not 0.0 <= self.forward_delay_s < float("inf"):
+            raise ValueError(f"forward_delay_s must be >= 0, got {self.forward_delay_s}")
         if not self.timeout_multiple >= 0.0:
             raise ValueError(f"timeout_multiple must be >= 0, got {self.timeout_multiple}")
         if not self.max_round_timeout_s >= self.round_timeout_s:
             raise ValueError(
-                f"max_round_timeout_s must be >= round_timeout_s, got {self.max_round_timeout_s}"
+                f"max_round_timeout_s ({self.max_round_timeout_s}) must be >= "
+                f"round_timeout_s ({self.round_timeout_s})"
             )
+        if not self.max_rto_s >= self.min_rto_s:
+            raise ValueError(f"max_rto_s must be >= min_rto_s, got {self.max_rto_s}")
+        if not (isinstance(self.mtu_bytes, int) and self.mtu_bytes >= MIN_MTU_BYTES):
+            raise ValueError(
+                f"mtu_bytes must be an integer >= {MIN_MTU_BYTES}, got {self.mtu_bytes}"
+            )
+        Rules(self.variant, self.max_rejoins)  # validates max_rejoins
+
+    @property
+    def rules(self) -> Rules:
+        """The public state machine's parameters."""
+        return Rules(self.variant, self.max_rejoins)
 
 
 def decision_bound_s(n_uavs: int, n_targets: int, config: DcsdmConfig) -> float:
     """Simulated time within which every agent is finished (module docstring)."""
-    return round_bound(n_uavs, n_targets) * (n_uavs + 1) * config.max_round_timeout_s
+    return round_bound(n_uavs, n_targets, config.rules) * (n_uavs + 2) * config.max_round_timeout_s
 
 
-@dataclass(frozen=True)
-class Digest:
-    """Everything a UAV knows of the current (and previous) rounds."""
+class _Knowledge:
+    """What the agent has of one (round, fingerprint): masks over UAV indices."""
 
-    sender: int
-    round: int
-    done: bool
-    records: tuple[Record, ...]
+    __slots__ = ("covered", "known", "sent")
 
-    # One digest reaches every neighbour of its sender: derive its index and size once.
-    @cached_property
-    def size_bytes(self) -> int:
-        return DIGEST_HEADER_BYTES + sum(r.size_bytes for r in self.records)
+    def __init__(self) -> None:
+        self.known = 0  # authors whose record it holds
+        self.covered = 0  # speakers accounted for (held, or beaten by K held bids)
+        self.sent = 0  # records it has transmitted
 
-    @cached_property
-    def by_round(self) -> dict[int, dict[int, Record]]:
-        """round -> uav -> record (read-only)."""
-        index: dict[int, dict[int, Record]] = {}
-        for record in self.records:
-            index.setdefault(record.round, {})[record.uav] = record
-        return index
+
+class _Neighbour:
+    """The latest a neighbour said about itself."""
+
+    __slots__ = ("basis", "covered", "decision", "done", "foreign", "round", "table")
+
+    def __init__(self) -> None:
+        self.round = -1
+        self.basis = 0
+        self.covered = 0
+        self.table: int | None = None
+        self.done = False
+        self.decision: int | None = None
+        self.foreign = False
 
 
 class DcsdmAgent:
@@ -147,97 +232,170 @@ class DcsdmAgent:
     uav : this UAV's index.
     problem : the agent reads only ``gain[uav]`` (its own row) and the public target
         data (value, required, ids) and roster size.
-    config : timing knobs.
+    config : knobs (default :class:`DcsdmConfig`).
+    shared : the run's :class:`~protocol.gossip.SharedRounds` (default: one of its
+        own; sharing changes nothing but the cost).
     """
 
     def __init__(
-        self, uav: int, problem: AllocationProblem, config: DcsdmConfig | None = None
+        self,
+        uav: int,
+        problem: AllocationProblem,
+        config: DcsdmConfig | None = None,
+        shared: SharedRounds | None = None,
     ) -> None:
         self.uav = uav
         self.config = config or DcsdmConfig()
+        self._shared = shared if shared is not None else SharedRounds()
         self._gain = problem.gain[uav].copy()
+        self._n_uavs = problem.n_uavs
         self._uav_ids = problem.uav_ids
         self._target_ids = problem.target_ids
-        self._state = initial_state(problem.value, problem.required, problem.n_uavs)
-        self._expected = expected_speakers(self._state)
-        self._known: dict[int, dict[int, Record]] = {}
-        self._forward_armed = False
+        self._depth = bid_depth(problem.required)
+        self._state = initial_state(
+            problem.value, problem.required, problem.n_uavs, self.config.rules
+        )
+        self._chain: dict[int, PublicState] = {self._state.round: self._state}
+        self._present: dict[int, int] = {}
+        self._know: dict[tuple[int, int], _Knowledge] = {}
+        self._table: dict[int, list[tuple[float, int]]] = {}  # current BID round: target -> bids
+        self._table_mask = 0
+        self._pieces: dict[tuple[int, int, int], set[int]] = {}
+        # Summaries that arrived before the bids backing them: (round, basis) -> sender ->
+        # (covered, table), taken over as soon as the bids are held.
+        self._waiting: dict[tuple[int, int], dict[int, tuple[int, int]]] = {}
+        self._fragments_out: list[Fragment] = []
+        self._neighbours: dict[int, _Neighbour] = {}
+        self._answers: dict[int, tuple[int, int, int]] = {}  # puller -> (round, basis, holds)
+        self._push_rounds: set[int] = set()  # rounds of our branch with records to push
+        self._lineage_sent: set[int] = set()  # rounds whose lineage we sent to a stray neighbour
+        self._pushed_s: dict[int, float] = {}  # round -> last time we sent records of it
+        # round -> [(time, records first sent then)]: each is repeated once, a round trip
+        # later, unless every neighbour heard in that round has them by then.
+        self._repeats: dict[int, list[tuple[float, int]]] = {}
+        self._advertised: dict[int, int] = {}  # round of our branch -> summary last sent
+        self._joins_heard: set[int] = set()
+        self._joins_sent: set[int] = set()
+        self._rtt = RttEstimator(
+            self.config.resend_interval_s, self.config.min_rto_s, self.config.max_rto_s
+        )
+        self._probe: tuple[int, int, float] | None = None  # own record pushed: (round, basis, t)
+        self._tx_busy = self._want = self._forward_armed = False
+        self._repeat_timer: SetTimer | None = None
+        self._repeat_armed = False
+        self._finals_left = 0
+        self._pull_due = self._final_due = False
         self._round_start_s = 0.0
         self._longest_round_s = 0.0
-        self._send_from: int | None = None  # lowest round a lagging neighbour needs
+        self._heard_s: dict[int, float] = {}  # UAV -> last time a new record of it arrived
+        self.adoptions = 0
+        """How often this agent adopted a neighbour's branch."""
 
     # --- the Agent interface -------------------------------------------------------
 
     @property
     def decision(self) -> int | None:
-        return self._state.target_of(self.uav)
+        return self._state.promised_target(self.uav)
 
     @property
     def finished(self) -> bool:
         return self._state.done
 
     @property
-    def view(self) -> tuple[tuple[int, tuple[int, ...]], ...]:
-        """The committed teams this agent believes in: ((target, (uavs...)), ...)."""
-        return tuple(sorted((j, tuple(sorted(t))) for j, t in self._state.committed.items()))
+    def view(self) -> tuple[int | None, ...]:
+        """The committed teams this agent believes in, as an assignment."""
+        return assignment_of(self._state, self._n_uavs)
 
     @property
     def state(self) -> PublicState:
         """This agent's copy of the public state (read-only view for reports)."""
         return self._state
 
+    @property
+    def knows_disagreement(self) -> bool:
+        """True if a neighbour was last seen on another branch or with another decision."""
+        return any(n.foreign for n in self._neighbours.values())
+
     def start(self, now_s: float) -> list[Action]:
         return self._enter_round(now_s)
 
     def on_message(self, message: Message, now_s: float) -> list[Action]:
-        if not isinstance(message, Digest) or message.sender == self.uav:
+        if not isinstance(message, Frame) or message.sender == self.uav:
             return []
-        learned = progressed = False
-        current = self._state.round
-        for r, theirs in message.by_round.items():
-            mine = self._known.setdefault(r, {})
-            new = theirs.keys() - mine.keys()
-            if new:
-                mine.update((k, theirs[k]) for k in new)
-                learned = learned or r >= current - 1
-                progressed = progressed or r == current
-        # Anti-entropy: answer a neighbour that is still deciding and lags behind or
-        # lacks records of our round. A finished neighbour needs nothing.
-        behind = message.round < current
-        lacking = not message.done and (
-            behind
-            or (
-                message.round == current
-                and not self._known.get(current, {}).keys()
-                <= message.by_round.get(current, {}).keys()
-            )
-        )
-        if lacking and behind:
-            self._send_from = (
-                message.round if self._send_from is None else min(self._send_from, message.round)
-            )
+        neighbour = self._neighbours.setdefault(message.sender, _Neighbour())
+        self._heard_s[message.sender] = now_s
+        neighbour.round, neighbour.basis = message.round, message.basis
+        neighbour.done, neighbour.decision = message.done, message.decision
+        wanted = False
+        for k in message.joins:
+            if k not in self._joins_heard:
+                self._joins_heard.add(k)
+                wanted = True
+        current = (self._state.round, self._state.fingerprint)
+        before = self._know_of(*current).covered
+        for section in message.sections:
+            for k in bits(section.mask & ~self._know_of(section.round, section.basis).known):
+                self._heard_s[k] = now_s
+            wanted |= self._merge(section, message.sender)
+            if (section.round, section.basis) == (message.round, message.basis):
+                neighbour.covered = section.covered or 0
+                neighbour.table = section.table
+        for piece in message.fragments:
+            wanted |= self._merge_piece(piece)
         actions: list[Action] = []
-        if not self._state.done:
-            if self._round_complete():
+        actions += self._check_branch(message, neighbour, now_s)
+        self._sample_rtt(neighbour, now_s)
+        if not neighbour.foreign and self._lacks(message, neighbour, now_s):
+            # What it holds: in a BID round its bid table (it may account for a bidder
+            # whose bid it never received), else everything it accounts for.
+            holds = neighbour.covered if neighbour.table is None else neighbour.table
+            self._answers[message.sender] = (message.round, message.basis, holds)
+            wanted = True
+        if self._missing_from(neighbour):
+            self._pull_due = True  # it holds what we lack: ask now, not at the next timeout
+            wanted = True
+        if not self._state.done and (self._state.round, self._state.fingerprint) == current:
+            knowledge = self._know_of(*current)
+            if self._complete():
                 self._longest_round_s = max(self._longest_round_s, now_s - self._round_start_s)
                 actions += self._finish_round(now_s)
-            elif progressed:
-                actions.append(SetTimer("round", self._timeout_s()))
-        if (learned or lacking) and not self._forward_armed:
-            self._forward_armed = True
-            actions.append(SetTimer("forward", self.config.forward_delay_s))
+            elif knowledge.covered != before:
+                self._rtt.reset()
+                actions += [
+                    SetTimer("round", self._timeout_s()),
+                    SetTimer("rto", self._rto_s()),
+                ]
+        if wanted or self._pushable():
+            actions += self._request_send()
         return actions
 
     def on_timer(self, key: str, now_s: float) -> list[Action]:
         if key == "forward":
             self._forward_armed = False
-            return [self._digest()]
+            return self._send_now(now_s)
+        if key == "repeat":
+            self._repeat_armed = False
+            return self._request_send()
+        if key == "final":
+            # The final frame tells stragglers the round is over elsewhere: say it again.
+            if self._finals_left <= 0:
+                return []
+            self._finals_left -= 1
+            self._final_due = True
+            return [*self._request_send(), SetTimer("final", 2 * self._rto_s())]
         if self._state.done:
             return []
-        if key == "resend":
-            return [self._digest(), SetTimer("resend", self.config.resend_interval_s)]
+        if key == "rto":
+            self._pull_due = True
+            self._rtt.back_off()
+            return [SetTimer("rto", self._rto_s()), *self._request_send()]
         if key == "round":
-            missing = sorted(self._expected - self._known.get(self._state.round, {}).keys())
+            missing = bits(self._state.speaker_mask & ~self._current().covered)
+            timeout_s = self._timeout_s()
+            if now_s - self._round_start_s < self.config.max_round_timeout_s and (
+                self._not_absent(missing, now_s, timeout_s)
+            ):
+                return [SetTimer("round", timeout_s)]
             names = ", ".join(f"UAV {self._uav_ids[k]}" for k in missing)
             note = Note(
                 "timeout", f"round {self._state.round} ({self._state.phase}) absent: {names}"
@@ -245,96 +403,670 @@ class DcsdmAgent:
             return [note, *self._finish_round(now_s)]
         raise ValueError(f"unknown timer {key!r}")
 
+    def on_transmitted(self, now_s: float) -> list[Action]:
+        """The radio is free again: send what accumulated while it was busy."""
+        self._tx_busy = False
+        if self._want:
+            self._want = False
+            return self._send_now(now_s)
+        return []
+
+    # --- knowledge ---------------------------------------------------------------------
+
+    def _know_of(self, round_: int, basis: int) -> _Knowledge:
+        knowledge = self._know.get((round_, basis))
+        if knowledge is None:
+            knowledge = self._know[(round_, basis)] = _Knowledge()
+        return knowledge
+
+    def _current(self) -> _Knowledge:
+        return self._know_of(self._state.round, self._state.fingerprint)
+
+    def _complete(self) -> bool:
+        mask = self._state.speaker_mask
+        return self._current().covered & mask == mask
+
+    def _merge(self, section: Section, sender: int) -> bool:
+        """Take in one section; True if it brought records to forward."""
+        self._shared.intern_section(section)
+        key = (section.round, section.basis)
+        knowledge = self._know_of(*key)
+        new = section.mask & ~knowledge.known
+        is_current = key == (self._state.round, self._state.fingerprint)
+        if new:
+            knowledge.known |= new
+            knowledge.covered |= new
+            if is_current:
+                self._push_rounds.add(section.round)
+                if self._state.phase is Phase.BID:
+                    self._add_bids(new)
+        if section.table is not None:
+            waiting = self._waiting.setdefault(key, {})
+            held = waiting.get(sender)
+            if held is None or held[0] & ~section.covered == 0:  # a sender's summary only grows
+                waiting[sender] = (section.covered or 0, section.table)
+            self._take_summaries(key, knowledge)
+        ours = self._chain.get(section.round)
+        if (
+            ours is not None
+            and ours.fingerprint == section.basis
+            and self._summary_news(ours.round)
+        ):
+            self._push_rounds.add(ours.round)  # our summary grew: it is news for our neighbours
+        return bool(new) and is_current
+
+    def _take_summaries(self, key: tuple[int, int], knowledge: _Knowledge) -> None:
+        """Take over every waiting summary whose bids we hold (``protocol.gossip``, "table").
+
+        Every bid the sender might beat an unheld one with, we hold too, so whatever it
+        accounted for is accounted for here. A summary that came before its bids (frames
+        overtake each other) waits until they arrive.
+        """
+        waiting = self._waiting.get(key)
+        if not waiting:
+            return
+        for sender, (covered, table) in list(waiting.items()):
+            if table & ~knowledge.known == 0:
+                knowledge.covered |= covered
+                del waiting[sender]
+
+    def _merge_piece(self, piece: Fragment) -> bool:
+        key = (piece.round, piece.basis, piece.record.uav)
+        knowledge = self._know_of(piece.round, piece.basis)
+        if knowledge.known >> piece.record.uav & 1:
+            return False
+        got = self._pieces.setdefault(key, set())
+        got.add(piece.index)
+        if len(got) < piece.count:
+            return False
+        del self._pieces[key]
+        self._shared.intern(piece.round, piece.basis, piece.record)
+        bit = 1 << piece.record.uav
+        knowledge.known |= bit
+        knowledge.covered |= bit
+        self._take_summaries((piece.round, piece.basis), knowledge)
+        current = (piece.round, piece.basis) == (self._state.round, self._state.fingerprint)
+        if current:
+            self._push_rounds.add(piece.round)
+            if self._state.phase is Phase.BID:
+                self._add_bids(bit)
+        return current
+
+    def _add_bids(self, new: int) -> None:
+        """Fold newly held bids of the current BID round into the bid table."""
+        state = self._state
+        bucket = self._shared.get(state.round, state.fingerprint)
+        available = state.available
+        for k in bits(new):
+            record = bucket.get(k)
+            if not isinstance(record, Bid) or record.target not in available:
+                continue
+            offers = self._table.setdefault(record.target, [])
+            offers.append((-record.score, k))
+            offers.sort()
+            self._table_mask |= 1 << k
+            if len(offers) > self._depth:
+                _, dropped = offers.pop()
+                self._table_mask &= ~(1 << dropped)
+
+    def _forwardable(self, round_: int) -> int:
+        """Records of a round of our branch worth forwarding: the bid table, or all held."""
+        state = self._chain[round_]
+        known = self._know_of(round_, state.fingerprint).known
+        if state.phase is not Phase.BID:
+            return known
+        if round_ == self._state.round:
+            return self._table_mask
+        return self._history_table(state, known)
+
+    def _unsent(self, round_: int) -> int:
+        """Records of ``round_`` this agent holds, would forward, and has never sent."""
+        knowledge = self._know_of(round_, self._chain[round_].fingerprint)
+        return self._forwardable(round_) & ~knowledge.sent
+
+    def _summary_news(self, round_: int) -> bool:
+        """Has our summary of ``round_`` grown since we last sent it?
+
+        In a BID round coverage can grow without new records (a neighbour's summary
+        was taken over, or a UAV said it has no bid), and only the summary carries it on.
+        """
+        state = self._chain[round_]
+        covered = self._know_of(round_, state.fingerprint).covered & state.speaker_mask
+        return self._advertised.get(round_) != covered
+
+    def _pushable(self) -> bool:
+        """Is there a record or a summary of one of our rounds still to send?"""
+        for round_ in list(self._push_rounds):
+            if round_ not in self._chain:
+                self._push_rounds.discard(round_)
+            elif self._unsent(round_) or self._summary_news(round_):
+                return True
+            elif not self._repeats.get(round_):
+                self._push_rounds.discard(round_)  # repeats pending keep it, on their timer
+        return False
+
+    def _not_absent(self, missing: list[int], now_s: float, timeout_s: float) -> bool:
+        """Evidence that the speakers we miss have spoken, so the round should wait.
+
+        A missing speaker was heard from lately (it is alive and behind); a neighbour's
+        summary of this round accounts for one of them (the record exists, a lossy
+        channel is slow to deliver it); or a neighbour is past the round.
+        """
+        state = self._state
+        if any(now_s - self._heard_s.get(k, -math.inf) < timeout_s for k in missing):
+            return True
+        wanted = mask_of(missing)
+        for n in self._neighbours.values():
+            if n.round > state.round:
+                return True
+            if (n.round, n.basis) == (state.round, state.fingerprint) and n.covered & wanted:
+                return True
+        return False
+
+    def _missing_from(self, neighbour: _Neighbour) -> bool:
+        """Does a neighbour in our round hold records of it that we lack?"""
+        state = self._state
+        if state.done or (neighbour.round, neighbour.basis) != (state.round, state.fingerprint):
+            return False
+        holds = neighbour.covered if neighbour.table is None else neighbour.table
+        return bool(holds & ~self._current().known)
+
+    def _lacks(self, frame: Frame, neighbour: _Neighbour, now_s: float) -> bool:
+        """Should we answer this neighbour with records of its round?
+
+        Always when it pulls. Otherwise when its summary lacks records we sent more than
+        a round trip ago: frames crossing in flight cannot explain that, a lost frame
+        can, and answering at once beats waiting for its retransmission timeout.
+        """
+        if frame.pull:
+            return True
+        ours = self._chain.get(frame.round)
+        if frame.done or ours is None or ours.fingerprint != frame.basis:
+            return False
+        sent_s = self._pushed_s.get(frame.round)
+        rtt_s = self._rtt.srtt_s if self._rtt.srtt_s is not None else self._rtt.initial_s
+        if sent_s is None or now_s - sent_s <= rtt_s:
+            return False
+        holds = neighbour.covered if neighbour.table is None else neighbour.table
+        sent = self._know_of(frame.round, frame.basis).sent
+        return bool(self._forwardable(frame.round) & sent & ~holds)
+
+    # --- branches ----------------------------------------------------------------------
+
+    def _check_branch(self, frame: Frame, neighbour: _Neighbour, now_s: float) -> list[Action]:
+        """Is the sender on this agent's branch? Adopt its branch if it should."""
+        if self._state.done and frame.done:
+            neighbour.foreign = frame.decision != self._decision_fingerprint()
+            return []
+        adopted = None
+        for section in frame.sections:
+            mine = self._chain.get(section.round)
+            forked = mine is not None and mine.fingerprint != section.basis
+            closed_ours = mine is None and section.round == self._state.round + 1
+            if (forked or closed_ours) and self._try_adopt(section):
+                adopted = section.round
+                break
+        mine = self._chain.get(frame.round)
+        if mine is None:
+            # Ahead of us (fine) or, if we are finished, on a branch we never took.
+            neighbour.foreign = self._state.done and frame.round > self._state.round
+        else:
+            neighbour.foreign = mine.fingerprint != frame.basis
+        if adopted is None:
+            return []
+        self.adoptions += 1
+        text = f"UAV {self._uav_ids[self.uav]} adopts the branch of round {adopted}"
+        if self.uav in self._state.absent:
+            text += " (it was found absent)"
+        return [Note("adopt", text), *self._enter_round(now_s)]
+
+    def _try_adopt(self, section: Section) -> bool:
+        """Move to the sender's branch, or to one both copies can agree on, if we should.
+
+        ``section`` names the sender's state of its round and how it arose: from the
+        state of the round before (``parent``) with the speakers ``theirs`` present.
+
+        * If we are still in that round, we take its closing when it used exactly the
+          speakers we account for: timing out now, we would close it the same way.
+          (If it used a record we lack, we fetch that first; if it left out a speaker
+          we hold, we keep waiting: a neighbour cut off for a while must not make us
+          forget the others.)
+        * If we closed that round with ``mine``, both copies can compute the branch of
+          ``mine & theirs`` from records they hold, so adopting it is how every copy
+          converges (a copy on it adopts nothing further). It is refused when it would
+          leave out several speakers and most of those we heard: two halves of a
+          healed partition each left the other out, and their intersection is nobody.
+        """
+        if self._state.done or section.parent is None:
+            return False
+        prev = self._chain.get(section.round - 1)
+        if prev is None or prev.fingerprint != section.parent:
+            return False
+        theirs = prev.speaker_mask & ~mask_of(section.excluded)
+        if prev is self._state:
+            mine = self._current().covered & prev.speaker_mask
+            if theirs != mine or theirs == prev.speaker_mask:
+                return False  # (all present: that is just completing the round)
+            target = theirs
+        else:
+            mine = self._present.get(prev.round)
+            if mine is None:
+                return False
+            target = mine & theirs
+            removed = (mine & ~target).bit_count()
+            if target == mine or (removed > 1 and 2 * target.bit_count() <= mine.bit_count()):
+                return False
+        known = self._know_of(prev.round, prev.fingerprint).known
+        if prev.phase is Phase.BID and not self._exact_without(prev, known & mine, mine & ~target):
+            return False
+        state = self._shared.advance(prev, target, known & target)
+        for r in [r for r in self._chain if r >= state.round]:
+            del self._chain[r]
+        self._push_rounds = {r for r in self._push_rounds if r < state.round}
+        self._advertised = {r: c for r, c in self._advertised.items() if r < state.round}
+        self._lineage_sent = {r for r in self._lineage_sent if r < state.round}
+        self._repeats = {r: q for r, q in self._repeats.items() if r < state.round}
+        self._pushed_s = {r: t for r, t in self._pushed_s.items() if r < state.round}
+        self._present[prev.round] = target
+        self._chain[state.round] = state
+        self._state = state
+        return True
+
+    def _exact_without(self, state: PublicState, known: int, removed: int) -> bool:
+        """Can the bid table still be computed exactly once ``removed`` are left out?"""
+        bucket = self._shared.get(state.round, state.fingerprint)
+        table = bid_table(state, (bucket[k] for k in bits(known) if k in bucket))
+        return all(
+            len(offers) < self._depth or not any(removed >> b.uav & 1 for b in offers)
+            for offers in table.values()
+        )
+
+    def _decision_fingerprint(self) -> int:
+        return hash(self.view) & WIRE_MASK
+
     # --- rounds ------------------------------------------------------------------------
 
-    def _round_complete(self) -> bool:
-        return self._expected <= self._known.get(self._state.round, {}).keys()
-
     def _timeout_s(self) -> float:
-        """The current round timeout (module docstring, "Termination")."""
+        """The current round timeout (module docstring, "Rounds, timeouts, absence")."""
         c = self.config
-        learned = c.timeout_multiple * self._longest_round_s
+        measured = 0.0 if self._rtt.srtt_s is None else 8.0 * self._rtt.base_s
+        learned = max(c.timeout_multiple * self._longest_round_s, measured)
         return min(c.max_round_timeout_s, max(c.round_timeout_s, learned))
 
+    def _rto_s(self) -> float:
+        """The retransmission timeout, kept below an eighth of the round timeout."""
+        return max(self.config.min_rto_s, min(self._rtt.rto_s, self._timeout_s() / 8.0))
+
     def _finish_round(self, now_s: float) -> list[Action]:
-        """Advance past the current round with the records at hand, then enter the next."""
+        """Advance past the current round with what it accounted for, then enter the next."""
         return self._advance() + self._enter_round(now_s)
 
     def _advance(self) -> list[Note]:
-        """Apply the current round's records to the public state; notes on what changed."""
         before = self._state
-        self._state = advance(before, self._known.get(before.round, {}))
+        knowledge = self._current()
+        present = knowledge.covered & before.speaker_mask
+        self._state = self._shared.advance(before, present, knowledge.known)
+        self._present[before.round] = present
+        self._chain[self._state.round] = self._state
+        # A readmitted UAV's request is spent: a later absence needs a new one.
+        readmitted = {k for k in self._joins_heard if k not in self._state.absent}
+        self._joins_heard -= readmitted
+        self._joins_sent -= readmitted
         return self._notes_after(before)
 
     def _enter_round(self, now_s: float) -> list[Action]:
         """Publish this UAV's record for the new round; chain through complete rounds."""
         actions: list[Action] = []
         while True:
-            self._expected = expected_speakers(self._state)
-            if self._state.done:
-                target = self.decision
-                text = "no target" if target is None else f"T{self._target_ids[target]}"
+            state = self._state
+            self._table, self._table_mask = {}, 0
+            if state.done:
+                text = (
+                    "no target" if self.decision is None else f"T{self._target_ids[self.decision]}"
+                )
                 actions.append(Note("done", f"UAV {self._uav_ids[self.uav]} final: {text}"))
-                actions.append(self._digest())
-                return actions
-            record = own_record(self._state, self.uav, self._gain)
+                self._final_due = True
+                self._finals_left = FINAL_REPEATS
+                return [*actions, *self._request_send(), SetTimer("final", self._rto_s())]
+            knowledge = self._current()
+            self._push_rounds.add(state.round)
+            record = own_record(state, self.uav, self._gain, self._joins_heard)
             if record is not None:
-                self._known.setdefault(record.round, {})[self.uav] = record
+                self._shared.intern(state.round, state.fingerprint, record)
+                knowledge.known |= 1 << self.uav
+                knowledge.covered |= 1 << self.uav
+                self._probe = (state.round, state.fingerprint, now_s)
                 actions += self._notes_for(record)
-            if not self._round_complete():
+            if state.phase is Phase.BID:
+                self._add_bids(knowledge.known)
+            if not self._complete():
                 break
             actions += self._advance()
         self._round_start_s = now_s
-        actions += [
-            self._digest(),
+        self._rtt.reset()
+        return [
+            *actions,
             SetTimer("round", self._timeout_s()),
-            SetTimer("resend", self.config.resend_interval_s),
+            SetTimer("rto", self._rto_s()),
+            *self._request_send(),
         ]
+
+    def _sample_rtt(self, neighbour: _Neighbour, now_s: float) -> None:
+        """A neighbour's summary that shows our own record closes a round trip."""
+        if self._probe is None:
+            return
+        round_, basis, sent_s = self._probe
+        if (neighbour.round, neighbour.basis) == (round_, basis) and (
+            neighbour.covered >> self.uav & 1
+        ):
+            self._rtt.sample(now_s - sent_s)
+            self._probe = None
+
+    # --- frames ------------------------------------------------------------------------
+
+    def _request_send(self) -> list[Action]:
+        if self._tx_busy:
+            self._want = True
+            return []
+        if self._forward_armed:
+            return []
+        self._forward_armed = True
+        return [SetTimer("forward", self.config.forward_delay_s)]
+
+    def _send_now(self, now_s: float) -> list[Action]:
+        self._repeat_timer = None
+        frame = self._build_frame(now_s)
+        if frame is None:
+            return []
+        self._tx_busy = True
+        actions: list[Action] = [Transmit(frame, destination=None, hops=1)]
+        if self._repeat_timer is not None:
+            actions.append(self._repeat_timer)
         return actions
 
-    def _digest(self) -> Transmit:
-        current = self._state.round
-        first = current - 1 if self._send_from is None else min(self._send_from, current - 1)
-        self._send_from = None
-        records = tuple(
-            record
-            for r in range(max(first, 0), current + 1)
-            for record in self._known.get(r, {}).values()
+    def _rtt_s(self) -> float:
+        """The smoothed round trip, or the first timeout before any was measured."""
+        return self._rtt.srtt_s if self._rtt.srtt_s is not None else self._rtt.initial_s
+
+    def _due_repeats(self, round_: int, now_s: float) -> int:
+        """Records of ``round_`` first sent a round trip ago that a neighbour may lack."""
+        queue = self._repeats.get(round_)
+        if not queue:
+            return 0
+        due = 0
+        horizon = now_s - self._rtt_s()
+        while queue and queue[0][0] <= horizon:
+            due |= queue.pop(0)[1]
+        return due & self._forwardable(round_) & ~self._heard_neighbours_have(round_)
+
+    def _heard_neighbours_have(self, round_: int) -> int:
+        """Records of ``round_`` every neighbour heard from holds (-1: no neighbour lacks any).
+
+        Only a repeat is skipped on this evidence: the first push always goes, since a
+        neighbour never heard from may lack anything.
+        """
+        basis = self._chain[round_].fingerprint
+        have = -1
+        for n in self._neighbours.values():
+            if n.foreign or n.round > round_:
+                continue  # on another branch, or past the round: it needs nothing of it
+            if (n.round, n.basis) != (round_, basis):
+                return 0  # behind: it lacks everything of the round
+            have &= n.covered if n.table is None else n.table | n.covered
+        return have
+
+    def _build_frame(self, now_s: float) -> Frame | None:
+        state = self._state
+        done = state.done
+        budget = self.config.mtu_bytes - FRAME_HEADER_BYTES - (DONE_BYTES if done else 0)
+        # Pieces of a record too large for a frame go first: they were cut to fit a frame
+        # with nothing else in it, and they hold up the record's whole round.
+        fragments = []
+        while self._fragments_out and self._fragments_out[0].size_bytes <= budget:
+            piece = self._fragments_out.pop(0)
+            fragments.append(piece)
+            budget -= piece.size_bytes
+        asking = self._asking_to_rejoin()
+        joins = sorted(self._joins_heard - self._joins_sent - {self.uav})
+        if asking:
+            joins.insert(0, self.uav)
+        joins = tuple(joins[: max(0, budget // JOIN_BYTES)])
+        asking = asking and self.uav in joins
+        budget -= JOIN_BYTES * len(joins)
+        sections: list[Section] = []
+        answered: set[int] = set()
+        stale: set[int] = set()
+        news = False
+        # Lagging neighbours that asked, from our history of rounds.
+        for puller, (round_, basis, covered) in sorted(self._answers.items()):
+            ours = self._chain.get(round_)
+            if round_ >= state.round or ours is None or ours.fingerprint != basis:
+                if round_ != state.round:
+                    stale.add(puller)  # ahead of us or on another branch: nothing to give
+                continue
+            # It will need the rounds after its own too: send them while they fit.
+            for later in range(round_, state.round):
+                holds = covered if later == round_ else 0
+                section = self._section(
+                    later,
+                    self._chain[later].fingerprint,
+                    want=self._forwardable(later) & ~holds,
+                    budget=budget,
+                )
+                if section is None:
+                    break
+                sections.append(section)
+                budget -= section.size_bytes
+            answered.add(puller)
+        # Neighbours behind us on another branch: how our branch left theirs, so that the
+        # one that should adopt the other can (``_try_adopt``).
+        for n in self._neighbours.values():
+            ours = self._chain.get(n.round)
+            if (
+                n.foreign
+                and n.round < state.round
+                and ours is not None
+                and n.round not in self._lineage_sent
+                and budget >= SECTION_HEADER_BYTES
+            ):
+                lineage = self._lineage(n.round)
+                sections.append(lineage)
+                budget -= lineage.size_bytes
+                self._lineage_sent.add(n.round)
+                news = True
+        # Our own rounds: unsent records, and what pullers in those rounds lack; the
+        # current round always, for its summary.
+        rounds = self._push_rounds if done else self._push_rounds | {state.round}
+        for round_ in sorted(rounds):
+            ours = self._chain.get(round_)
+            if ours is None:
+                continue
+            extra = 0
+            for puller, (r, basis, covered) in self._answers.items():
+                if r == round_ and basis == ours.fingerprint:
+                    extra |= self._forwardable(round_) & ~covered
+                    answered.add(puller)
+            unsent = self._unsent(round_)
+            want = unsent | extra | self._due_repeats(round_, now_s)
+            fresh = self._summary_news(round_)
+            if not (want or fresh or round_ == state.round):
+                continue
+            section = self._section(round_, ours.fingerprint, want=want, budget=budget)
+            if section is not None:
+                first = section.mask & unsent
+                if first:
+                    self._repeats.setdefault(round_, []).append((now_s, first))
+                news |= fresh
+                sections.insert(0, section) if round_ == state.round else sections.append(section)
+                budget -= section.size_bytes
+        # Our own join request rides along; alone it is not worth a frame.
+        carries = (
+            any(s.records for s in sections)
+            or fragments
+            or len(joins) > asking
+            or news
+            or answered  # a puller needs our summary even when it holds all our records
         )
-        digest = Digest(self.uav, current, self._state.done, records)
-        return Transmit(digest, destination=None, hops=1)
+        for puller in stale:
+            del self._answers[puller]
+        if not (carries or self._pull_due or self._final_due):
+            return None
+        for section in sections:
+            if section.covered is not None and self._chain.get(section.round) is not None:
+                self._advertised[section.round] = section.covered
+            if section.records:
+                self._pushed_s[section.round] = now_s
+        for puller in answered:
+            del self._answers[puller]
+        self._joins_sent.update(k for k in joins if k != self.uav)
+        frame = Frame(
+            sender=self.uav,
+            round=state.round,
+            basis=state.fingerprint,
+            pull=self._pull_due and not done,
+            done=done,
+            decision=self._decision_fingerprint() if done else None,
+            joins=joins,
+            sections=tuple(sections),
+            fragments=tuple(fragments),
+        )
+        self._pull_due = self._final_due = False
+        pending = [t for queue in self._repeats.values() for t, _ in queue[:1]]
+        if pending and not self._repeat_armed:
+            self._repeat_armed = True
+            self._repeat_timer = SetTimer("repeat", max(0.0, min(pending) + self._rtt_s() - now_s))
+        if self._pushable() or self._fragments_out or self._answers:
+            self._want = True
+        return frame
+
+    def _section(self, round_: int, basis: int, *, want: int, budget: int) -> Section | None:
+        """A section for one round of our branch with the records in ``want``, to ``budget``.
+
+        Records that do not fit wait for the next frame; one too large for any frame
+        is queued as fragments.
+        """
+        state = self._chain[round_]
+        knowledge = self._know_of(round_, basis)
+        pruned = state.phase is Phase.BID
+        prev = self._chain.get(round_ - 1)
+        parent = None if prev is None else prev.fingerprint
+        present = self._present.get(round_ - 1)
+        excluded = (
+            () if prev is None or present is None else tuple(bits(prev.speaker_mask & ~present))
+        )
+        n_speakers = len(state.speakers)
+        header = SECTION_HEADER_BYTES + 2 * len(excluded) + bitmap_bytes(n_speakers) * (1 + pruned)
+        if header > budget:
+            return None
+        room = budget - header
+        bucket = self._shared.get(round_, basis)
+        records: list[Record] = []
+        for k in bits(want):
+            record = bucket[k]
+            size = record.size_bytes
+            if size > self.config.mtu_bytes - FRAME_HEADER_BYTES - header:
+                self._queue_fragments(round_, basis, record)
+                knowledge.sent |= 1 << k
+                continue
+            if size > room:
+                break
+            records.append(record)
+            room -= size
+            knowledge.sent |= 1 << k
+        return Section(
+            round=round_,
+            basis=basis,
+            parent=parent,
+            excluded=excluded,
+            speakers=n_speakers,
+            covered=knowledge.covered & state.speaker_mask,
+            table=self._forwardable(round_) if pruned else None,
+            records=tuple(records),
+        )
+
+    def _lineage(self, round_: int) -> Section:
+        """A section with no summary or records: only how our state of ``round_`` arose."""
+        prev = self._chain.get(round_ - 1)
+        present = self._present.get(round_ - 1)
+        excluded = (
+            () if prev is None or present is None else tuple(bits(prev.speaker_mask & ~present))
+        )
+        return Section(
+            round=round_,
+            basis=self._chain[round_].fingerprint,
+            parent=None if prev is None else prev.fingerprint,
+            excluded=excluded,
+            speakers=None,
+            covered=None,
+            table=None,
+            records=(),
+        )
+
+    def _history_table(self, state: PublicState, known: int) -> int:
+        """The bid-table mask of an earlier BID round (recomputed on demand)."""
+        bucket = self._shared.get(state.round, state.fingerprint)
+        table = bid_table(state, (bucket[k] for k in bits(known) if k in bucket))
+        return mask_of(b.uav for offers in table.values() for b in offers)
+
+    def _queue_fragments(self, round_: int, basis: int, record: Record) -> None:
+        budget = self.config.mtu_bytes - FRAME_HEADER_BYTES - DONE_BYTES
+        count = fragment_count(record.size_bytes, budget)
+        share = -(-record.size_bytes // count)
+        self._fragments_out += [
+            Fragment(round_, basis, record, i, count, min(share, record.size_bytes - i * share))
+            for i in range(count)
+        ]
+
+    def _asking_to_rejoin(self) -> bool:
+        s = self._state
+        return (
+            not s.done
+            and self.uav in s.absent
+            and self.uav not in s.pending_rejoin
+            and s.rejoined.get(self.uav, 0) < s.rules.max_rejoins
+        )
 
     # --- notes for people ----------------------------------------------------------------
 
     def _notes_for(self, record: Record) -> list[Note]:
         me = f"UAV {self._uav_ids[self.uav]}"
+        t = self._target_ids
+        if isinstance(record, Bid):
+            if record.target is None:
+                return [Note("bid", f"{me} has no available target worth striking")]
+            return [Note("bid", f"{me} bids T{t[record.target]} C={record.score:.1f}")]
         if isinstance(record, Competitiveness):
             if not record.scores:
                 return [Note("bid", f"{me} has no open target worth striking")]
             j, c = max(record.scores, key=lambda s: (s[1], -s[0]))
             n = len(record.scores)
-            return [Note("bid", f"{me} bids T{self._target_ids[j]} C={c:.1f} ({n} options)")]
+            return [Note("bid", f"{me} bids T{t[j]} C={c:.1f} ({n} options)")]
         if isinstance(record, Invitation):
             names = ", ".join(f"UAV {self._uav_ids[k]}" for k in record.invitees)
-            return [Note("invite", f"{me} (T{self._target_ids[record.target]}) invites {names}")]
+            return [Note("invite", f"{me} (T{t[record.target]}) invites {names}")]
+        if isinstance(record, Confirm):
+            return [Note("confirm", f"{me} confirms T{t[record.target]}")]
         assert isinstance(record, Reply)
-        notes = [Note("accept", f"{me} accepts T{self._target_ids[record.accepted]}")]
-        notes += [Note("decline", f"{me} declines T{self._target_ids[j]}") for j in record.declined]
+        notes = [Note("accept", f"{me} accepts T{t[record.accepted]}")]
+        notes += [Note("decline", f"{me} declines T{t[j]}") for j in record.declined]
         return notes
 
     def _notes_after(self, before: PublicState) -> list[Note]:
         after = self._state
         me = f"UAV {self._uav_ids[self.uav]}"
+        t = self._target_ids
         notes = []
-        mine = [j for j, k in after.elected.items() if k == self.uav]
-        if before.phase is Phase.INFO and mine:
-            text = f"{me} is spokesperson of T{self._target_ids[mine[0]]}"
-            notes.append(Note("spokesperson", text))
-        if mine and after.epoch != before.epoch and mine[0] not in after.committed:
-            how = "closed" if mine[0] in after.closed else "deferred"
-            notes.append(Note("release", f"T{self._target_ids[mine[0]]} not filled: {how}"))
+        mine = [j for j, k in after.elected.items() if k == self.uav and before.spokes.get(j) != k]
+        if mine and after.epoch == before.epoch:
+            notes.append(Note("spokesperson", f"{me} is spokesperson of T{t[mine[0]]}"))
+        if before.phase is Phase.CONFIRM:
+            for j, team in before.confirming.items():
+                if self.uav in team and j not in after.committed:
+                    notes.append(Note("release", f"T{t[j]} released: a team member is absent"))
         target = after.target_of(self.uav)
         if target is not None and before.target_of(self.uav) is None:
             team = ", ".join(f"UAV {self._uav_ids[k]}" for k in sorted(after.committed[target]))
-            notes.append(Note("commit", f"{me} commits to T{self._target_ids[target]} with {team}"))
+            notes.append(Note("commit", f"{me} commits to T{t[target]} with {team}"))
+        if self.uav in before.absent and self.uav not in after.absent:
+            notes.append(Note("rejoin", f"{me} is readmitted"))
         return notes

@@ -8,17 +8,20 @@ one to deliver is drawn uniformly at random from one seeded generator, so any
 delivery order can occur and every order is reproducible.
 
 Faults can be injected per delivery: ``drop_p`` loses it, ``duplicate_p`` delivers
-it and keeps a copy in flight (to be delivered again later, in random order).
+it and keeps a copy in flight (to be delivered again later, in random order), and
+``drop_if(receiver, message)`` loses exactly the deliveries a test singles out.
 
 A broadcast (``Transmit(destination=None)``) reaches every other agent, or only
 ``neighbours[sender]`` when a neighbour map is given; the ``hops`` field is
-ignored (there is no relaying here). A unicast reaches its destination.
+ignored (there is no relaying here). A unicast reaches its destination. The radio
+is free again at once: an agent with ``on_transmitted`` is told right after each of
+its transmissions.
 """
 
 from __future__ import annotations
 
 import heapq
-from collections.abc import Collection, Mapping, Sequence
+from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -54,6 +57,7 @@ def run_loopback(
     neighbours: Mapping[int, Collection[int]] | None = None,
     drop_p: float = 0.0,
     duplicate_p: float = 0.0,
+    drop_if: Callable[[int, Message], bool] | None = None,
     until_s: float = 3600.0,
     max_deliveries: int = 10_000_000,
 ) -> LoopbackRun:
@@ -65,6 +69,7 @@ def run_loopback(
     rng : the only source of randomness (delivery order, drops, duplicates).
     neighbours : optional map uav -> uavs that hear its broadcasts (default: all).
     drop_p, duplicate_p : per-delivery probabilities of loss and of duplication.
+    drop_if : ``drop_if(receiver, message)`` True loses that delivery (counted as dropped).
     until_s : virtual-time bound; timers due later are never fired.
     max_deliveries : bound on deliveries (guards against a protocol that never
         stops talking).
@@ -88,7 +93,9 @@ def run_loopback(
 
     def carry_out(uav: int, actions: list) -> None:
         nonlocal seq, transmissions
-        for action in actions:
+        pending = list(actions)
+        while pending:
+            action = pending.pop(0)
             if isinstance(action, Transmit):
                 transmissions += 1
                 if action.destination is not None:
@@ -98,6 +105,9 @@ def run_loopback(
                 else:
                     receivers = range(n)
                 in_flight.extend((r, action.message) for r in receivers if r != uav)
+                transmitted = getattr(agents[uav], "on_transmitted", None)
+                if transmitted is not None:
+                    pending.extend(transmitted(now))
             elif isinstance(action, SetTimer):
                 seq += 1
                 armed[(uav, action.key)] = seq
@@ -127,7 +137,9 @@ def run_loopback(
                 pass  # keep the copy in flight: it will be delivered again later
             else:
                 in_flight.pop()
-            if drop_p > 0.0 and rng.random() < drop_p:
+            if (drop_p > 0.0 and rng.random() < drop_p) or (
+                drop_if is not None and drop_if(receiver, message)
+            ):
                 dropped += 1
                 continue
             deliveries += 1

@@ -371,8 +371,56 @@ def test_message_size_is_header_plus_winner_and_bid_per_slot() -> None:
     problem = AllocationProblem.from_gains([[5.0, 3.0]], [10, 10], [3, 2])
     (transmit,) = [a for a in CbaaAgent(0, problem).start(0.0) if isinstance(a, Transmit)]
     assert transmit.destination is None and transmit.hops == 1
-    # 1 (kind) + 2 (sender) + 2 (slot count) + 5 slots x (2 winner + 8 bid)
-    assert transmit.message.size_bytes == 5 + 5 * 10
+    # 1 (kind) + 2 (sender) + 2 (first slot) + 2 (slot count) + 5 slots x (2 winner + 8 bid)
+    assert transmit.message.size_bytes == 7 + 5 * 10
+
+
+def test_a_table_larger_than_the_mtu_goes_in_runs_of_slots() -> None:
+    problem = AllocationProblem.from_gains([[5.0, 3.0]], [10, 10], [6, 5])  # 11 slots
+    agent = CbaaAgent(0, problem, mtu_bytes=64)  # (64 - 7) // 10 = 5 slots a frame
+    frames = [a.message for a in agent.start(0.0) if isinstance(a, Transmit)]
+    assert [(f.first, len(f.winners)) for f in frames] == [(0, 5), (5, 5), (10, 1)]
+    assert max(f.size_bytes for f in frames) <= 64
+    # Runs merge like whole tables: a receiver of all three holds the sender's table.
+    receiver = CbaaAgent(0, AllocationProblem.from_gains([[NAN, NAN]], [10, 10], [6, 5]))
+    for frame in frames:
+        receiver.on_message(BidTable(1, frame.winners, frame.bids, first=frame.first), 0.0)
+    assert receiver.winners == agent.winners
+    with pytest.raises(ValueError, match="covers slots"):
+        receiver.on_message(BidTable(1, (0,) * 5, (1.0,) * 5, first=8), 0.0)
+
+
+def test_commit_waits_for_neighbours_to_agree_and_gives_up_on_silent_ones() -> None:
+    """UAV 0 hears UAV 1's stale table, then silence: it probes, then takes UAV 1 to be gone."""
+    problem = AllocationProblem.from_gains([[5.0], [4.0]], [10], [1])
+    config = CbaaConfig(settle_s=1.0, probes=2)
+    agent = CbaaAgent(0, problem, config)
+    agent.start(0.0)
+    agent.on_message(BidTable(1, (None,), (0.0,)), 0.01)  # lacks our bid: disagrees
+    assert agent.decision is None  # nothing promised before the commit
+    times = [1.0, 1.5, 2.0]
+    for t in times[:-1]:
+        actions = agent.on_timer(SETTLE_TIMER, t)
+        probes = [a.message for a in actions if isinstance(a, Transmit)]
+        assert probes and all(p.probe for p in probes) and not agent.finished
+    agent.on_timer(SETTLE_TIMER, times[-1])
+    assert agent.finished and agent.decision == 0
+    # An agreeing neighbour lets it commit at the first settle instead.
+    agent = CbaaAgent(0, problem, config)
+    agent.start(0.0)
+    agent.on_message(BidTable(1, (0,), (5.0,)), 0.01)
+    assert (
+        next(a for a in agent.on_timer(SETTLE_TIMER, 1.0) if isinstance(a, Note)).kind == "commit"
+    )
+
+
+def test_a_probe_is_answered_even_by_an_agreeing_neighbour() -> None:
+    problem = AllocationProblem.from_gains([[5.0], [4.0]], [10], [1])
+    agent = CbaaAgent(1, problem)
+    agent.on_message(BidTable(0, (0,), (5.0,)), 0.0)
+    agent.on_timer(SEND_TIMER, 0.002)
+    answer = agent.on_message(BidTable(0, (0,), (5.0,), probe=True), 0.1)
+    assert SetTimer(SEND_TIMER, CbaaConfig().coalesce_s) in answer
 
 
 @pytest.mark.parametrize(
@@ -384,6 +432,7 @@ def test_message_size_is_header_plus_winner_and_bid_per_slot() -> None:
         ("max_time_s", NAN),
         ("repeats", -1),
         ("repeats", 1.5),
+        ("probes", 0),
     ],
 )
 def test_config_rejects_bad_values(field: str, value: float) -> None:
@@ -397,7 +446,7 @@ def test_bad_input_is_named() -> None:
         CbaaAgent(2, problem)
     agent = CbaaAgent(0, problem)
     with pytest.raises(ValueError, match="slots"):
-        agent.on_message(BidTable(1, (1,), (4.0,)), 0.0)
+        agent.on_message(BidTable(1, (1, None, None), (4.0, 0.0, 0.0)), 0.0)
     with pytest.raises(ValueError, match="bids"):
         BidTable(1, (1, None), (4.0,))
     with pytest.raises(TypeError, match="foreign"):

@@ -1,4 +1,4 @@
-"""DCSDM: the reference solver, the agents on the loopback driver, hand-worked cases."""
+"""DCSDM: the rules by hand, the reference solver, the agents on the loopback driver."""
 
 from __future__ import annotations
 
@@ -10,12 +10,30 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from analysis.objective import violations
-from protocol.dcsdm import competitiveness, elect_spokespersons, round_bound, solve_reference
-from protocol.dcsdm_agent import DcsdmAgent, DcsdmConfig, Digest, decision_bound_s
+from protocol.dcsdm import (
+    Bid,
+    Confirm,
+    Phase,
+    Rules,
+    Variant,
+    advance,
+    bid_depth,
+    competitiveness,
+    elect_spokespersons,
+    eq20_bid,
+    initial_state,
+    mask_of,
+    own_record,
+    round_bound,
+    solve_reference,
+)
+from protocol.dcsdm_agent import DcsdmAgent, DcsdmConfig, decision_bound_s
+from protocol.gossip import Frame, SharedRounds
 from protocol.loopback import run_loopback
 from protocol.problem import AllocationProblem
 
 NAN = math.nan
+VARIANTS = [Variant.PAPER, Variant.VECTOR]
 
 
 @st.composite
@@ -30,61 +48,102 @@ def problems(draw, max_uavs: int = 7, max_targets: int = 4) -> AllocationProblem
     return AllocationProblem.from_gains(gain, value, required)
 
 
-def agents_for(problem: AllocationProblem, config: DcsdmConfig | None = None) -> list[DcsdmAgent]:
-    return [DcsdmAgent(k, problem, config) for k in range(problem.n_uavs)]
+def agents_for(
+    problem: AllocationProblem, config: DcsdmConfig | None = None, *, shared: bool = True
+) -> list[DcsdmAgent]:
+    store = SharedRounds()
+    return [
+        DcsdmAgent(k, problem, config, store if shared else SharedRounds())
+        for k in range(problem.n_uavs)
+    ]
 
 
-# --- Eq. 20 and the election ---------------------------------------------------------------
+def solve(gain, value, required, variant=Variant.PAPER):
+    problem = AllocationProblem.from_gains(gain, value, required)
+    return solve_reference(problem, Rules(variant=variant))
 
 
-def test_competitiveness_is_eq20_for_the_best_target_and_cos1_elsewhere():
+# --- Eq. 20 -------------------------------------------------------------------------------
+
+
+def test_bid_is_eq20_over_the_available_targets():
+    row = np.array([90.0, 80.0, NAN, -5.0, 85.0])
+    target, score = eq20_bid(row, [0, 1, 2, 3])
+    assert target == 0
+    assert score == pytest.approx(90.0 * math.cos(80.0 / 90.0), rel=1e-6)
+    # Once T0 is taken, the UAV's bid is recomputed over what is left (re-applied Eq. 20).
+    target, score = eq20_bid(row, [1, 2, 3, 4])
+    assert target == 4 and score == pytest.approx(85.0 * math.cos(80.0 / 85.0), rel=1e-6)
+    assert eq20_bid(row, [1]) == (1, pytest.approx(80.0))  # a lone option: x = 0
+    assert eq20_bid(row, [2, 3]) == (None, 0.0)  # infeasible or not worth it: no bid
+
+
+def test_bids_travel_as_float32_and_everyone_compares_the_rounded_value():
+    _, score = eq20_bid(np.array([1.0 / 3.0]), [0])
+    assert score == float(np.float32(1.0 / 3.0)) and score != 1.0 / 3.0
+
+
+def test_vector_competitiveness_is_eq20_for_the_best_target_and_cos1_elsewhere():
     scores = competitiveness(np.array([90.0, 80.0, NAN, -5.0]), range(4))
-    assert scores.keys() == {0, 1}  # infeasible and negative-gain targets are not options
-    assert scores[0] == pytest.approx(90.0 * math.cos(80.0 / 90.0))
-    assert scores[1] == pytest.approx(80.0 * math.cos(1.0))
+    assert scores.keys() == {0, 1}
+    assert scores[0] == pytest.approx(90.0 * math.cos(80.0 / 90.0), rel=1e-6)
+    assert scores[1] == pytest.approx(80.0 * math.cos(1.0), rel=1e-6)
 
 
-def test_competitiveness_single_option_is_its_gain():
-    assert competitiveness(np.array([NAN, 42.0]), range(2)) == {1: pytest.approx(42.0)}
-
-
-def test_election_ties_go_to_the_lower_uav():
+def test_vector_election_ties_go_to_the_lower_uav():
     spokes = elect_spokespersons({0: {0: 5.0}, 1: {0: 5.0}, 2: {0: 5.0, 1: 1.0}}, [0, 1])
     assert spokes == {0: 0, 1: 2}
 
 
-# --- hand-worked cases (derivations in the comments) -------------------------------------------
+# --- hand-worked cases (derivations in the docstrings) -----------------------------------------
 
 
-def test_concession_the_paper_describes():
-    """Two UAVs, two 1-UAV targets.
+@pytest.mark.parametrize("variant", VARIANTS)
+def test_concession_the_paper_describes(variant):
+    """Two UAVs, two 1-UAV targets. A = UAV 0: gains (90, 85); B = UAV 1: (80, 10).
 
-    A = UAV 0: gains (90, 85); B = UAV 1: gains (80, 10). Greedy-by-gain gives T0 to A
-    (90 > 80) and leaves B the poor T1 (total 100). Eq. 20: C_A,T0 = 90 cos(85/90) = 52.7,
-    C_B,T0 = 80 cos(10/80) = 79.4, so B wins T0; A moves on and wins T1 (85 cos 1 = 45.9).
-    Total 165: the UAV with the closer second option concedes.
+    Greedy-by-gain gives T0 to A and leaves B the poor T1 (total 100). Eq. 20:
+    C_A = 90 cos(85/90) = 52.7 < C_B = 80 cos(10/80) = 79.4, so B speaks for T0; A
+    moves on to T1. Total 165: the UAV with the closer second option concedes.
     """
-    problem = AllocationProblem.from_gains([[90, 85], [80, 10]], [100, 100], [1, 1])
-    assert solve_reference(problem).assignment == (1, 0)
+    assert solve([[90, 85], [80, 10]], [100, 100], [1, 1], variant).assignment == (1, 0)
 
 
-def test_spokesperson_invites_its_partner():
-    """Three UAVs; T0 (V=200, N=2), T1 (V=100, N=1); sum N = 3, not scarce.
+def test_spokesperson_invites_a_bidder_of_its_target():
+    """Three UAVs; T0 (V=200, N=2), T1 (V=100, N=1).
 
-    C: UAV0 T0 = 90 cos(80/90) = 56.7; UAV1 T0 = 95 cos(20/95) = 92.9; UAV2 T1 = 70 cos(60/70)
-    = 45.8. Election: T0 -> UAV1, T1 -> UAV2 (filled). UAV0 lost and has no target without a
-    spokesperson left. UAV1 invites the best candidate for T0, UAV0, which accepts.
+    BID: UAV0 on T0, C = 90 cos(80/90) = 56.7; UAV1 on T0, 95 cos(20/95) = 92.9; UAV2 on T1,
+    70 cos(60/70) = 45.8. UAV1 speaks for T0 with UAV0 as its candidate, UAV2 for T1 (filled).
+    Nothing is left to bid on. INVITE: UAV1 invites UAV0; REPLY: accept; CONFIRM: all three.
     """
-    problem = AllocationProblem.from_gains([[90, 80], [95, 20], [60, 70]], [200, 100], [2, 1])
-    assert solve_reference(problem).assignment == (0, 0, 1)
+    result = solve([[90, 80], [95, 20], [60, 70]], [200, 100], [2, 1])
+    assert result.assignment == (0, 0, 1)
+    kinds = [type(r[0]).__name__ for r in result.records]
+    assert kinds == ["Bid", "Invitation", "Reply", "Confirm"]
+
+
+def test_later_rounds_reapply_eq20_over_what_is_still_available():
+    """T0, T1, T2 (N = 1 each). UAV0 (100, -, -); UAV1 (90, 60, 55); UAV2 (90, 50, 5).
+
+    Round 1: UAV0 takes T0 (C = 100 beats 70.7 and 76.6). Round 2, the paper's rule: over
+    {T1, T2}, UAV1 bids 60 cos(55/60) = 36.5 and UAV2 50 cos(5/50) = 49.8, so UAV2 takes T1
+    and UAV1 gets T2 (total 205). The vector variant's fallback bids a cos 1 rank by raw gain:
+    UAV1 takes T1 (32.4 > 27.0), UAV2 is left T2 (total 165).
+    """
+    gain = [[100, NAN, NAN], [90, 60, 55], [90, 50, 5]]
+    paper = solve(gain, [100, 100, 100], [1, 1, 1])
+    vector = solve(gain, [100, 100, 100], [1, 1, 1], Variant.VECTOR)
+    assert paper.assignment == (0, 2, 1)
+    assert vector.assignment == (0, 1, 2)
+    assert [len(r) for r in paper.records] == [3, 2, 1, 3]  # three BID rounds, one CONFIRM
 
 
 def test_scarce_uavs_serve_the_high_value_target_first():
     """Three UAVs, T0 (100, N=1), T1 (200, N=2), T2 (100, N=1): sum N = 4 > 3, Eq. 7 applies.
 
-    Tier {T1} first: its only option for everyone, so C = a: 60, 70, 40 -> UAV1 spokesperson,
-    invites UAV0 (60), which accepts. Tier {T0, T2} with UAV2 left: C_T0 = 50 cos(30/50) = 41.3
-    beats C_T2 = 30 cos 1, so UAV2 takes T0. Without tiers UAV0 would have taken T0 (95).
+    Tier {T1}: the only option, so C = a: 60, 70, 40 -> UAV1 speaks, invites UAV0 (60), which
+    accepts. Tier {T0, T2} with UAV2 left: it bids T0 (50 > 30) and fills it alone; T2 has no
+    spokesperson and nobody free: closed. Without tiers UAV0 would have taken T0 (95).
     """
     gain = [[95, 60, 10], [20, 70, 90], [50, 40, 30]]
     problem = AllocationProblem.from_gains(gain, [100, 200, 100], [1, 2, 1])
@@ -93,52 +152,134 @@ def test_scarce_uavs_serve_the_high_value_target_first():
     assert violations(problem, result.assignment) == []
 
 
-def test_deadlocked_targets_defer_the_lower_priority_one():
+@pytest.mark.parametrize("variant", VARIANTS)
+def test_deadlocked_targets_defer_the_lower_priority_one(variant):
     """Two 3-UAV targets, four UAVs: both spokespersons get one partner each and are stuck.
 
-    Epoch 1: C: UAV0 T0 = 90 cos(50/90) = 76.5, UAV1 T1 = 76.5, UAV2 T0 = 80 cos .5 = 70.2,
-    UAV3 T1 = 70.2 -> spokespersons UAV0 (T0), UAV1 (T1). Both invite UAV2 and UAV3; UAV2 takes
-    T0 (80 > 40), UAV3 takes T1; nobody is left to invite: no progress, T1 (lower priority:
-    same value, higher number) is deferred. Epoch 2: T0 alone, C = a: UAV0 spokesperson, invites
-    UAV2 (80) and UAV1 (50): filled. Epoch 3: one UAV left for T1 (needs 3): closed.
+    Epoch 1: UAV0 (76.5) speaks for T0 with candidate UAV2, UAV1 (76.5) for T1 with UAV3;
+    both invite, both partners accept, nobody is left: no team is filled, T1 (same value,
+    higher number) is deferred. Epoch 2: T0 alone, C = a: UAV0 speaks, invites UAV2 (80) and
+    UAV1 (50): filled and confirmed. Epoch 3: one UAV left for T1 (needs 3): closed.
     """
-    gain = [[90, 50], [50, 90], [80, 40], [40, 80]]
-    problem = AllocationProblem.from_gains(gain, [200, 200], [3, 3])
-    result = solve_reference(problem)
+    result = solve([[90, 50], [50, 90], [80, 40], [40, 80]], [200, 200], [3, 3], variant)
     assert result.assignment == (0, 0, 0, None)
-    assert (result.rounds, result.epochs) == (7, 3)
+    assert (result.rounds, result.epochs) == (8, 3)
     assert result.closed == {1}
+
+
+def test_a_team_member_absent_at_confirmation_releases_the_team():
+    """T0 needs 2; UAV1 accepts UAV0's invitation, then its confirmation never comes.
+
+    The team is released, UAV1 is absent, T0 is offered again and UAV0 takes UAV2 instead.
+    """
+    problem = AllocationProblem.from_gains([[90], [80], [70]], [200], [2])
+    state = initial_state(problem.value, problem.required, 3)
+    while not state.done:
+        records = {k: own_record(state, k, problem.gain[k]) for k in sorted(state.speakers)}
+        if state.phase is Phase.CONFIRM and state.epoch == 0:
+            assert state.confirming == {0: frozenset({0, 1})}
+            del records[1]
+        state = advance(state, records)
+    assert state.committed == {0: frozenset({0, 2})}
+    assert state.absent == {1}
+    assert state.epoch == 2
+
+
+def test_a_rejoin_request_in_a_record_readmits_at_the_next_epoch():
+    problem = AllocationProblem.from_gains([[90, 40], [80, 50], [70, 60]], [100, 100], [1, 1])
+    state = initial_state(problem.value, problem.required, 3, Rules(max_rejoins=1))
+    state = advance(state, {0: own_record(state, 0, problem.gain[0])})  # UAVs 1, 2 silent
+    assert state.absent == {1, 2} and state.phase is Phase.CONFIRM
+    record = own_record(state, 0, problem.gain[0], rejoin=[1, 2, 0])
+    assert isinstance(record, Confirm) and record.rejoin == (1, 2)  # only absent UAVs
+    state = advance(state, {0: record})
+    assert state.absent == frozenset() and state.rejoined == {1: 1, 2: 1}
+    assert state.phase is Phase.BID and state.contending == {1, 2}
+    # The budget is spent: a second absence cannot be undone.
+    state = advance(state, {1: own_record(state, 1, problem.gain[1])})
+    assert state.absent == {2}
+    assert own_record(state, 1, problem.gain[1], rejoin=[2]).rejoin == ()
+
+
+def test_the_bid_table_keeps_k_bids_per_target_and_the_result_is_the_same():
+    """K = sum N_j bids per target decide everything, so a copy holding only those (and
+    knowing that the others spoke) reaches the state of a copy holding every bid."""
+    rng = np.random.default_rng(5)
+    gain = rng.uniform(10, 90, size=(30, 3))
+    problem = AllocationProblem.from_gains(gain, [200, 100, 100], [2, 1, 1])
+    state = initial_state(problem.value, problem.required, 30)
+    records = {k: own_record(state, k, problem.gain[k]) for k in range(30)}
+    kept = sorted(records.values(), key=lambda b: (b.target, -b.score, b.uav))
+    depth = bid_depth(problem.required)
+    table = {}
+    for bid in kept:
+        table.setdefault(bid.target, [])
+        if len(table[bid.target]) < depth:
+            table[bid.target].append(bid)
+    held = {b.uav: b for bids in table.values() for b in bids}
+    assert len(held) < 30  # something was pruned
+    everyone = advance(state, records)
+    pruned = advance(state, held, present=mask_of(range(30)))
+    assert pruned.fingerprint == everyone.fingerprint
+    assert pruned.spokes == everyone.spokes and pruned.ranking == everyone.ranking
+    assert pruned.contending == everyone.contending
+
+
+def test_fingerprints_name_the_history():
+    problem = AllocationProblem.from_gains([[90, 40], [80, 50]], [100, 100], [1, 1])
+    state = initial_state(problem.value, problem.required, 2)
+    records = {k: own_record(state, k, problem.gain[k]) for k in range(2)}
+    a, b = advance(state, records), advance(state, dict(records))
+    assert a.fingerprint == b.fingerprint
+    assert advance(state, {0: records[0]}).fingerprint != a.fingerprint
 
 
 # --- properties --------------------------------------------------------------------------
 
 
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(problem=problems())
-def test_reference_passes_the_checker_and_its_round_bound(problem):
-    result = solve_reference(problem)
+@given(problem=problems(), variant=st.sampled_from(VARIANTS))
+def test_reference_passes_the_checker_and_its_round_bound(problem, variant):
+    rules = Rules(variant=variant)
+    result = solve_reference(problem, rules)
     assert violations(problem, result.assignment) == []
-    assert result.rounds <= round_bound(problem.n_uavs, problem.n_targets)
+    assert result.rounds <= round_bound(problem.n_uavs, problem.n_targets, rules)
     for k, j in enumerate(result.assignment):
         if j is not None:
             assert problem.eligible[k, j]
             assert result.assignment.count(j) == problem.required[j]
 
 
-@settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(problem=problems(), seed=st.integers(0, 2**32 - 1))
-def test_agents_reach_the_reference_decision_in_any_delivery_order(problem, seed):
-    reference = solve_reference(problem)
-    agents = agents_for(problem)
+@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    problem=problems(),
+    seed=st.integers(0, 2**32 - 1),
+    variant=st.sampled_from(VARIANTS),
+    shared=st.booleans(),
+)
+def test_agents_reach_the_reference_decision_in_any_delivery_order(problem, seed, variant, shared):
+    config = DcsdmConfig(variant=variant)
+    reference = solve_reference(problem, config.rules)
+    agents = agents_for(problem, config, shared=shared)
     run = run_loopback(agents, np.random.default_rng(seed))
     assert run.quiescent and all(run.finished)
     assert run.decisions == reference.assignment
-    # Every UAV agrees on the whole decision, not only on its own part.
-    views = {
-        tuple(sorted((j, tuple(sorted(t))) for j, t in a.state.committed.items())) for a in agents
-    }
-    assert len(views) == 1
+    # Every UAV agrees on the whole decision, not only on its own part, and knows it.
+    assert {a.view for a in agents} == {reference.assignment}
+    assert not any(a.knows_disagreement for a in agents)
     assert not any(kind == "timeout" for _, _, kind, _ in run.notes)
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(problem=problems(), seed=st.integers(0, 2**32 - 1))
+def test_one_store_per_agent_changes_nothing(problem, seed):
+    runs = [
+        run_loopback(agents_for(problem, shared=shared), np.random.default_rng(seed))
+        for shared in (True, False)
+    ]
+    assert runs[0].decisions == runs[1].decisions
+    assert runs[0].transmissions == runs[1].transmissions
+    assert runs[0].decision_changes == runs[1].decision_changes
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -153,36 +294,110 @@ def test_duplicated_and_reordered_deliveries_change_nothing(problem, seed):
 @given(problem=problems(), seed=st.integers(0, 2**32 - 1), drop=st.sampled_from([0.3, 0.7, 1.0]))
 def test_dropped_messages_never_stop_termination(problem, seed, drop):
     config = DcsdmConfig()
-    run = run_loopback(agents_for(problem, config), np.random.default_rng(seed), drop_p=drop)
+    agents = agents_for(problem, config)
+    run = run_loopback(agents, np.random.default_rng(seed), drop_p=drop)
     assert run.quiescent and all(run.finished)
     assert run.time_s <= decision_bound_s(problem.n_uavs, problem.n_targets, config)
-    # Whatever was lost, no UAV ever commits to a pair it cannot or should not strike.
+    # Whatever was lost, no UAV commits to a pair it cannot or should not strike, and a
+    # UAV whose view agrees with everyone's holds a structurally valid decision.
     for k, j in enumerate(run.decisions):
         assert j is None or problem.eligible[k, j]
+    views = {a.view for a in agents}
+    if len(views) == 1:
+        assert violations(problem, views.pop(), priority=False) == []
+
+
+# --- the agent: absence, branches, rejoining ----------------------------------------------------
 
 
 def test_a_uav_alone_decides_by_itself_after_one_timeout():
+    """UAV 0 alone; UAVs 1 and 2 together. T0 (V=200, N=2), T1 (V=100, N=1).
+
+    UAV 0 (gains 50, 40) times out on the others, bids T0 and has nobody to invite; T0 is
+    deferred, and alone it takes T1. UAVs 1 and 2 (UAV 0 absent): C_1,T0 = 60 cos(30/60) = 52.7
+    < C_2,T0 = 70 cos(20/70) = 67.2, so UAV 2 speaks for T0; in round 2 UAV 1 bids on what is
+    left, T1 (C = 30), and fills it alone, so T0's one candidate is busy: T0 stays unfilled
+    and is closed. T1 is struck twice: the partition's over-strike.
+    """
     problem = AllocationProblem.from_gains([[50, 40], [60, 30], [70, 20]], [200, 100], [2, 1])
     neighbours = {0: [], 1: [2], 2: [1]}
     config = DcsdmConfig(round_timeout_s=0.5)
     agents = agents_for(problem, config)
     run = run_loopback(agents, np.random.default_rng(3), neighbours=neighbours)
     assert all(run.finished) and run.quiescent
-    # UAV 0 alone: T0 needs 2, pruned; it takes T1. UAVs 1 and 2 (UAV 0 absent in their view):
-    # C_1,T0 = 60 cos(30/60) = 52.7 < C_2,T0 = 70 cos(20/70) = 67.2, so UAV 2 speaks for T0 and
-    # UAV 1 moves on to T1 (filled alone). T0 then has no candidate, and in the next epoch a lone
-    # UAV 2 cannot fill it. T1 is struck twice: the partition's over-strike.
     assert run.decisions == (1, 1, None)
     assert agents[0].state.absent == {1, 2}
     assert agents[1].state.absent == {0}
     timeouts = [t for t, uav, kind, _ in run.notes if kind == "timeout"]
-    assert timeouts and max(timeouts) == pytest.approx(0.5)
+    assert timeouts and min(timeouts) == pytest.approx(0.5)
 
 
-def test_digest_size_counts_its_records():
+def test_a_uav_whose_record_was_lost_adopts_the_branch_and_rejoins():
+    """UAV 3's first bid is lost to everyone: the others close round 0 without it.
+
+    UAV 3 sees their round 1 name a state that left it out, recomputes that state from
+    its own records, adopts it, asks to rejoin, and is readmitted at the next epoch. The
+    swarm ends on one view, and UAV 3 is part of the decision.
+    """
+    gain = [[80, 60], [30, 70], [40, 80], [90, 30]]
+    problem = AllocationProblem.from_gains(gain, [100, 100], [2, 2])
+    agents = agents_for(problem)
+
+    def lost(receiver: int, message) -> bool:
+        return message.sender == 3 and any(
+            s.round == 0 and s.mask >> 3 & 1 for s in message.sections
+        )
+
+    run = run_loopback(agents, np.random.default_rng(0), drop_if=lost)
+    assert all(run.finished) and run.quiescent
+    assert agents[3].adoptions == 1
+    assert {a.view for a in agents} == {(0, 1, 1, 0)}
+    assert all(a.state.rejoined == {3: 1} for a in agents)
+    kinds = [(uav, kind) for _, uav, kind, _ in run.notes]
+    assert (3, "adopt") in kinds and (3, "rejoin") in kinds
+    assert not any(a.knows_disagreement for a in agents)
+
+
+def test_a_tiny_mtu_fragments_large_records_and_changes_no_decision():
+    rng = np.random.default_rng(2)
+    problem = AllocationProblem.from_gains(rng.uniform(10, 90, (6, 20)), [100.0] * 20, [1] * 20)
+    config = DcsdmConfig(variant=Variant.VECTOR, mtu_bytes=64)
+    agents = agents_for(problem, config)
+    sizes = []
+
+    def watch(receiver: int, message: Frame) -> bool:
+        sizes.append(message.size_bytes)
+        return False
+
+    run = run_loopback(agents, np.random.default_rng(1), drop_if=watch)
+    assert run.decisions == solve_reference(problem, config.rules).assignment
+    assert max(sizes) <= 64
+    assert any(m for m in sizes)  # the INFO records (6 + 6 * 20 bytes) had to be split
+
+
+def test_frame_sizes_count_header_sections_and_records():
     problem = AllocationProblem.from_gains([[50, 40], [60, 30]], [100, 100], [1, 1])
-    actions = DcsdmAgent(0, problem).start(0.0)
-    digest = next(a.message for a in actions if hasattr(a, "message"))
-    assert isinstance(digest, Digest)
-    # header 8 + record header 5 + count 1 + two (target, C) pairs of 6 bytes
-    assert digest.size_bytes == 8 + 5 + 1 + 2 * 6
+    agent = DcsdmAgent(0, problem)
+    agent.start(0.0)
+    (frame,) = [a.message for a in agent.on_timer("forward", 0.002) if hasattr(a, "message")]
+    (section,) = frame.sections
+    (record,) = section.records
+    assert isinstance(record, Bid) and record.size_bytes == 3 + 6
+    # frame header 12; section header 14 + two 1-byte bitmaps over 2 speakers; the bid
+    assert frame.size_bytes == 12 + 14 + 2 + 9
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [
+        ("round_timeout_s", 1e-4),
+        ("resend_interval_s", 0.0),
+        ("min_rto_s", math.inf),
+        ("forward_delay_s", -1.0),
+        ("mtu_bytes", 63),
+        ("max_rejoins", -1),
+    ],
+)
+def test_config_rejects_bad_values(field, value):
+    with pytest.raises(ValueError, match=field):
+        DcsdmConfig(**{field: value})

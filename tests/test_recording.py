@@ -304,9 +304,8 @@ def test_a_kill_shows_in_events_graph_and_links(recorded):
     assert len(edges[1]) == graph.number_of_edges() - graph.degree[k]
     assert all("U3" not in (e["first"], e["second"]) for e in edges[1])
     link_t, links = rec.column(recording.LINKS, "LineStrips3D:strips")
-    after = [
-        len(s) for t, s in zip(link_t, links, strict=True) if kill_t <= t < rec.result.sim.end_s
-    ]
+    end_s = rec.result.sim.end_s - 1e-9  # the timeline keeps whole nanoseconds
+    after = [len(s) for t, s in zip(link_t, links, strict=True) if kill_t <= t < end_s]
     assert after and set(after) == {graph.number_of_edges() - graph.degree[k]}
 
 

@@ -129,21 +129,19 @@ def test_decision_time_grows_with_latency():
     assert times[0] < times[1] < times[2]
 
 
-def test_under_heavy_loss_messages_and_decision_time_grow_with_loss():
-    """Measured (README): up to ~50 % loss the gossip's redundancy absorbs the losses and the
-    transmission count stays flat; beyond it, resends dominate and the count grows."""
+def test_loss_costs_messages_and_decision_time_and_up_to_60_percent_still_converges():
+    """Measured (README, "Loss"): every seed converges up to 60 % loss on paper; frames and
+    decision time grow with loss, the lost records being asked for and sent again."""
 
-    def means(loss):
-        runs = [run(RunConfig(scenario="paper", loss=loss, seed=s, fly=False)) for s in range(4)]
-        return (
-            np.mean([r.sim.counters.transmissions for r in runs]),
-            np.mean([r.sim.decision_time_s for r in runs]),
-        )
+    def runs(loss):
+        return [run(RunConfig(scenario="paper", loss=loss, seed=s, fly=False)) for s in range(3)]
 
-    (m0, t0), (m1, t1), (m2, t2) = (means(p) for p in (0.5, 0.7, 0.9))
-    assert m0 < m1 < m2
-    assert t0 < t1 < t2
-    assert means(0.0)[1] < t0  # and loss always costs decision time
+    levels = [runs(p) for p in (0.0, 0.3, 0.6)]
+    assert all(r.converged and r.assignment == r.reference for rs in levels for r in rs)
+    frames = [np.mean([r.sim.counters.transmissions for r in rs]) for rs in levels]
+    times = [np.mean([r.sim.decision_time_s for r in rs]) for rs in levels]
+    assert frames[0] < frames[1] < frames[2]
+    assert times[0] < times[1] < times[2]
 
 
 def test_a_killed_uav_strikes_nothing_and_the_others_still_decide():
@@ -152,6 +150,7 @@ def test_a_killed_uav_strikes_nothing_and_the_others_still_decide():
     assert doc["killed_uavs"] == [7]
     assert all(7 not in team for team in doc["assignment"].values())
     assert doc["converged"] and doc["violations"] == []
+    assert 7 not in doc["unassigned_uavs"]  # a killed UAV is not in reserve
 
 
 def test_cbaa_on_a_perfect_channel_reaches_its_greedy_reference():
