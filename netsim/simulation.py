@@ -22,6 +22,10 @@ Choices
 - **Transmit done.** When an agent has ``on_transmitted``, the host asks the
   network for the transmit-done signal of the frames it originates and passes it
   on (``protocol.base``), so the agent can pace itself to its radio.
+- **Simultaneous arrivals.** When an agent has ``on_messages``, the messages that
+  reach it at one instant are handed over together, by one zero-delay event queued
+  behind them (one more event per UAV and instant; with the default constant
+  latency a wave of frames arrives in such batches).
 - **Start and kills.** All agents start at t = 0, in UAV order. A UAV killed at time T
   does nothing at or after T: kill events are scheduled before anything else, so at
   equal times they run first (SimPy orders equal times by scheduling order). A UAV
@@ -165,14 +169,30 @@ class _Host:
         self._timers: dict[str, _Timer] = {}
         self._generation = 0
         self._on_transmitted = getattr(agent, "on_transmitted", None)
+        self._on_messages = getattr(agent, "on_messages", None)
+        self._inbox: list[Message] = []
 
     def start(self, _event: simpy.Event) -> None:
         if self.alive:
             self._react(self.agent.start(self._env.now))
 
     def receive(self, message: Message) -> None:
-        if self.alive:
+        if not self.alive:
+            return
+        if self._on_messages is None:
             self._react(self.agent.on_message(message, self._env.now))
+            return
+        # Batch what arrives at this instant: the flush, queued now, runs after every
+        # delivery already queued for the same time (SimPy keeps equal times in order).
+        if not self._inbox:
+            flush = simpy.Timeout(self._env, 0.0)
+            flush.callbacks.append(self._flush)
+        self._inbox.append(message)
+
+    def _flush(self, _event: simpy.Event) -> None:
+        batch, self._inbox = self._inbox, []
+        if self.alive and batch:
+            self._react(self._on_messages(batch, self._env.now))
 
     def transmitted(self) -> None:
         if self.alive and self._on_transmitted is not None:

@@ -96,6 +96,10 @@ class Agent(Protocol):
     ``knows_disagreement``
         True when the agent has evidence that some neighbour ended with a different
         view of the decision.
+    ``on_messages(messages, now_s)``
+        Take in several messages that arrived at the same instant, reacting once; must
+        return what ``on_message`` for each in turn would (a carrier may batch
+        simultaneous deliveries when an agent offers this).
     """
 
     uav: int

@@ -54,8 +54,10 @@ The rules, as numbered steps
    committed to it for the epoch) and the other bidders, in bid order, are its
    *candidates*. Winners and UAVs without a bid stop competing; losers compete in
    the next round. The competition ends when nobody competes or no open target is
-   available. Scores travel as float32 (4 bytes), and everybody, the author
-   included, compares the rounded value, so ties are decided identically.
+   available. Only the best K = sum_j N_j bids on each target count
+   (:func:`bid_table`; "Why K bids" below), so relays need not forward the others.
+   Scores travel as float32 (4 bytes), and everybody, the author included,
+   compares the rounded value, so ties are decided identically.
    (``vector``: one round INFO instead; each free UAV publishes
    ``C_kj = a_kj cos(x_kj)`` for every eligible open j, ``x_kj = clip(max_{l != j}
    a_kl / a_kj, 0, 1)``, and the same competition runs locally on those scores
@@ -95,6 +97,22 @@ records, and at the next epoch start the UAVs requested in the records of any
 round of the epoch are free again. A UAV rejoins at most ``max_rejoins`` times
 (:class:`Rules`), which bounds the run. In the reference solver nobody is ever
 absent.
+
+Why K bids per target
+---------------------
+Every bid on target j comes from the one BID round in which j got its
+spokesperson (before it, j drew no bid; after it, j is not available). Follow j's
+candidates down its ranking during the epoch: the spokesperson invites the first
+``N_j - |team|`` that are still free, not busy and have not declined j. A candidate
+above the deepest one ever invited was skipped because it is the spokesperson of
+another target (at most N_t - 1 of them), a member of another target (at most
+sum_{i != j} (N_i - 1); a UAV that declined j accepted another target, so it is one
+of these), or invited to j itself (at most N_j - 1). Hence no invitation reaches
+below rank ``sum_i N_i - 1`` of the candidates, and the winner plus that many are
+the K = sum_i N_i bids that matter: on a fault-free run, the decision with only them
+is the decision with all bids. (With UAVs found absent a target can run out of
+candidates sooner; the epoch rules then offer it again, identically on every copy,
+since every copy keeps the same K.)
 
 Eligibility
 -----------
@@ -201,7 +219,7 @@ class Bid:
     score: float
     rejoin: tuple[int, ...] = ()
 
-    @property
+    @cached_property
     def size_bytes(self) -> int:
         return RECORD_HEADER_BYTES + 6 + _rejoin_bytes(self.rejoin)
 
@@ -215,7 +233,7 @@ class Competitiveness:
     scores: tuple[tuple[int, float], ...]
     rejoin: tuple[int, ...] = ()
 
-    @property
+    @cached_property
     def size_bytes(self) -> int:
         return RECORD_HEADER_BYTES + 2 + 6 * len(self.scores) + _rejoin_bytes(self.rejoin)
 
@@ -242,7 +260,7 @@ class Invitation:
     invitees: tuple[int, ...]
     rejoin: tuple[int, ...] = ()
 
-    @property
+    @cached_property
     def size_bytes(self) -> int:
         return RECORD_HEADER_BYTES + 4 + 2 * len(self.invitees) + _rejoin_bytes(self.rejoin)
 
@@ -257,7 +275,7 @@ class Reply:
     declined: tuple[int, ...]
     rejoin: tuple[int, ...] = ()
 
-    @property
+    @cached_property
     def size_bytes(self) -> int:
         return RECORD_HEADER_BYTES + 4 + 2 * len(self.declined) + _rejoin_bytes(self.rejoin)
 
@@ -271,7 +289,7 @@ class Confirm:
     target: int
     rejoin: tuple[int, ...] = ()
 
-    @property
+    @cached_property
     def size_bytes(self) -> int:
         return RECORD_HEADER_BYTES + 2 + _rejoin_bytes(self.rejoin)
 
@@ -306,13 +324,18 @@ def mask_of(uavs: Iterable[int]) -> int:
     return mask
 
 
+_BYTE_BITS = tuple(tuple(i for i in range(8) if b >> i & 1) for b in range(256))
+
+
 def bits(mask: int) -> list[int]:
-    """The UAV indices whose bits are set in ``mask``, ascending."""
+    """The UAV indices whose bits are set in ``mask`` (>= 0), ascending."""
+    if mask & (mask - 1) == 0:  # zero or one bit: the common case on the hot path
+        return [mask.bit_length() - 1] if mask else []
     out = []
-    while mask:
-        low = mask & -mask
-        out.append(low.bit_length() - 1)
-        mask ^= low
+    for i, byte in enumerate(mask.to_bytes((mask.bit_length() + 7) // 8, "little")):
+        if byte:
+            base = 8 * i
+            out.extend(base + b for b in _BYTE_BITS[byte])
     return out
 
 
@@ -573,9 +596,9 @@ def advance(
     records : uav -> record. Records from UAVs the round did not expect, or of the
         wrong kind or round, are ignored.
     present : bit mask of the speakers accounted for (default: those with a valid
-        record). In a BID round a copy may hold only the bids that can matter
-        (:func:`bid_table`) and still know that the others spoke; every speaker not
-        present is found absent.
+        record). In a BID round a copy may hold only the records that can matter
+        (:func:`bid_table`: the best K bids per target and every "no bid") and still
+        know that the others spoke; every speaker not present is found absent.
 
     Returns
     -------
@@ -623,40 +646,49 @@ def bid_depth(required: Sequence[int]) -> int:
     return int(sum(required))
 
 
-def bid_table(state: PublicState, bids: Iterable[Record]) -> dict[int, list[Bid]]:
-    """The bids that can matter: per available target, the best K, best first.
+def bid_table(
+    state: PublicState, bids: Iterable[Record]
+) -> tuple[dict[int, list[Bid]], frozenset[int]]:
+    """The bids that can matter, and who has nothing to bid on.
 
     Parameters
     ----------
     state : a state in phase BID.
-    bids : records of its round (anything but a bid on an available target is ignored).
+    bids : records of its round (records of other rounds are ignored).
 
     Returns
     -------
-    target -> up to :func:`bid_depth` bids on it, by (score desc, UAV asc).
+    (table, passes): per available target the best K bids on it (K = :func:`bid_depth`),
+    best first by (score desc, UAV asc); and the UAVs whose record is no bid (a bid on a
+    target that is not available counts as none).
     """
     depth = bid_depth(state.required)
     available = state.available
     table: dict[int, list[Bid]] = {}
+    passes = set()
     for record in bids:
-        if isinstance(record, Bid) and record.target in available and record.round == state.round:
+        if not isinstance(record, Bid) or record.round != state.round:
+            continue
+        if record.target in available:
             table.setdefault(record.target, []).append(record)
+        else:
+            passes.add(record.uav)
     for offers in table.values():
         offers.sort(key=lambda b: (-b.score, b.uav))
         del offers[depth:]
-    return table
+    return table, frozenset(passes)
 
 
 def _after_bid(state: PublicState, records: Mapping[int, Bid]) -> PublicState:
-    table = bid_table(state, records.values())
+    table, passes = bid_table(state, records.values())
     spokes = dict(state.spokes)
     ranking = dict(state.ranking)
     for j, ordered in table.items():
         spokes[j] = ordered[0].uav
         ranking[j] = tuple(b.uav for b in ordered[1:])
-    # Everyone who did not win keeps competing: a copy that holds only the bid table
-    # cannot tell a loser from a UAV without a bid, and such a UAV simply says so again.
-    contending = (state.contending & state.free) - {spokes[j] for j in table}
+    # A UAV with nothing left to bid on stops competing (what is available only shrinks);
+    # every other one that did not win bids again.
+    contending = (state.contending & state.free) - {spokes[j] for j in table} - passes
     state = replace(
         state,
         spokes=spokes,

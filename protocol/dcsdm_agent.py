@@ -16,13 +16,15 @@ moment its radio can take one, never queues a second behind it (it waits for
 * **push**: records of the rounds it has entered that it holds and has never sent
   (its own at round entry; in a BID round only bids that can matter),
   ``forward_delay_s`` after learning something, so that what arrives together
-  leaves together. Each record therefore leaves each UAV at most once unless asked
+  leaves together. A summary that grew without new records (a BID round's
+  coverage) waits half a round trip for more growth before it is worth a frame. Each record therefore leaves each UAV at most once unless asked
   for: a flood. (Skipping a record that every neighbour already advertised would
   save frames, but an agent only knows the neighbours it has heard, so it cannot
   tell "every neighbour".)
-* **pull**: it broadcasts its summary with the flag ``pull`` as soon as a
-  neighbour's summary shows records of its round that it lacks, and, while its
-  round is incomplete, every retransmission timeout (RTO); the RTO follows measured round
+* **pull**: it broadcasts its summary with the flag ``pull`` a round trip after a
+  neighbour's summary showed records of its round that it lacks, if it still lacks
+  them (another neighbour's push may have been on its way), and, while its round is
+  incomplete, every retransmission timeout (RTO); the RTO follows measured round
   trips (the time until a neighbour's summary shows the agent's own record), is at
   least ``min_rto_s`` and doubles after a pull that brought nothing (twice at most,
   and never beyond ``max_rto_s`` or an eighth of the round timeout): a congested
@@ -80,7 +82,9 @@ Notes emitted: ``bid``, ``spokesperson``, ``invite``, ``accept``, ``decline``,
 
 from __future__ import annotations
 
+import bisect
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 from protocol.base import MIN_MTU_BYTES, Action, Message, Note, SetTimer, Transmit
@@ -258,15 +262,18 @@ class DcsdmAgent:
         self._chain: dict[int, PublicState] = {self._state.round: self._state}
         self._present: dict[int, int] = {}
         self._know: dict[tuple[int, int], _Knowledge] = {}
+        self._cur_state: PublicState | None = None  # the state ``_cur`` belongs to
+        self._cur = _Knowledge()
         self._table: dict[int, list[tuple[float, int]]] = {}  # current BID round: target -> bids
         self._table_mask = 0
+        self._tables: dict[tuple[int, int], tuple[int, int]] = {}  # past BID rounds' tables
         self._pieces: dict[tuple[int, int, int], set[int]] = {}
         # Summaries that arrived before the bids backing them: (round, basis) -> sender ->
         # (covered, table), taken over as soon as the bids are held.
         self._waiting: dict[tuple[int, int], dict[int, tuple[int, int]]] = {}
         self._fragments_out: list[Fragment] = []
         self._neighbours: dict[int, _Neighbour] = {}
-        self._answers: dict[int, tuple[int, int, int]] = {}  # puller -> (round, basis, holds)
+        self._answers: dict[int, tuple[int, int, int]] = {}  # puller -> (round, basis, covered)
         self._push_rounds: set[int] = set()  # rounds of our branch with records to push
         self._lineage_sent: set[int] = set()  # rounds whose lineage we sent to a stray neighbour
         self._pushed_s: dict[int, float] = {}  # round -> last time we sent records of it
@@ -283,6 +290,8 @@ class DcsdmAgent:
         self._tx_busy = self._want = self._forward_armed = False
         self._repeat_timer: SetTimer | None = None
         self._repeat_armed = False
+        self._summary_armed = False
+        self._check_armed = False
         self._finals_left = 0
         self._pull_due = self._final_due = False
         self._round_start_s = 0.0
@@ -320,54 +329,77 @@ class DcsdmAgent:
         return self._enter_round(now_s)
 
     def on_message(self, message: Message, now_s: float) -> list[Action]:
-        if not isinstance(message, Frame) or message.sender == self.uav:
-            return []
-        neighbour = self._neighbours.setdefault(message.sender, _Neighbour())
-        self._heard_s[message.sender] = now_s
-        neighbour.round, neighbour.basis = message.round, message.basis
-        neighbour.done, neighbour.decision = message.done, message.decision
-        wanted = False
-        for k in message.joins:
-            if k not in self._joins_heard:
-                self._joins_heard.add(k)
-                wanted = True
-        current = (self._state.round, self._state.fingerprint)
-        before = self._know_of(*current).covered
-        for section in message.sections:
-            for k in bits(section.mask & ~self._know_of(section.round, section.basis).known):
-                self._heard_s[k] = now_s
-            wanted |= self._merge(section, message.sender)
-            if (section.round, section.basis) == (message.round, message.basis):
-                neighbour.covered = section.covered or 0
-                neighbour.table = section.table
-        for piece in message.fragments:
-            wanted |= self._merge_piece(piece)
+        return self.on_messages((message,), now_s)
+
+    def on_messages(self, messages: Sequence[Message], now_s: float) -> list[Action]:
+        """Take in every frame that arrived at ``now_s``, then react once.
+
+        Equivalent to taking them one by one (records are kept by round and state, so
+        the order does not matter), but the round bookkeeping and the decision to send
+        run once for the batch.
+        """
+        state = self._state
+        current = self._current()
+        before = current.covered
+        wanted = grew = False
         actions: list[Action] = []
-        actions += self._check_branch(message, neighbour, now_s)
-        self._sample_rtt(neighbour, now_s)
-        if not neighbour.foreign and self._lacks(message, neighbour, now_s):
-            # What it holds: in a BID round its bid table (it may account for a bidder
-            # whose bid it never received), else everything it accounts for.
-            holds = neighbour.covered if neighbour.table is None else neighbour.table
-            self._answers[message.sender] = (message.round, message.basis, holds)
-            wanted = True
-        if self._missing_from(neighbour):
-            self._pull_due = True  # it holds what we lack: ask now, not at the next timeout
-            wanted = True
-        if not self._state.done and (self._state.round, self._state.fingerprint) == current:
-            knowledge = self._know_of(*current)
+        for message in messages:
+            if not isinstance(message, Frame) or message.sender == self.uav:
+                continue
+            w, g = self._take_in(message, now_s, actions)
+            wanted |= w
+            grew |= g
+        if self._state is state and not state.done:
             if self._complete():
                 self._longest_round_s = max(self._longest_round_s, now_s - self._round_start_s)
                 actions += self._finish_round(now_s)
-            elif knowledge.covered != before:
+            elif current.covered != before:
                 self._rtt.reset()
                 actions += [
                     SetTimer("round", self._timeout_s()),
                     SetTimer("rto", self._rto_s()),
                 ]
-        if wanted or self._pushable():
+        if wanted:
             actions += self._request_send()
+        elif grew and not self._summary_armed and self._any_summary_news():
+            # Only our summary grew: let it grow some more before it is worth a frame.
+            self._summary_armed = True
+            actions.append(SetTimer("summary", max(self.config.forward_delay_s, self._rtt_s() / 2)))
         return actions
+
+    def _take_in(self, message: Frame, now_s: float, actions: list[Action]) -> tuple[bool, bool]:
+        """Merge one frame; (something to send, our coverage grew)."""
+        neighbour = self._neighbours.get(message.sender)
+        if neighbour is None:
+            neighbour = self._neighbours[message.sender] = _Neighbour()
+        self._heard_s[message.sender] = now_s
+        neighbour.round, neighbour.basis = message.round, message.basis
+        neighbour.done, neighbour.decision = message.done, message.decision
+        wanted = grew = False
+        for k in message.joins:
+            if k not in self._joins_heard:
+                self._joins_heard.add(k)
+                wanted = True
+        for section in message.sections:
+            new, more = self._merge(section, message.sender, now_s)
+            wanted |= new
+            grew |= more
+            if section.round == message.round and section.basis == message.basis:
+                neighbour.covered = section.covered or 0
+                neighbour.table = section.table
+        for piece in message.fragments:
+            wanted |= self._merge_piece(piece)
+        actions += self._check_branch(message, neighbour, now_s)
+        self._sample_rtt(neighbour, now_s)
+        if not neighbour.foreign and self._lacks(message, neighbour, now_s):
+            self._answers[message.sender] = (message.round, message.basis, neighbour.covered)
+            wanted = True
+        if not self._check_armed and self._missing_from(neighbour):
+            # It holds what we lack; another neighbour's push may still be on its way, so
+            # look again a round trip later and ask then (not at the next timeout).
+            self._check_armed = True
+            actions.append(SetTimer("check", self._rtt_s()))
+        return wanted, grew
 
     def on_timer(self, key: str, now_s: float) -> list[Action]:
         if key == "forward":
@@ -376,6 +408,15 @@ class DcsdmAgent:
         if key == "repeat":
             self._repeat_armed = False
             return self._request_send()
+        if key == "check":
+            self._check_armed = False
+            if any(self._missing_from(n) for n in self._neighbours.values()):
+                self._pull_due = True
+                return self._request_send()
+            return []
+        if key == "summary":
+            self._summary_armed = False
+            return self._request_send() if self._any_summary_news() else []
         if key == "final":
             # The final frame tells stragglers the round is over elsewhere: say it again.
             if self._finals_left <= 0:
@@ -420,55 +461,69 @@ class DcsdmAgent:
         return knowledge
 
     def _current(self) -> _Knowledge:
-        return self._know_of(self._state.round, self._state.fingerprint)
+        state = self._state
+        if self._cur_state is not state:
+            self._cur_state = state
+            self._cur = self._know_of(state.round, state.fingerprint)
+        return self._cur
 
     def _complete(self) -> bool:
         mask = self._state.speaker_mask
         return self._current().covered & mask == mask
 
-    def _merge(self, section: Section, sender: int) -> bool:
-        """Take in one section; True if it brought records to forward."""
+    def _merge(self, section: Section, sender: int, now_s: float) -> tuple[bool, bool]:
+        """Take in one section: (it brought records to forward, our coverage grew)."""
         self._shared.intern_section(section)
         key = (section.round, section.basis)
-        knowledge = self._know_of(*key)
+        knowledge = self._know.get(key)
+        if knowledge is None:
+            knowledge = self._know[key] = _Knowledge()
+        before = knowledge.covered
         new = section.mask & ~knowledge.known
-        is_current = key == (self._state.round, self._state.fingerprint)
+        state = self._state
+        is_current = section.round == state.round and section.basis == state.fingerprint
         if new:
+            for k in bits(new):
+                self._heard_s[k] = now_s  # a new record of k: k was alive lately
             knowledge.known |= new
             knowledge.covered |= new
             if is_current:
                 self._push_rounds.add(section.round)
-                if self._state.phase is Phase.BID:
+                if state.phase is Phase.BID:
                     self._add_bids(new)
         if section.table is not None:
-            waiting = self._waiting.setdefault(key, {})
-            held = waiting.get(sender)
-            if held is None or held[0] & ~section.covered == 0:  # a sender's summary only grows
-                waiting[sender] = (section.covered or 0, section.table)
-            self._take_summaries(key, knowledge)
-        ours = self._chain.get(section.round)
-        if (
-            ours is not None
-            and ours.fingerprint == section.basis
-            and self._summary_news(ours.round)
-        ):
-            self._push_rounds.add(ours.round)  # our summary grew: it is news for our neighbours
-        return bool(new) and is_current
+            news = section.covered & ~knowledge.covered
+            if news:
+                waiting = self._waiting.setdefault(key, {})
+                held = waiting.get(sender)
+                if held is None or held[0] & ~section.covered == 0:  # a summary only grows
+                    waiting[sender] = (section.covered, section.table)
+            if news or new:  # (new bids can let an earlier summary through)
+                self._take_summaries(key, knowledge)
+        grew = knowledge.covered != before
+        if grew:
+            ours = self._chain.get(section.round)
+            if ours is not None and ours.fingerprint == section.basis:
+                self._push_rounds.add(ours.round)  # our summary grew: news for our neighbours
+        return bool(new) and is_current, grew
 
     def _take_summaries(self, key: tuple[int, int], knowledge: _Knowledge) -> None:
-        """Take over every waiting summary whose bids we hold (``protocol.gossip``, "table").
+        """Take over every waiting summary whose bid table we account for.
 
-        Every bid the sender might beat an unheld one with, we hold too, so whatever it
-        accounted for is accounted for here. A summary that came before its bids (frames
-        overtake each other) waits until they arrive.
+        The sender accounts for a bidder b by holding b's bid or K better ones, all in
+        its table; we account for each bid e of its table by holding e or K bids better
+        than e. Either way we hold b's bid or K better ones: whatever the sender accounted
+        for is accounted for here (``protocol.gossip``, "table"). A summary that came
+        before what backs it (frames overtake each other) waits, and taking one over can
+        let another through, so this repeats until nothing changes.
         """
         waiting = self._waiting.get(key)
-        if not waiting:
-            return
-        for sender, (covered, table) in list(waiting.items()):
-            if table & ~knowledge.known == 0:
-                knowledge.covered |= covered
-                del waiting[sender]
+        while waiting:
+            taken = [s for s, (_, table) in waiting.items() if table & ~knowledge.covered == 0]
+            if not taken:
+                return
+            for sender in taken:
+                knowledge.covered |= waiting.pop(sender)[0]
 
     def _merge_piece(self, piece: Fragment) -> bool:
         key = (piece.round, piece.basis, piece.record.uav)
@@ -499,15 +554,20 @@ class DcsdmAgent:
         available = state.available
         for k in bits(new):
             record = bucket.get(k)
-            if not isinstance(record, Bid) or record.target not in available:
+            if not isinstance(record, Bid):
+                continue
+            if record.target not in available:
+                self._table_mask |= 1 << k  # "no bid": always kept, every copy needs it
                 continue
             offers = self._table.setdefault(record.target, [])
-            offers.append((-record.score, k))
-            offers.sort()
-            self._table_mask |= 1 << k
-            if len(offers) > self._depth:
+            entry = (-record.score, k)
+            if len(offers) == self._depth:
+                if entry > offers[-1]:
+                    continue  # beaten by K held bids: accounted for, not kept
                 _, dropped = offers.pop()
                 self._table_mask &= ~(1 << dropped)
+            bisect.insort(offers, entry)
+            self._table_mask |= 1 << k
 
     def _forwardable(self, round_: int) -> int:
         """Records of a round of our branch worth forwarding: the bid table, or all held."""
@@ -535,15 +595,18 @@ class DcsdmAgent:
         return self._advertised.get(round_) != covered
 
     def _pushable(self) -> bool:
-        """Is there a record or a summary of one of our rounds still to send?"""
+        """Is there a record of one of our rounds still to send?"""
         for round_ in list(self._push_rounds):
             if round_ not in self._chain:
                 self._push_rounds.discard(round_)
-            elif self._unsent(round_) or self._summary_news(round_):
+            elif self._unsent(round_):
                 return True
-            elif not self._repeats.get(round_):
-                self._push_rounds.discard(round_)  # repeats pending keep it, on their timer
+            elif not (self._repeats.get(round_) or self._summary_news(round_)):
+                self._push_rounds.discard(round_)  # pending repeats or news keep it
         return False
+
+    def _any_summary_news(self) -> bool:
+        return any(r in self._chain and self._summary_news(r) for r in self._push_rounds)
 
     def _not_absent(self, missing: list[int], now_s: float, timeout_s: float) -> bool:
         """Evidence that the speakers we miss have spoken, so the round should wait.
@@ -569,7 +632,7 @@ class DcsdmAgent:
         if state.done or (neighbour.round, neighbour.basis) != (state.round, state.fingerprint):
             return False
         holds = neighbour.covered if neighbour.table is None else neighbour.table
-        return bool(holds & ~self._current().known)
+        return bool(holds & ~self._current().covered)
 
     def _lacks(self, frame: Frame, neighbour: _Neighbour, now_s: float) -> bool:
         """Should we answer this neighbour with records of its round?
@@ -587,9 +650,8 @@ class DcsdmAgent:
         rtt_s = self._rtt.srtt_s if self._rtt.srtt_s is not None else self._rtt.initial_s
         if sent_s is None or now_s - sent_s <= rtt_s:
             return False
-        holds = neighbour.covered if neighbour.table is None else neighbour.table
         sent = self._know_of(frame.round, frame.basis).sent
-        return bool(self._forwardable(frame.round) & sent & ~holds)
+        return bool(self._forwardable(frame.round) & sent & ~neighbour.covered)
 
     # --- branches ----------------------------------------------------------------------
 
@@ -675,7 +737,7 @@ class DcsdmAgent:
     def _exact_without(self, state: PublicState, known: int, removed: int) -> bool:
         """Can the bid table still be computed exactly once ``removed`` are left out?"""
         bucket = self._shared.get(state.round, state.fingerprint)
-        table = bid_table(state, (bucket[k] for k in bits(known) if k in bucket))
+        table, _ = bid_table(state, (bucket[k] for k in bits(known) if k in bucket))
         return all(
             len(offers) < self._depth or not any(removed >> b.uav & 1 for b in offers)
             for offers in table.values()
@@ -812,7 +874,7 @@ class DcsdmAgent:
                 continue  # on another branch, or past the round: it needs nothing of it
             if (n.round, n.basis) != (round_, basis):
                 return 0  # behind: it lacks everything of the round
-            have &= n.covered if n.table is None else n.table | n.covered
+            have &= n.covered
         return have
 
     def _build_frame(self, now_s: float) -> Frame | None:
@@ -955,7 +1017,10 @@ class DcsdmAgent:
             () if prev is None or present is None else tuple(bits(prev.speaker_mask & ~present))
         )
         n_speakers = len(state.speakers)
-        header = SECTION_HEADER_BYTES + 2 * len(excluded) + bitmap_bytes(n_speakers) * (1 + pruned)
+        covered = knowledge.covered & state.speaker_mask
+        table = self._forwardable(round_) if pruned else None
+        header = SECTION_HEADER_BYTES + 2 * len(excluded)
+        header += bitmap_bytes(n_speakers) * (1 + (table is not None))
         if header > budget:
             return None
         room = budget - header
@@ -979,8 +1044,8 @@ class DcsdmAgent:
             parent=parent,
             excluded=excluded,
             speakers=n_speakers,
-            covered=knowledge.covered & state.speaker_mask,
-            table=self._forwardable(round_) if pruned else None,
+            covered=covered,
+            table=table,
             records=tuple(records),
         )
 
@@ -1003,10 +1068,16 @@ class DcsdmAgent:
         )
 
     def _history_table(self, state: PublicState, known: int) -> int:
-        """The bid-table mask of an earlier BID round (recomputed on demand)."""
+        """The bid-table mask of an earlier BID round (recomputed when ``known`` grows)."""
+        key = (state.round, state.fingerprint)
+        cached = self._tables.get(key)
+        if cached is not None and cached[0] == known:
+            return cached[1]
         bucket = self._shared.get(state.round, state.fingerprint)
-        table = bid_table(state, (bucket[k] for k in bits(known) if k in bucket))
-        return mask_of(b.uav for offers in table.values() for b in offers)
+        table, passes = bid_table(state, (bucket[k] for k in bits(known) if k in bucket))
+        mask = mask_of(b.uav for offers in table.values() for b in offers) | mask_of(passes)
+        self._tables[key] = (known, mask)
+        return mask
 
     def _queue_fragments(self, round_: int, basis: int, record: Record) -> None:
         budget = self.config.mtu_bytes - FRAME_HEADER_BYTES - DONE_BYTES

@@ -225,6 +225,19 @@ def test_the_bid_table_keeps_k_bids_per_target_and_the_result_is_the_same():
     assert pruned.contending == everyone.contending
 
 
+def test_a_uav_with_nothing_left_to_bid_on_stops_competing():
+    """UAV 1 is eligible only for T0, which UAV 0 takes; in round 2 it says "no bid" and
+    leaves the competition, while UAV 2, beaten on T0, bids on T1."""
+    problem = AllocationProblem.from_gains([[90, NAN], [80, NAN], [70, 60]], [100, 100], [1, 1])
+    state = initial_state(problem.value, problem.required, 3)
+    state = advance(state, {k: own_record(state, k, problem.gain[k]) for k in range(3)})
+    assert state.phase is Phase.BID and state.contending == {1, 2}
+    records = {k: own_record(state, k, problem.gain[k]) for k in (1, 2)}
+    assert records[1].target is None and records[2].target == 1
+    state = advance(state, records)
+    assert state.contending == frozenset() and state.spokes == {0: 0, 1: 2}
+
+
 def test_fingerprints_name_the_history():
     problem = AllocationProblem.from_gains([[90, 40], [80, 50]], [100, 100], [1, 1])
     state = initial_state(problem.value, problem.required, 2)
