@@ -43,11 +43,12 @@ from concurrent.futures import Executor
 from contextlib import closing
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 import numpy as np
-from matplotlib.figure import Figure
-from tqdm import tqdm
 
 from analysis.objective import evaluate
 from analysis.optimum import optimal_assignment
@@ -233,6 +234,8 @@ def run_compare(
     ordered = sorted(tasks, key=lambda t: (t.method not in SLOW, -int(t.size.split("x")[0])))
     rows = []
     runs = map_unordered(run_task, ordered, executor)
+    from tqdm import tqdm  # only where used: `netsim --help` stays fast
+
     bar = tqdm(total=len(tasks), disable=not progress, unit="task", desc="compare", file=sys.stderr)
     with bar, closing(runs):
         for _, row in runs:
@@ -383,6 +386,8 @@ def compare_figure(rows: Sequence[dict[str, Any]]) -> Figure:
     """
     sizes = list(dict.fromkeys(r["size"] for r in rows))
     methods = [m for m in METHODS if any(r["method"] == m for r in rows)]
+    from matplotlib.figure import Figure
+
     figure = Figure(figsize=(5.2 * len(sizes), 7.5), layout="constrained")
     grid = figure.subplots(2, len(sizes), squeeze=False, sharex="col")
     for column, size in enumerate(sizes):

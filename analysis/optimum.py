@@ -39,8 +39,6 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import Bounds, LinearConstraint, milp
-from scipy.sparse import coo_array
 
 from analysis.objective import global_benefit
 from protocol.problem import AllocationProblem, Assignment
@@ -105,6 +103,10 @@ def optimal_assignment(problem: AllocationProblem) -> Optimum:
     n_f = len(pairs)
     # Columns: f for each feasible pair (row-major), then y for each target.
     cost = problem.cost_per_m * problem.path_length_m[uav, tgt]
+    # scipy only where used, so that `netsim --help` does not pay for it.
+    from scipy.optimize import Bounds, LinearConstraint, milp
+    from scipy.sparse import coo_array
+
     objective = np.concatenate([cost, -problem.value.astype(float)])  # milp minimises
     f_cols = np.arange(n_f)
     per_uav = coo_array((np.ones(n_f), (uav, f_cols)), shape=(n_u, n_f + n_t))

@@ -39,11 +39,12 @@ import re
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import matplotlib as mpl
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
 import numpy as np
-from matplotlib.figure import Figure
 
 from analysis.sweep import AXES, SweepSpec, read_rows, read_spec
 from netsim.errors import UserError
@@ -53,7 +54,6 @@ FACET_AXES = ("scenario", "topology", "protocol", "bitrate_bps")
 """Axes that pick a heatmap figure; latency and loss are its y and x, seeds its samples."""
 
 # Viridis reads in greyscale and for colour-blind readers; empty cells are light grey.
-_CMAP = mpl.colormaps["viridis"].with_extremes(bad="0.85")
 
 
 def _converged(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -238,6 +238,10 @@ def heatmap_figure(heatmap: Heatmap, seeds: int) -> Figure:
     -------
     The figure; panel ``k`` shows ``heatmap.values[METRICS[k].name]``.
     """
+    import matplotlib as mpl  # matplotlib only where used: `netsim --help` stays fast
+    from matplotlib.figure import Figure
+
+    cmap = mpl.colormaps["viridis"].with_extremes(bad="0.85")
     figure = Figure(figsize=(12, 9.5), layout="constrained")
     axes = figure.subplots(2, 2)
     y_label, y_ticks = _latency_axis(heatmap.latencies)
@@ -246,7 +250,7 @@ def heatmap_figure(heatmap: Heatmap, seeds: int) -> Figure:
         data = heatmap.values[metric.name]
         masked = np.ma.masked_invalid(data)
         vmin, vmax = metric.limits
-        image = ax.imshow(masked, origin="lower", aspect="auto", vmin=vmin, vmax=vmax, cmap=_CMAP)
+        image = ax.imshow(masked, origin="lower", aspect="auto", vmin=vmin, vmax=vmax, cmap=cmap)
         colorbar = figure.colorbar(image, ax=ax)
         colorbar.set_label(metric.unit_label)
         ax.set_title(metric.title)
@@ -353,6 +357,8 @@ def size_figure(curves: Sequence[SizeCurve], title: str) -> Figure:
     -------
     The figure; line ``k`` of each panel is the median of ``curves[k]``.
     """
+    from matplotlib.figure import Figure
+
     figure = Figure(figsize=(12, 4.8), layout="constrained")
     left, right = figure.subplots(1, 2)
     for curve in curves:
@@ -406,6 +412,8 @@ def plot_sweep(
     ------
     UserError : ``out`` is not a finished sweep, or a format is unknown.
     """
+    from matplotlib.figure import Figure
+
     for fmt in formats:
         if fmt not in Figure().canvas.get_supported_filetypes():
             raise UserError(f"--format {fmt!r}: not an image format matplotlib can write")

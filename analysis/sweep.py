@@ -69,12 +69,10 @@ from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from functools import partial
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
-import pyarrow as pa
-import pyarrow.csv as pa_csv
-import pyarrow.parquet as pq
-from tqdm import tqdm
+if TYPE_CHECKING:
+    import pyarrow as pa
 
 from netsim.channel import parse_latency
 from netsim.errors import UserError
@@ -514,6 +512,8 @@ def _write_atomic(path: Path, text: str) -> None:
 
 def _column_type(values: list[Any]) -> pa.DataType:
     """One Arrow type per column; ints and floats together are float64."""
+    import pyarrow as pa  # pyarrow and tqdm only where used: `netsim --help` stays fast
+
     present = [v for v in values if v is not None]
     if not present:
         return pa.null()
@@ -537,6 +537,8 @@ def rows_table(rows: list[dict[str, Any]]) -> pa.Table:
     -------
     A ``pyarrow.Table``; a missing cell is null, a column of mixed kinds is text.
     """
+    import pyarrow as pa
+
     names = list(dict.fromkeys(name for row in rows for name in row))
     arrays = {}
     for name in names:
@@ -555,6 +557,9 @@ def write_tables(out: Path, rows: list[dict[str, Any]]) -> tuple[Path, Path]:
     -------
     The paths of the Parquet and the CSV file.
     """
+    import pyarrow.csv as pa_csv
+    import pyarrow.parquet as pq
+
     table = rows_table(rows)
     parquet, csv = out / PARQUET_FILE, out / CSV_FILE
     for path, write in ((parquet, pq.write_table), (csv, pa_csv.write_csv)):
@@ -587,6 +592,8 @@ def read_rows(out: Path) -> list[dict[str, Any]]:
     ------
     UserError : the Parquet file is missing (the sweep has not finished).
     """
+    import pyarrow.parquet as pq
+
     path = Path(out) / PARQUET_FILE
     if not path.exists():
         raise UserError(f"{out}: no {PARQUET_FILE} (run or resume the sweep to the end first)")
@@ -631,6 +638,8 @@ def run_sweep(
     done = _open_out(out, spec)
     points = spec.points()
     todo = [p for p in points if p.key() not in done]
+    from tqdm import tqdm
+
     bar = tqdm(
         total=len(points),
         initial=len(points) - len(todo),

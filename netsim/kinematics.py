@@ -119,7 +119,6 @@ from typing import Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.optimize import brentq
 
 from scenarios.model import KinematicLimits, UAVState, Vec3
 
@@ -498,6 +497,8 @@ def phi_max_rad(
         return 4 * r**2 * math.sin(half) ** 2 + leg**2 + 2 * r * leg * math.sin(theta) - d**2
 
     theta_peak = math.pi - math.atan2(leg, r)
+    from scipy.optimize import brentq  # scipy only where used: `netsim --help` stays fast
+
     theta = brentq(excess, 0.0, theta_peak, xtol=1e-14)
     # angle OAB = pi - theta/2 is obtuse (theta < pi), so angle AOB is acute and the law of
     # sines gives it without the round-off of acos near 0.
@@ -861,6 +862,7 @@ def _arrival(
     dt_s: float,
 ) -> tuple[float, str]:
     """Time into a step (s) of ground contact or closest approach, whichever is first."""
+    from scipy.optimize import brentq
 
     def at(tau: float) -> PointMass:
         return advance(state, *controls, tau)

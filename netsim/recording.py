@@ -754,14 +754,16 @@ def _run_summary(result: RunResult) -> tuple[list[float], list[str], list[str]]:
     ev = result.evaluation
     assigned = sum(j is not None for j in result.assignment)
     ratio = "n/a" if ev.ratio is None or math.isnan(ev.ratio) else f"{ev.ratio:.3f}"
-    how = "converged" if sim.converged else f"DID NOT CONVERGE ({sim.end_reason})"
+    # The run's verdict, not the simulator's: "converged" is a claim about the decision.
+    how = "converged" if result.converged else f"DID NOT CONVERGE ({result.end_reason})"
     closing = (
         f"decision phase {how} at {sim.end_s:.3f} s: {assigned} of {len(result.assignment)} "
         f"UAVs assigned, G/G* = {ratio}, {sim.counters.transmissions} frames"
     )
-    if ev.violations:
-        closing += "; violations: " + "; ".join(ev.violations)
-    level = "INFO" if sim.converged and not ev.violations else "WARN"
+    problems = [*result.verdict.problems, *ev.violations]
+    if problems:
+        closing += "; " + "; ".join(problems)
+    level = "INFO" if result.converged and not ev.violations else "WARN"
     return [0.0, sim.end_s], [opening, closing], ["INFO", level]
 
 

@@ -69,7 +69,10 @@ table changed) of O(S) bytes each. An agent broadcasts
 * a probe when it is ready to commit (below).
 
 With nothing new, an agent is silent: a converged swarm falls quiet, and a
-simulator that waits for "nothing in flight" ends.
+simulator that waits for "nothing in flight" ends. An agent never queues a table
+behind its own: while its radio is busy a broadcast waits, and the table as it is
+when the radio frees goes then (``on_transmitted``), so a slow radio carries the
+freshest table rather than a backlog of stale ones.
 
 Termination: commit on local consensus
 ---------------------------------------
@@ -359,6 +362,8 @@ class CbaaAgent:
         self._repeats_left = 0
         self._probing = False  # the next broadcast asks for answers
         self._peers: dict[int, _Peer] = {}
+        self._in_radio = 0  # frames handed to the radio and not yet on the air
+        self._held = False  # a table waits for the radio
 
     # --- the Agent interface -------------------------------------------------------
 
@@ -496,9 +501,26 @@ class CbaaAgent:
             actions.append(SetTimer(REPEAT_TIMER, self.config.rebroadcast_s))
         return actions
 
+    def on_transmitted(self, now_s: float) -> list[Action]:
+        """The radio took our last frame: if a table waited for it, send it now."""
+        self._in_radio -= 1
+        if self._in_radio == 0 and self._held:
+            self._held = False
+            return self._transmit()
+        return []
+
     def _transmit(self) -> list[Action]:
-        """The whole table, in runs of slots that fit one frame each."""
+        """The whole table, in runs of slots that fit one frame each.
+
+        Never while earlier frames still wait for the radio: then the table (as it is
+        by the time the radio is free) goes when it is, so a slow radio carries one
+        table per agent at a time instead of a growing queue of stale ones.
+        """
+        if self._in_radio:
+            self._held = True
+            return []
         probe, self._probing = self._probing, False
+        self._in_radio = -(-len(self._winners) // self._chunk)
         return [
             Transmit(
                 BidTable(

@@ -161,6 +161,7 @@ def synchronous_rounds(
             if isinstance(action, Transmit):
                 assert action.destination is None and action.hops == 1
                 outbox.append((k, action.message))
+                collect(k, agents[k].on_transmitted(0.0))  # the radio is instant here
             elif isinstance(action, SetTimer) and action.key == SEND_TIMER:
                 armed.add(k)
 
@@ -321,6 +322,7 @@ def test_finished_agent_keeps_its_decision_but_still_answers() -> None:
     weak = CbaaAgent(0, problem)
     actions = weak.start(0.0)
     assert [a.kind for a in actions if isinstance(a, Note)] == ["bid"]
+    weak.on_transmitted(0.0)  # the radio took its bid
     weak.on_timer(SETTLE_TIMER, 1.0)
     assert weak.finished and weak.decision == 0
     strong = BidTable(sender=1, winners=(1,), bids=(5.0,))
@@ -332,6 +334,7 @@ def test_finished_agent_keeps_its_decision_but_still_answers() -> None:
     tables = [a.message for a in sent if isinstance(a, Transmit)]
     assert tables == [BidTable(0, (1,), (5.0,))]  # relays the news, does not re-bid
     assert weak.decision == 0 and weak.finished
+    weak.on_transmitted(2.002)
     # A neighbour that missed the news gets an answer; one that has it gets silence.
     assert SetTimer(SEND_TIMER, 0.002) in weak.on_message(BidTable(1, (None,), (0.0,)), 3.0)
     weak.on_timer(SEND_TIMER, 3.002)
@@ -375,6 +378,16 @@ def test_message_size_is_header_plus_winner_and_bid_per_slot() -> None:
     assert transmit.message.size_bytes == 7 + 5 * 10
 
 
+def test_a_table_waits_for_the_radio_instead_of_queueing_behind_the_last() -> None:
+    problem = AllocationProblem.from_gains([[3.0], [5.0]], [10], [1])
+    agent = CbaaAgent(0, problem)
+    assert any(isinstance(a, Transmit) for a in agent.start(0.0))
+    agent.on_message(BidTable(1, (1,), (5.0,)), 0.001)  # outbid while the radio is busy
+    assert not any(isinstance(a, Transmit) for a in agent.on_timer(SEND_TIMER, 0.003))
+    (later,) = [a.message for a in agent.on_transmitted(0.004) if isinstance(a, Transmit)]
+    assert later.winners == (1,)  # the table as it is when the radio frees
+
+
 def test_a_table_larger_than_the_mtu_goes_in_runs_of_slots() -> None:
     problem = AllocationProblem.from_gains([[5.0, 3.0]], [10, 10], [6, 5])  # 11 slots
     agent = CbaaAgent(0, problem, mtu_bytes=64)  # (64 - 7) // 10 = 5 slots a frame
@@ -399,10 +412,12 @@ def test_commit_waits_for_neighbours_to_agree_and_gives_up_on_silent_ones() -> N
     agent.on_message(BidTable(1, (None,), (0.0,)), 0.01)  # lacks our bid: disagrees
     assert agent.decision is None  # nothing promised before the commit
     times = [1.0, 1.5, 2.0]
+    agent.on_transmitted(0.0)
     for t in times[:-1]:
         actions = agent.on_timer(SETTLE_TIMER, t)
         probes = [a.message for a in actions if isinstance(a, Transmit)]
         assert probes and all(p.probe for p in probes) and not agent.finished
+        agent.on_transmitted(t)
     agent.on_timer(SETTLE_TIMER, times[-1])
     assert agent.finished and agent.decision == 0
     # An agreeing neighbour lets it commit at the first settle instead.

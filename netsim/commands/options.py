@@ -13,6 +13,8 @@ from typing import Any
 
 from netsim.errors import UserError
 from netsim.runner import RunConfig
+from protocol.base import MIN_MTU_BYTES
+from protocol.dcsdm_agent import MIN_TIMER_S
 
 DEFAULTS = RunConfig()
 
@@ -59,7 +61,16 @@ def add_fixed_options(p: argparse.ArgumentParser) -> None:
         type=float,
         default=DEFAULTS.resend_interval_s,
         metavar="S",
-        help="DCSDM re-broadcast period while a round is incomplete, s (default %(default)s)",
+        help="DCSDM first retransmission timeout, before round trips are measured, s "
+        "(default %(default)s)",
+    )
+    p.add_argument(
+        "--mtu",
+        type=int,
+        default=DEFAULTS.mtu_bytes,
+        metavar="BYTES",
+        help=f"largest frame on the air, bytes, >= {MIN_MTU_BYTES} (default %(default)s: an IP "
+        "MTU; a SiK-class telemetry radio carries about 252)",
     )
 
 
@@ -72,8 +83,12 @@ def fixed_options(args: argparse.Namespace) -> dict[str, Any]:
         ("--round-timeout", args.round_timeout),
         ("--resend-interval", args.resend_interval),
     ):
-        if not (math.isfinite(value) and value > 0):
-            raise UserError(f"{flag} must be a positive number of seconds, got {value}")
+        if not (math.isfinite(value) and value >= MIN_TIMER_S):
+            raise UserError(
+                f"{flag} must be a finite number of seconds >= {MIN_TIMER_S:g}, got {value}"
+            )
+    if args.mtu < MIN_MTU_BYTES:
+        raise UserError(f"--mtu must be at least {MIN_MTU_BYTES} bytes, got {args.mtu}")
     return {
         "latency_per_link": args.latency_per_link,
         "processing_s": args.processing,
@@ -83,4 +98,5 @@ def fixed_options(args: argparse.Namespace) -> dict[str, Any]:
         "until_s": args.until,
         "round_timeout_s": args.round_timeout,
         "resend_interval_s": args.resend_interval,
+        "mtu_bytes": args.mtu,
     }

@@ -14,7 +14,6 @@ from typing import Any
 
 from netsim.commands.options import add_fixed_options, fixed_options
 from netsim.errors import UserError
-from netsim.recording import write_recording
 from netsim.runner import PROTOCOLS, RunConfig, RunResult, parse_kill, run
 from scenarios.builtin import get_scenario
 from scenarios.loader import scenario_warnings
@@ -112,6 +111,8 @@ def main(args: argparse.Namespace) -> int:
     document = result.to_json()
     record = None
     if not args.no_record:
+        from netsim.recording import write_recording  # rerun only when recording
+
         record = Path(args.record) if args.record else default_recording_path(result)
         record.parent.mkdir(parents=True, exist_ok=True)
         write_recording(result, result.flight, record)
@@ -157,9 +158,11 @@ def summary(result: RunResult, d: dict[str, Any]) -> str:
             f"DID NOT CONVERGE: stopped at {d['end_time_s']:.3f} s ({d['end_reason']}; "
             f"{decided_text})"
         )
+        lines += [f"  - {problem}" for problem in d["problems"]]
     lines.append(
         f"messages: {msg['originated']} originated, {msg['transmissions']} transmissions, "
-        f"{msg['receptions']} receptions, {msg['dropped']} dropped, {msg['bytes']} bytes"
+        f"{msg['receptions']} receptions, {msg['dropped']} dropped, {msg['bytes']} bytes "
+        f"(largest frame {msg['max_frame_bytes']} B)"
     )
     lines.append("decision:")
     for target in s.targets:
@@ -180,7 +183,11 @@ def summary(result: RunResult, d: dict[str, Any]) -> str:
     lines.append(f"wall time: {result.wall_s:.2f} s (engagement, simulation, optimum, flight)")
     agreement = d["agreement"]
     if agreement["views"] > 1:
-        lines.append(f"agreement: {agreement['views']} different views of the decision")
+        knew = agreement["knew_disagreement"]
+        lines.append(
+            f"agreement: {agreement['views']} different views of the decision; "
+            f"{knew} UAV{'s' * (knew != 1)} knew they disagreed with a neighbour"
+        )
         for comp in agreement["per_component"] if comps > 1 else []:
             chosen = "; ".join(f"T{t}: {v}" for t, v in comp["assignment"].items()) or "nothing"
             lines.append(f"  component {comp['uavs']}: {chosen}")

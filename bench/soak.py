@@ -1,0 +1,195 @@
+"""Soak: thousands of random runs, looking for the defects a simulator must not have.
+
+Every configuration is drawn from one seeded generator: a random swarm (2-60 UAVs,
+1-12 targets), any topology, any latency model, loss up to 1 (sometimes in bursts),
+a bitrate down to 57.6 kbit/s, an MTU of 252 or 1500 bytes, 0-3 UAVs killed during
+the decision, and one of the protocols. Each run has a wall-clock bound. A run is a
+failure when it
+
+* **hangs** (exceeds the wall bound) or **crashes** (raises anything);
+* says **converged** while its decision breaks a structural constraint, or while a
+  live UAV's decision is not its entry in the agreed view;
+* has an **assignment that uses a dead UAV**: one killed before it committed.
+
+Anything else (disagreement under a partition, a time bound under total loss) is an
+honest ending and is only counted. Every failure is kept as a one-line ``netsim
+run`` reproducer in ``--failures`` (default ``bench/soak_failures.txt``).
+
+Run: ``python bench/soak.py [--runs 2000] [--workers 2] [--seed 0] [--wall 60]``.
+A short slice of the same generator runs in CI (``tests/test_soak.py``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import multiprocessing
+import signal
+import sys
+import time
+from collections import Counter
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from analysis.objective import violations
+from netsim.runner import PROTOCOLS, RunConfig, commit_times_s, run
+
+TOPOLOGIES = ("default", "complete", "line", "ring", "grid", "er:0.3", "knn:3", "disk:45")
+LATENCIES = ("const:0.005", "const:0.05", "uniform:0.001:0.02", "exp:0.01", "lognormal:0.01:0.5")
+BITRATES = (None, None, 1e6, 250e3, 57.6e3)
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """One soak run: its config, how it ended, and what is wrong with it (empty: fine)."""
+
+    config: RunConfig
+    end_reason: str
+    failure: str
+    detail: str
+    wall_s: float
+
+
+def draw_config(rng: np.random.Generator) -> RunConfig:
+    """One random configuration (module docstring)."""
+    n_uavs = int(rng.integers(2, 61))
+    n_targets = int(rng.integers(1, 13))
+    scenario = f"random:{n_uavs}x{n_targets}:{int(rng.integers(0, 10**6))}"
+    topology = TOPOLOGIES[int(rng.integers(len(TOPOLOGIES)))]
+    loss = float(rng.choice([0.0, 0.0, 1.0, round(float(rng.uniform(0.0, 1.0)), 3)]))
+    burst = None
+    if rng.random() < 0.15:
+        burst = (
+            f"ge:{rng.uniform(0.01, 0.2):.3f}:{rng.uniform(0.1, 0.5):.3f}:{rng.uniform(0.5, 1):.3f}"
+        )
+        loss = min(loss, 0.2)
+    kills = []
+    for uav in rng.choice(np.arange(1, n_uavs + 1), size=int(rng.integers(0, 4)), replace=False):
+        kills.append((int(uav), round(float(rng.uniform(0.0, 1.0)), 3)))
+    return RunConfig(
+        scenario=scenario,
+        topology=None if topology == "default" else topology,
+        latency=LATENCIES[int(rng.integers(len(LATENCIES)))],
+        loss=loss,
+        burst=burst,
+        bitrate_bps=BITRATES[int(rng.integers(len(BITRATES)))],
+        mtu_bytes=int(rng.choice([252, 1500])),
+        protocol=PROTOCOLS[int(rng.integers(len(PROTOCOLS)))],
+        seed=int(rng.integers(0, 2**31)),
+        until_s=120.0,
+        kills=tuple(sorted(kills)),
+        fly=False,
+    )
+
+
+def draw_configs(n: int, seed: int) -> list[RunConfig]:
+    """The first ``n`` configurations of the soak seeded with ``seed``."""
+    rng = np.random.default_rng(seed)
+    return [draw_config(rng) for _ in range(n)]
+
+
+def reproducer(config: RunConfig) -> str:
+    """The ``netsim run`` command line that repeats ``config``."""
+    argv = ["netsim", "run", "--scenario", config.scenario]
+    if config.topology:
+        argv += ["--topology", config.topology]
+    argv += ["--protocol", config.protocol, "--latency", config.latency, "--loss", str(config.loss)]
+    if config.burst:
+        argv += ["--burst", config.burst]
+    if config.bitrate_bps is not None:
+        argv += ["--bitrate", f"{config.bitrate_bps:g}"]
+    argv += ["--mtu", str(config.mtu_bytes), "--seed", str(config.seed)]
+    argv += ["--until", f"{config.until_s:g}"]
+    for uav, t_s in config.kills:
+        argv += ["--kill", f"{uav}@{t_s:g}"]
+    return " ".join([*argv, "--no-record"])
+
+
+class _WallBound(Exception):
+    pass
+
+
+def _alarm(signum, frame):  # pragma: no cover - only on a hang
+    raise _WallBound
+
+
+def soak_one(config: RunConfig, wall_s: float) -> Outcome:
+    """Run ``config`` within ``wall_s`` seconds and classify it (module docstring)."""
+    start = time.perf_counter()
+    signal.signal(signal.SIGALRM, _alarm)
+    signal.setitimer(signal.ITIMER_REAL, wall_s)
+    try:
+        result = run(config)
+    except _WallBound:
+        return Outcome(config, "-", "hang", f"over {wall_s:g} s", time.perf_counter() - start)
+    except Exception as err:  # noqa: BLE001 - a crash of any kind is what we look for
+        detail = f"{type(err).__name__}: {err}"
+        return Outcome(config, "-", "crash", detail, time.perf_counter() - start)
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+    wall = time.perf_counter() - start
+    problem, sim = result.problem, result.sim
+    commit = commit_times_s(sim)
+    kill_at = dict(config.kills)
+    for k, j in enumerate(result.assignment):
+        uid = problem.uav_ids[k]
+        if j is not None and not sim.alive[k] and (commit[k] is None or commit[k] > kill_at[uid]):
+            return Outcome(config, result.end_reason, "dead-uav", f"UAV {uid}", wall)
+    if result.converged:
+        broken = violations(problem, result.assignment, priority=False)
+        if broken:
+            return Outcome(config, result.end_reason, "converged-but-invalid", broken[0], wall)
+    return Outcome(config, result.end_reason, "", "", wall)
+
+
+def _soak_task(args: tuple[RunConfig, float]) -> Outcome:
+    return soak_one(*args)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=2000)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--wall", type=float, default=60.0, help="wall bound per run, s")
+    parser.add_argument(
+        "--failures", type=Path, default=Path(__file__).with_name("soak_failures.txt")
+    )
+    args = parser.parse_args()
+
+    configs = draw_configs(args.runs, args.seed)
+    outcomes: list[Outcome] = []
+    start = time.perf_counter()
+    with multiprocessing.Pool(args.workers, maxtasksperchild=50) as pool:
+        for i, outcome in enumerate(
+            pool.imap_unordered(_soak_task, [(c, args.wall) for c in configs]), 1
+        ):
+            outcomes.append(outcome)
+            if outcome.failure:
+                print(f"  {outcome.failure}: {outcome.detail}\n    {reproducer(outcome.config)}")
+            if i % 100 == 0 or i == len(configs):
+                print(
+                    f"{i}/{len(configs)} runs, {time.perf_counter() - start:.0f} s", file=sys.stderr
+                )
+
+    table = Counter((o.config.protocol, o.end_reason) for o in outcomes)
+    failures = Counter(o.failure for o in outcomes if o.failure)
+    print(
+        f"\nsoak: {len(outcomes)} runs (seed {args.seed}), {time.perf_counter() - start:.0f} s wall"
+    )
+    print(f"{'protocol':<14} {'end_reason':<18} runs")
+    for (protocol, reason), n in sorted(table.items()):
+        print(f"{protocol:<14} {reason:<18} {n}")
+    walls = np.array([o.wall_s for o in outcomes])
+    print(f"wall per run: median {np.median(walls):.2f} s, max {walls.max():.1f} s")
+    for kind in ("hang", "crash", "converged-but-invalid", "dead-uav"):
+        print(f"{kind}: {failures.get(kind, 0)}")
+    lines = [f"{o.failure}\t{o.detail}\t{reproducer(o.config)}" for o in outcomes if o.failure]
+    args.failures.write_text("".join(line + "\n" for line in lines))
+    print(f"reproducers: {args.failures} ({len(lines)})")
+    return 1 if lines else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

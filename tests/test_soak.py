@@ -1,0 +1,24 @@
+"""A seeded slice of the soak (``bench/soak.py``): no hang, crash or wrong "converged"."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
+from soak import draw_configs, reproducer, soak_one  # noqa: E402
+
+
+@pytest.mark.parametrize("config", draw_configs(40, seed=2026), ids=reproducer)
+def test_a_random_run_ends_honestly(config):
+    outcome = soak_one(config, wall_s=60.0)
+    assert outcome.failure == "", f"{outcome.failure}: {outcome.detail}\n{reproducer(config)}"
+
+
+def test_the_slice_covers_every_protocol_and_kills_and_loss():
+    configs = draw_configs(40, seed=2026)
+    assert {c.protocol for c in configs} == {"dcsdm", "dcsdm-vector", "cbaa"}
+    assert any(c.kills for c in configs) and any(c.loss == 1.0 for c in configs)
+    assert any(c.bitrate_bps for c in configs) and any(c.burst for c in configs)
