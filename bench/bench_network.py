@@ -1,19 +1,23 @@
-"""How fast is the network layer next to bare SimPy?
+"""How fast is the network layer next to bare SimPy doing the same work?
 
 Workload: every UAV of a random connected graph floods ``--floods`` messages, one
 every 50 ms, through :func:`netsim.simulation.simulate` (hosts, timers, flooding,
-duplicate suppression, counters: the whole hot path). A *delivery* is a successful
-reception at a node (``counters.receptions``), duplicates included, since each one
-is handled. The baseline is the cheapest SimPy program that performs the same
-number of deliveries: one ``env.timeout`` with one callback per delivery, the
-callback scheduling the next one, with as many in flight as there are nodes
-(``--width``; a larger SimPy heap makes every event dearer, and the flood keeps
-thousands of events pending, so the default flatters the baseline).
+duplicate suppression, loss and latency draws, counters: the whole hot path).
 
-Three channels are timed: constant and exponential latency drawn per frame (one
-event carries all receptions of a transmission), and exponential latency drawn per
-link (one event per reception, the baseline's event count). Best of ``--repeat``
-runs each.
+The baseline is the smallest bare-SimPy program with **the same event structure**:
+the same floods on the same graph, one ``env.timeout`` per origination, one per
+frame on the air (or, for the per-link channel, one per reception), duplicate
+suppression with a set per node, a re-broadcast for each first copy and a call of a
+(no-op) handler for it, as the network hands each first copy to its node. Both sides
+therefore put the same events in the same queue at the same times and hand the same
+number of first copies (*deliveries*; duplicates are not counted) to their nodes;
+the runs assert that frames and deliveries agree. The ratio is the baseline's wall
+time over ours (1.0: the network layer costs nothing over the bare flood).
+
+Channels: constant and exponential latency drawn per frame (one event carries all
+receptions of a frame), and exponential latency drawn per link (one event per
+reception). Best of ``--repeat`` runs each, interleaved so both sides see the same
+machine load.
 
 Run: ``python bench/bench_network.py [--nodes 60] [--degree 6] [--floods 20]``.
 """
@@ -34,6 +38,7 @@ from netsim.topology import build_topology
 from protocol.base import Action, SetTimer, Transmit
 
 PERIOD_S = 0.05
+LATENCY_S = 0.005
 
 
 @dataclass(frozen=True)
@@ -48,6 +53,7 @@ class Flooder:
     def __init__(self, uav: int, floods: int) -> None:
         self.uav = uav
         self.decision: int | None = None
+        self.view = ()
         self._left = floods
 
     @property
@@ -75,35 +81,73 @@ def connected_graph(n: int, degree: float, seed: int) -> nx.Graph:
             return graph
 
 
-def time_network(graph: nx.Graph, channel: ChannelConfig, floods: int) -> tuple:
-    """Run the flood workload once; return (wall seconds, deliveries, SimPy events)."""
+def time_network(graph: nx.Graph, channel: ChannelConfig, floods: int) -> tuple[float, int, int]:
+    """Run the flood workload once; return (wall seconds, frames, deliveries)."""
     agents = [Flooder(k, floods) for k in range(graph.number_of_nodes())]
     start = time.perf_counter()
     result = simulate(agents, graph, channel, np.random.default_rng(0), until_s=1e6)
     wall_s = time.perf_counter() - start
     assert result.converged
-    return wall_s, result.counters.receptions, result.simpy_events
+    return wall_s, result.counters.transmissions, result.counters.delivered
 
 
-def time_bare_simpy(deliveries: int, width: int) -> float:
-    """Wall seconds for ``deliveries`` timeout+callback deliveries, ``width`` in flight."""
+def time_bare_flood(
+    graph: nx.Graph, floods: int, per_link: bool, draw: bool
+) -> tuple[float, int, int]:
+    """The same floods in bare SimPy (module docstring); (wall seconds, frames, deliveries).
+
+    ``draw``: exponential latencies from a numpy generator (as the network does, in
+    blocks), else the constant latency; ``per_link``: one event per reception.
+    """
     env = simpy.Environment()
-    budget = [deliveries - width]
-    done = [0]
+    n = graph.number_of_nodes()
+    neighbours = [sorted(graph.adj[v]) for v in range(n)]
+    seen: list[set[int]] = [set() for _ in range(n)]
+    rng = np.random.default_rng(0)
+    block: list[float] = []
+    counts = [0, 0]  # frames, deliveries
 
-    def deliver(event: simpy.Event) -> None:
-        done[0] += 1
-        if budget[0] > 0:
-            budget[0] -= 1
-            env.timeout(0.005, event.value).callbacks.append(deliver)
+    def handle(node: int, key: int) -> None:
+        """A delivery is handed to someone: the network's host and agent, here nobody."""
 
-    for k in range(width):
-        env.timeout(0.005, k).callbacks.append(deliver)
+    def latency() -> float:
+        if not draw:
+            return LATENCY_S
+        if not block:
+            block.extend(rng.exponential(LATENCY_S, 1024).tolist())
+        return block.pop()
+
+    def transmit(node: int, key: int) -> None:
+        counts[0] += 1
+        if per_link:
+            for receiver in neighbours[node]:
+                env.timeout(latency(), (key, (receiver,))).callbacks.append(arrive)
+        else:
+            env.timeout(latency(), (key, neighbours[node])).callbacks.append(arrive)
+
+    def arrive(event: simpy.Event) -> None:
+        key, receivers = event.value
+        for receiver in receivers:
+            if key in seen[receiver]:
+                continue
+            seen[receiver].add(key)
+            counts[1] += 1
+            transmit(receiver, key)
+            handle(receiver, key)
+
+    def originate(event: simpy.Event) -> None:
+        node, k = event.value
+        key = k * n + node
+        seen[node].add(key)
+        transmit(node, key)
+        if k + 1 < floods:
+            env.timeout(PERIOD_S, (node, k + 1)).callbacks.append(originate)
+
+    for node in range(n):
+        env.timeout(0.0, (node, 0)).callbacks.append(originate)
     start = time.perf_counter()
     env.run()
-    wall_s = time.perf_counter() - start
-    assert done[0] == deliveries
-    return wall_s
+    return time.perf_counter() - start, counts[0], counts[1]
 
 
 def main() -> None:
@@ -113,9 +157,6 @@ def main() -> None:
     parser.add_argument("--floods", type=int, default=20, help="floods per node")
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--seed", type=int, default=1)
-    parser.add_argument(
-        "--width", type=int, default=0, help="baseline events in flight (default: --nodes)"
-    )
     args = parser.parse_args()
 
     graph = connected_graph(args.nodes, args.degree, args.seed)
@@ -123,23 +164,31 @@ def main() -> None:
         f"graph: {graph.number_of_nodes()} nodes, {graph.number_of_edges()} edges, "
         f"diameter {nx.diameter(graph)}; {args.floods} floods per node"
     )
-    columns = ("deliveries", 11), ("events", 9), ("netsim /s", 12), ("bare /s", 12), ("ratio", 8)
+    columns = ("frames", 9), ("deliveries", 11), ("netsim /s", 12), ("bare /s", 12), ("ratio", 8)
     print(f"{'channel':<12}" + "".join(f"{name:>{width}}" for name, width in columns))
     channels = {
-        "const 5 ms": ChannelConfig(latency=ConstantLatency(0.005), ttl=64),
-        "exp/frame": ChannelConfig(latency=ExponentialLatency(0.005), ttl=64),
-        "exp/link": ChannelConfig(latency=ExponentialLatency(0.005), latency_per_link=True, ttl=64),
+        "const 5 ms": (ChannelConfig(latency=ConstantLatency(LATENCY_S), ttl=64), False, False),
+        "exp/frame": (ChannelConfig(latency=ExponentialLatency(LATENCY_S), ttl=64), False, True),
+        "exp/link": (
+            ChannelConfig(latency=ExponentialLatency(LATENCY_S), latency_per_link=True, ttl=64),
+            True,
+            True,
+        ),
     }
-    for label, channel in channels.items():
-        # Interleaved, best of each: both sides see the same machine load.
+    for label, (channel, per_link, draw) in channels.items():
         ours_s = bare_s = float("inf")
         for _ in range(args.repeat):
-            wall_s, deliveries, events = time_network(graph, channel, args.floods)
+            wall_s, frames, deliveries = time_network(graph, channel, args.floods)
             ours_s = min(ours_s, wall_s)
-            bare_s = min(bare_s, time_bare_simpy(deliveries, args.width or args.nodes))
-        ours, bare = deliveries / ours_s, deliveries / bare_s
-        ratio = ours / bare
-        print(f"{label:<12}{deliveries:>11}{events:>9}{ours:>12,.0f}{bare:>12,.0f}{ratio:>7.2f}x")
+            bare_wall, bare_frames, bare_deliveries = time_bare_flood(
+                graph, args.floods, per_link, draw
+            )
+            assert (bare_frames, bare_deliveries) == (frames, deliveries), "not the same work"
+            bare_s = min(bare_s, bare_wall)
+        print(
+            f"{label:<12}{frames:>9}{deliveries:>11}{deliveries / ours_s:>12,.0f}"
+            f"{deliveries / bare_s:>12,.0f}{bare_s / ours_s:>7.2f}x"
+        )
 
 
 if __name__ == "__main__":

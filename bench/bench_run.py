@@ -1,17 +1,19 @@
-"""How fast is a whole decision, and how does its message count grow with N?
+"""Whole decisions: slow radios, long latency, growth with N, and the command's overhead.
 
-Prints, in one run:
+Prints, in one run (every count is exact and seed-determined; wall times are
+best-of-``--repeat``, so compare ratios run to run, not seconds):
 
-1. the network layer's deliveries per second beside a bare SimPy loop doing the
-   same number of deliveries (``bench_network.py``'s workload; ratio, goal >= 0.5x);
-2. wall time, SimPy events and transmissions of DCSDM on ``random:50x15`` and
-   ``random:200x20`` on their default ``disk:R`` graphs (connected, multi-hop) under
-   10 % loss (goals: <= 1 s and <= 20 s);
-3. DCSDM's message count against swarm size N (10 targets, lossless), with the
-   fitted exponent of transmissions ~ N^k and the count per UAV per round.
+1. ``paper`` without loss at 1 Mbit/s, 250 kbit/s and 57.6 kbit/s: does DCSDM reach
+   the reference decision, in what decision time, with how many bytes, beside two
+   lower bounds computed from the reference run (:func:`lower_bounds`);
+2. ``paper`` at ``const:0.5`` against ``const:0.005``: transmissions and their ratio;
+3. bytes per decision against N (``random:Nx10:0``, lossless) and the fitted
+   exponent over the benchmark's series 25-200 (and to 400);
+4. ``netsim run`` on paper (decide, fly, record), timed as a command, against its own
+   work (``run`` + ``write_recording`` in a warm process);
+5. the network layer against bare SimPy doing the same work (``bench_network.py``).
 
-Wall times are best-of-``--repeat``; the machines are noisy, so compare ratios and
-counts (which are exact and seed-determined) run to run rather than seconds.
+The long scale runs (1000x100, 2000x200) are ``bench/bench_scale.py``.
 
 Run: ``python bench/bench_run.py [--repeat 3]``.
 """
@@ -19,23 +21,76 @@ Run: ``python bench/bench_run.py [--repeat 3]``.
 from __future__ import annotations
 
 import argparse
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
+import networkx as nx
 import numpy as np
-from bench_network import connected_graph, time_bare_simpy, time_network
+from bench_network import LATENCY_S, connected_graph, time_bare_flood, time_network
 
-from netsim.channel import ChannelConfig
-from netsim.runner import RunConfig, run
-from protocol.dcsdm import solve_reference
+from netsim.channel import ChannelConfig, ConstantLatency
+from netsim.recording import write_recording
+from netsim.runner import RunConfig, RunResult, run
+from protocol.dcsdm import PublicState, Record, advance, bid_table, initial_state, own_record
+from protocol.gossip import FRAME_HEADER_BYTES, SECTION_HEADER_BYTES
+
+BITRATES = (1e6, 250e3, 57.6e3)
 
 
-def best_run(config: RunConfig, repeat: int):
-    best, result = float("inf"), None
+def lower_bounds(
+    result: RunResult, latency_s: float, bitrate_bps: float | None
+) -> tuple[int, float]:
+    """(bytes, seconds) that any transport of this decision's records needs at least.
+
+    Replays the reference rounds. Bytes: a round's records that matter (in a BID round
+    the bid table and the "no bid"s, see ``protocol.dcsdm.bid_table``) must each reach
+    every other UAV, and one transmission reaches at most Delta (the largest degree)
+    UAVs, so a record of b bytes costs at least b * ceil((N - 1) / Delta) on the air.
+    Time: UAV x can close round r only once every speaker s of r has closed round r - 1
+    and s's record has travelled the d(s, x) hops to x, each hop taking the latency
+    plus the airtime of a frame holding only that record:
+    ``t_r(x) = max_s (t_{r-1}(s) + d(s, x) * hop)``; the bound is ``max_x t_R(x)``, the
+    time by which the last UAV could have finished.
+    """
+    problem, graph = result.problem, result.graph
+    n = problem.n_uavs
+    per_record_copies = -(-(n - 1) // max(d for _, d in graph.degree))
+    dist = dict(nx.all_pairs_shortest_path_length(graph))
+    state: PublicState = initial_state(problem.value, problem.required, n)
+    total_bytes = 0
+    finish = np.zeros(n)  # t_{r-1}(x)
+    while not state.done:
+        records: dict[int, Record] = {
+            k: own_record(state, k, problem.gain[k]) for k in sorted(state.speakers)
+        }
+        matter = list(records.values())
+        if state.phase.value == "bid":
+            table, passes = bid_table(state, matter)
+            matter = [b for offers in table.values() for b in offers]
+            matter += [records[k] for k in passes]
+        total_bytes += sum(r.size_bytes for r in matter) * per_record_copies
+        if records:
+            new = np.zeros(n)
+            for k, record in records.items():
+                size = FRAME_HEADER_BYTES + SECTION_HEADER_BYTES + record.size_bytes
+                hop = latency_s + (0.0 if bitrate_bps is None else 8 * size / bitrate_bps)
+                reach = np.array([dist[k].get(x, np.inf) for x in range(n)]) * hop
+                new = np.maximum(new, finish[k] + reach)
+            finish = np.maximum(finish, new)
+        state = advance(state, records)
+    return total_bytes, float(finish[np.isfinite(finish)].max())
+
+
+def best(config: RunConfig, repeat: int) -> tuple[float, RunResult]:
+    wall, result = float("inf"), None
     for _ in range(repeat):
         start = time.perf_counter()
         result = run(config)
-        best = min(best, time.perf_counter() - start)
-    return best, result
+        wall = min(wall, time.perf_counter() - start)
+    return wall, result
 
 
 def main() -> None:
@@ -43,42 +98,71 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=3)
     args = parser.parse_args()
 
-    graph = connected_graph(60, 6.0, seed=1)
-    channel = ChannelConfig()
-    net_s, deliveries, _ = min(time_network(graph, channel, 20) for _ in range(args.repeat))
-    bare_s = min(time_bare_simpy(deliveries, 6000) for _ in range(args.repeat))
-    print("1. network layer vs bare SimPy (60 nodes, 20 floods each, const 5 ms)")
+    print("1. paper, no loss, DCSDM on slow radios (const 5 ms per hop)")
     print(
-        f"   network {deliveries / net_s:,.0f} deliveries/s, bare SimPy "
-        f"{deliveries / bare_s:,.0f}/s, ratio {bare_s / net_s:.2f}x (goal >= 0.5x)"
+        "   bitrate      conv  =ref  decision_s  end_s  lb_s   frames  bytes   lb_bytes  max_frame"
     )
-
-    print("2. DCSDM decisions under 10 % loss (default disk:R topology, seed 0)")
-    print("   scenario        wall_s  goal   events  transmissions  diameter  decision_s  conv")
-    for name, goal in (("random:50x15", 1.0), ("random:200x20", 20.0)):
-        wall, result = best_run(RunConfig(scenario=name, loss=0.1), args.repeat)
-        sim = result.sim
+    for bitrate in BITRATES:
+        _, result = best(RunConfig(bitrate_bps=bitrate, fly=False), 1)
+        c = result.sim.counters
+        lb_bytes, lb_s = lower_bounds(result, 0.005, bitrate)
         print(
-            f"   {name:<14} {wall:7.2f} {goal:5.0f} {sim.simpy_events:8d} "
-            f"{sim.counters.transmissions:14d} {sim.network.diameter!s:>9} "
-            f"{sim.decision_time_s:11.3f}  {result.converged}"
+            f"   {bitrate / 1e3:>6.1f} kbit/s {result.converged!s:>5} "
+            f"{result.assignment == result.reference!s:>5} {result.sim.decision_time_s:>10.3f} "
+            f"{result.sim.end_s:>6.3f} {lb_s:>5.3f} {c.transmissions:>7} {c.bytes_sent:>6} "
+            f"{lb_bytes:>9} {c.max_frame_bytes:>9}"
         )
 
-    print("3. message count against N (10 targets, lossless, seed 0)")
-    print("   N    rounds  transmissions  per_uav  per_uav_round  bytes")
-    sizes, counts = [], []
-    for n in (25, 50, 100, 200):
-        result = run(RunConfig(scenario=f"random:{n}x10:0"))
-        rounds = solve_reference(result.problem).rounds
-        tx = result.sim.counters.transmissions
+    print("2. paper, latency per hop: transmissions")
+    frames = {}
+    for latency in ("const:0.005", "const:0.5"):
+        _, result = best(RunConfig(latency=latency, fly=False), 1)
+        frames[latency] = result.sim.counters.transmissions
+        print(
+            f"   {latency:<12} converged {result.converged}, decision "
+            f"{result.sim.decision_time_s:.2f} s, {frames[latency]} transmissions"
+        )
+    print(f"   ratio {frames['const:0.5'] / frames['const:0.005']:.2f}x (goal <= 2x)")
+
+    print("3. bytes per decision against N (random:Nx10:0, lossless)")
+    print("   N     frames      bytes  decision_s  wall_s")
+    sizes, volume = [], []
+    for n in (25, 50, 100, 200, 400):
+        wall, result = best(RunConfig(scenario=f"random:{n}x10:0", fly=False), 1)
+        c = result.sim.counters
         sizes.append(n)
-        counts.append(tx)
+        volume.append(c.bytes_sent)
         print(
-            f"   {n:<4} {rounds:6d} {tx:14d} {tx / n:8.1f} {tx / n / rounds:14.2f} "
-            f"{result.sim.counters.bytes_sent:9d}"
+            f"   {n:<5} {c.transmissions:>7} {c.bytes_sent:>10} "
+            f"{result.sim.decision_time_s:>10.3f} {wall:>7.2f}"
         )
-    slope = np.polyfit(np.log(sizes), np.log(counts), 1)[0]
-    print(f"   transmissions ~ N^{slope:.2f}")
+    fit = lambda k: np.polyfit(np.log(sizes[:k]), np.log(volume[:k]), 1)[0]  # noqa: E731
+    print(f"   bytes ~ N^{fit(4):.2f} over 25-200 (goal <= 1.5), N^{fit(5):.2f} over 25-400")
+
+    print("4. netsim run on paper (decide, fly, record): command vs its own work")
+    with tempfile.TemporaryDirectory() as tmp:
+        command = [sys.executable, "-m", "netsim.cli", "run", "--record", f"{tmp}/a.rrd"]
+        total = float("inf")
+        for _ in range(args.repeat):
+            start = time.perf_counter()
+            subprocess.run(command, check=True, capture_output=True)
+            total = min(total, time.perf_counter() - start)
+        work = float("inf")
+        for _ in range(args.repeat):
+            start = time.perf_counter()
+            result = run(RunConfig(log_transmissions=True))
+            write_recording(result, result.flight, Path(tmp) / "b.rrd")
+            work = min(work, time.perf_counter() - start)
+    print(f"   command {total:.2f} s, its work {work:.2f} s: {total / work:.2f}x (goal <= 2x)")
+
+    print("5. network layer vs bare SimPy, the same floods (bench_network.py)")
+    graph = connected_graph(60, 6.0, seed=1)
+    channel = ChannelConfig(latency=ConstantLatency(LATENCY_S), ttl=64)
+    ours = bare = float("inf")
+    for _ in range(args.repeat):
+        ours = min(ours, time_network(graph, channel, 20)[0])
+        bare = min(bare, time_bare_flood(graph, 20, per_link=False, draw=False)[0])
+    print(f"   const 5 ms, one event per frame: {bare / ours:.2f}x (goal >= 0.5x)")
 
 
 if __name__ == "__main__":

@@ -319,8 +319,8 @@ class DrawBuffer:
 class LossProcess(Protocol):
     """Per-run, possibly stateful, reception loss over the directed links of a graph."""
 
-    def split(self, sender: int, receivers: Sequence[int]) -> tuple[list[int], list[int]]:
-        """Return (received, lost): ``receivers`` partitioned, order kept."""
+    def split(self, sender: int, receivers: Sequence[int]) -> tuple[Sequence[int], Sequence[int]]:
+        """Return (received, lost): ``receivers`` partitioned, order kept (read-only)."""
         ...
 
 
@@ -331,10 +331,10 @@ class BernoulliLoss:
         self._loss = loss
         self._uniform = DrawBuffer(rng.random)
 
-    def split(self, sender: int, receivers: Sequence[int]) -> tuple[list[int], list[int]]:
+    def split(self, sender: int, receivers: Sequence[int]) -> tuple[Sequence[int], Sequence[int]]:
         """Return (received, lost) for one transmission of ``sender``."""
-        if self._loss == 0.0:  # the lossless default takes no draws at all
-            return list(receivers), []
+        if self._loss == 0.0:  # the lossless default takes no draws at all, nor copies
+            return receivers, ()
         received: list[int] = []
         lost: list[int] = []
         for receiver in receivers:

@@ -188,7 +188,8 @@ class Network:
         self._deliver = deliver
         self._n = n
         # Sorted adjacency makes every result independent of graph insertion order.
-        self._neighbours = [sorted(graph.adj[v]) for v in range(n)]
+        # Tuples: a frame's receivers may be the list itself, and a kill rebuilds them.
+        self._neighbours = [tuple(sorted(graph.adj[v])) for v in range(n)]
         self._alive = [True] * n
         self._seen: list[set[int]] = [set() for _ in range(n)]
         self._next_seq = [0] * n
@@ -208,6 +209,7 @@ class Network:
         self._next_hop: dict[int, dict[int, int]] = {}
         self._log: list[TransmissionRecord] | None = [] if log_transmissions else None
         self._transmitted = transmitted
+        self._processing_s = channel.processing_s
         self.in_flight = 0
         """Pending network events: receptions on their way and frames waiting to go on air."""
 
@@ -255,7 +257,7 @@ class Network:
             return
         self._alive[node] = False
         for neighbour in self._neighbours[node]:
-            self._neighbours[neighbour].remove(node)
+            self._neighbours[neighbour] = tuple(k for k in self._neighbours[neighbour] if k != node)
 
     def is_alive(self, node: int) -> bool:
         """Return False once ``node`` has been killed."""
@@ -299,7 +301,10 @@ class Network:
     def _enqueue(self, node: int, packet: _Packet, hop: int, link_to: int | None) -> None:
         """Hand a frame to ``node``'s transmitter: after processing, when it is free."""
         now = self._env.now
-        start_s = max(now + self._channel.processing_s, self._busy_until_s[node])
+        start_s = now + self._processing_s
+        busy = self._busy_until_s[node]
+        if busy > start_s:
+            start_s = busy
         airtime_s = packet.message.size_bytes * self._airtime_s_per_byte
         self._busy_until_s[node] = start_s + airtime_s
         frame = (node, packet, hop, link_to, airtime_s)
@@ -335,10 +340,11 @@ class Network:
         if link_to is None:
             candidates = self._neighbours[node]
         else:
-            candidates = [link_to] if self._alive[link_to] else []
+            candidates = (link_to,) if self._alive[link_to] else ()
         received, lost = self._loss.split(node, candidates)
-        for receiver in lost:
-            self._tally[receiver].dropped += 1
+        if lost:
+            for receiver in lost:
+                self._tally[receiver].dropped += 1
         if self._log is not None:
             self._log.append(
                 TransmissionRecord(
@@ -347,7 +353,7 @@ class Network:
                     packet.origin,
                     packet.seq,
                     type(packet.message).__name__,
-                    packet.message.size_bytes,
+                    size,
                     packet.destination,
                     tuple(received),
                     tuple(lost),
@@ -378,25 +384,34 @@ class Network:
         """Receptions complete (in index order): suppress duplicates, relay, deliver."""
         self.in_flight -= 1
         packet, hop, receivers = event.value
+        # Locals: this loop runs once per reception, the simulator's hottest path.
+        alive, tallies, seen_by = self._alive, self._tally, self._seen
+        key, limit, destination, routed = (
+            packet.key,
+            packet.limit,
+            packet.destination,
+            packet.routed,
+        )
+        relay = hop < limit and not routed
         for receiver in receivers:
-            if not self._alive[receiver]:
+            if not alive[receiver]:
                 continue
-            tally = self._tally[receiver]
+            tally = tallies[receiver]
             tally.receptions += 1
-            if packet.limit > 1:
-                seen = self._seen[receiver]
-                if packet.key in seen:
+            if limit > 1:
+                seen = seen_by[receiver]
+                if key in seen:
                     tally.duplicates += 1
                     continue
-                seen.add(packet.key)
+                seen.add(key)
             # Relay before delivering: forwarding is the radio's job and must not
             # wait on (or be reordered by) what the agent sends in reply.
-            at_destination = receiver == packet.destination
-            if packet.routed:
+            at_destination = receiver == destination
+            if routed:
                 if not at_destination:
                     self._route(receiver, packet, hop + 1)
-            elif hop < packet.limit and not at_destination:
+            elif relay and not at_destination:
                 self._enqueue(receiver, packet, hop + 1, None)
-            if packet.destination is None or at_destination:
+            if destination is None or at_destination:
                 tally.delivered += 1
                 self._deliver(receiver, packet.message)

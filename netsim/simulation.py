@@ -224,6 +224,19 @@ class _Host:
         self._react(self.agent.on_timer(key, now))
 
     def _react(self, actions: list[Action]) -> None:
+        if actions:
+            self._carry_out(actions)
+        decision = self.agent.decision
+        if decision != self._decision:
+            self._decision = decision
+            self._progress.changes.append(DecisionChange(self._env.now, self.uav, decision))
+        finished = bool(self.agent.finished)
+        if finished != self.finished:
+            self.finished = finished
+            self.finish_time_s = self._env.now if finished else None
+            self._progress.unfinished += -1 if finished else 1
+
+    def _carry_out(self, actions: list[Action]) -> None:
         now = self._env.now
         for action in actions:
             if isinstance(action, Transmit):
@@ -234,15 +247,6 @@ class _Host:
                 self._progress.log.append(LogEntry(now, self.uav, action.kind, action.text))
             else:
                 raise TypeError(f"agent {self.uav} returned {action!r}, which is not an Action")
-        decision = self.agent.decision
-        if decision != self._decision:
-            self._decision = decision
-            self._progress.changes.append(DecisionChange(now, self.uav, decision))
-        finished = bool(self.agent.finished)
-        if finished != self.finished:
-            self.finished = finished
-            self.finish_time_s = now if finished else None
-            self._progress.unfinished += -1 if finished else 1
 
     def _arm(self, timer: SetTimer) -> None:
         if not (math.isfinite(timer.delay_s) and timer.delay_s >= 0.0):
@@ -308,16 +312,18 @@ def simulate(
     progress = _Progress(n)
     hosts: list[_Host] = []
     paced = any(hasattr(agent, "on_transmitted") for agent in agents)
+    receivers: list = []
     network = Network(
         env,
         graph,
         channel,
         rng,
-        lambda node, message: hosts[node].receive(message),
+        lambda node, message: receivers[node](message),
         log_transmissions=log_transmissions,
         transmitted=(lambda node: hosts[node].transmitted()) if paced else None,
     )
     hosts.extend(_Host(agent, env, network, progress) for agent in agents)
+    receivers.extend(host.receive for host in hosts)
     # Kills first, so that a kill precedes every other event at the same instant.
     for uav, t_s in sorted(kills.items()):
         env.timeout(t_s).callbacks.append(hosts[uav].kill)
@@ -325,16 +331,17 @@ def simulate(
         env.timeout(0.0).callbacks.append(host.start)
 
     events = 0
+    peek, step = env.peek, env.step
     while True:
         if progress.unfinished == 0 and network.in_flight == 0:
             reason, end_s = EndReason.CONVERGED, env.now
             break
-        next_s = env.peek()
+        next_s = peek()
         if next_s > until_s:
             reason = EndReason.STALLED if next_s == math.inf else EndReason.TIME_BOUND
             end_s = env.now if reason is EndReason.STALLED else until_s
             break
-        env.step()
+        step()
         events += 1
 
     alive = tuple(host.alive for host in hosts)

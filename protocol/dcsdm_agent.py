@@ -295,6 +295,8 @@ class DcsdmAgent:
         self._finals_left = 0
         self._pull_due = self._final_due = False
         self._round_start_s = 0.0
+        self._progress_s = 0.0  # last time our round gained coverage (or began)
+        self._rto_armed = False
         self._longest_round_s = 0.0
         self._heard_s: dict[int, float] = {}  # UAV -> last time a new record of it arrived
         self.adoptions = 0
@@ -355,10 +357,8 @@ class DcsdmAgent:
                 actions += self._finish_round(now_s)
             elif current.covered != before:
                 self._rtt.reset()
-                actions += [
-                    SetTimer("round", self._timeout_s()),
-                    SetTimer("rto", self._rto_s()),
-                ]
+                self._progress_s = now_s  # the queued RTO, when it fires, waits from here
+                actions.append(SetTimer("round", self._timeout_s()))
         if wanted:
             actions += self._request_send()
         elif grew and not self._summary_armed and self._any_summary_news():
@@ -424,12 +424,20 @@ class DcsdmAgent:
             self._finals_left -= 1
             self._final_due = True
             return [*self._request_send(), SetTimer("final", 2 * self._rto_s())]
-        if self._state.done:
-            return []
         if key == "rto":
+            self._rto_armed = False
+            if self._state.done:
+                return []
+            wait_s = self._progress_s + self._rto_s() - now_s
+            if wait_s > 0.0:
+                # Progress since it was armed: no pull yet. (Re-arming one timer later,
+                # never earlier, leaves no dead expiry in the simulator's queue.)
+                return self._arm_rto(wait_s)
             self._pull_due = True
             self._rtt.back_off()
-            return [SetTimer("rto", self._rto_s()), *self._request_send()]
+            return [*self._arm_rto(self._rto_s()), *self._request_send()]
+        if self._state.done:
+            return []
         if key == "round":
             missing = bits(self._state.speaker_mask & ~self._current().covered)
             timeout_s = self._timeout_s()
@@ -804,14 +812,18 @@ class DcsdmAgent:
             if not self._complete():
                 break
             actions += self._advance()
-        self._round_start_s = now_s
+        self._round_start_s = self._progress_s = now_s
         self._rtt.reset()
         return [
             *actions,
             SetTimer("round", self._timeout_s()),
-            SetTimer("rto", self._rto_s()),
+            *([] if self._rto_armed else self._arm_rto(self._rto_s())),
             *self._request_send(),
         ]
+
+    def _arm_rto(self, delay_s: float) -> list[Action]:
+        self._rto_armed = True
+        return [SetTimer("rto", delay_s)]
 
     def _sample_rtt(self, neighbour: _Neighbour, now_s: float) -> None:
         """A neighbour's summary that shows our own record closes a round trip."""
