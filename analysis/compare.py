@@ -1,12 +1,13 @@
 """The paper's algorithm comparison (section 5.2, Figs. 10-12), with the exact optimum beside it.
 
 For each swarm size ``NUxNT`` (the paper's 20x10, 30x10 and 50x15) and each trial
-``k = 0 .. N-1`` the world is the built-in ``random:NUxNT:k``, and five methods decide
+``k = 0 .. N-1`` the world is the built-in ``random:NUxNT:k``, and six methods decide
 on it:
 
-- ``dcsdm`` and ``cbaa``: the distributed methods, simulated on the network with the
-  default channel of :class:`~netsim.runner.RunConfig` (run seed ``k``; the decision
-  only, not flown);
+- ``dcsdm`` (the paper's exchange), ``dcsdm-vector`` (this project's full-information
+  variant, see ``protocol.dcsdm``) and ``cbaa``: the distributed methods, simulated on
+  the network with the default channel of :class:`~netsim.runner.RunConfig` (run seed
+  ``k``; the decision only, not flown);
 - ``pso`` and ``vpso``: the centralised baselines with the defaults of Tables 4 and 5
   (500 particles, 1000 iterations), each seeded with ``numpy.random.default_rng(k)``;
 - ``optimum``: the exact maximum ``G*`` of the global benefit (MILP).
@@ -62,8 +63,8 @@ from scenarios.builtin import get_scenario
 SIZES = ("20x10", "30x10", "50x15")
 """Section 5.2's swarm sizes, UAVs x targets."""
 
-METHODS = ("dcsdm", "cbaa", "pso", "vpso", "optimum")
-DISTRIBUTED = ("dcsdm", "cbaa")
+METHODS = ("dcsdm", "dcsdm-vector", "cbaa", "pso", "vpso", "optimum")
+DISTRIBUTED = ("dcsdm", "dcsdm-vector", "cbaa")
 SLOW = ("pso", "vpso")
 """The methods ``--no-pso`` skips."""
 
@@ -362,6 +363,7 @@ def format_table(summaries: Sequence[Summary]) -> str:
 
 _STYLE = {
     "dcsdm": {"color": "tab:red", "marker": "o"},
+    "dcsdm-vector": {"color": "tab:orange", "marker": "D"},
     "cbaa": {"color": "tab:green", "marker": "s"},
     "pso": {"color": "tab:blue", "marker": "^"},
     "vpso": {"color": "tab:purple", "marker": "v"},

@@ -123,7 +123,7 @@ def soak_one(config: RunConfig, wall_s: float) -> Outcome:
         result = run(config)
     except _WallBound:
         return Outcome(config, "-", "hang", f"over {wall_s:g} s", time.perf_counter() - start)
-    except Exception as err:  # noqa: BLE001 - a crash of any kind is what we look for
+    except Exception as err:
         detail = f"{type(err).__name__}: {err}"
         return Outcome(config, "-", "crash", detail, time.perf_counter() - start)
     finally:

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from analysis.compare import (
+    DISTRIBUTED,
     METHODS,
     Task,
     compare_figure,
@@ -43,7 +44,7 @@ def test_a_row_for_every_size_trial_and_method_in_order(rows):
     keys = [(r["size"], r["trial"], r["method"]) for r in rows]
     assert keys == [(s, k, m) for s in SIZES for k in range(TRIALS) for m in METHODS]
     for row in rows:
-        distributed = row["method"] in ("dcsdm", "cbaa")
+        distributed = row["method"] in DISTRIBUTED
         assert (row["transmissions"] is not None) == distributed
         assert (row["decision_time_s"] is not None) == distributed
         assert row["wall_s"] > 0
@@ -158,7 +159,7 @@ def test_compare_command_writes_csv_figure_and_table(tmp_path, capsys):
     with open(out / "compare.csv", newline="") as handle:
         table = list(csv.DictReader(handle))
     assert [(r["trial"], r["method"]) for r in table] == [
-        (str(k), m) for k in range(2) for m in ("dcsdm", "cbaa", "optimum")
+        (str(k), m) for k in range(2) for m in ("dcsdm", "dcsdm-vector", "cbaa", "optimum")
     ]
     assert all(r["transmissions"] == "" for r in table if r["method"] == "optimum")
     for name in ("compare.png", "compare.svg", "summary.txt"):

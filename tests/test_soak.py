@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
-from soak import draw_configs, reproducer, soak_one  # noqa: E402
+from soak import draw_configs, reproducer, soak_one
 
 
 @pytest.mark.parametrize("config", draw_configs(40, seed=2026), ids=reproducer)
