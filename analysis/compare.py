@@ -47,6 +47,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
+    from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
 import numpy as np
@@ -361,57 +362,194 @@ def format_table(summaries: Sequence[Summary]) -> str:
     return "\n".join(lines)
 
 
-_STYLE = {
-    "dcsdm": {"color": "tab:red", "marker": "o"},
-    "dcsdm-vector": {"color": "tab:orange", "marker": "D"},
-    "cbaa": {"color": "tab:green", "marker": "s"},
-    "pso": {"color": "tab:blue", "marker": "^"},
-    "vpso": {"color": "tab:purple", "marker": "v"},
-    "optimum": {"color": "black", "linestyle": "--", "marker": ""},
+_COLOUR = {
+    "dcsdm": "tab:red",
+    "dcsdm-vector": "tab:orange",
+    "cbaa": "tab:green",
+    "pso": "tab:blue",
+    "vpso": "tab:purple",
 }
+"""One colour per method, the same in every panel; the optimum is the reference line."""
+
+
+@dataclass(frozen=True)
+class _Panel:
+    """One per-trial column of ``compare.csv``, drawn as a distribution per method.
+
+    Attributes
+    ----------
+    column : the CSV column (it leads the panel title).
+    meaning : what the column is, for the title.
+    label : y-axis label, with the unit.
+    methods : the methods that have the column.
+    """
+
+    column: str
+    meaning: str
+    label: str
+    methods: tuple[str, ...]
+
+
+_PANELS = (
+    _Panel("ratio", "G / G*", "G / G* (1 = optimum)", tuple(m for m in METHODS if m != "optimum")),
+    _Panel(
+        "decision_time_s", "the last decision change", "decision time (s, simulated)", DISTRIBUTED
+    ),
+    _Panel(
+        "transmissions", "frames on the air", "transmissions (frames, relays included)", DISTRIBUTED
+    ),
+)
+"""The panels of :func:`compare_figure`: the optimum's ratio is 1 by construction, and
+only the simulated methods have a decision time and messages."""
+
+_GROUP_WIDTH = 0.8
+_GOLDEN = (math.sqrt(5) - 1) / 2
+
+
+def _jitter(trials: Sequence[int], width: float) -> np.ndarray:
+    """Horizontal offsets of a strip's points, spread evenly and the same in every run.
+
+    Trial ``k`` sits at the fractional part of ``k`` times the golden ratio: no two
+    trials coincide, and a trial keeps its place in every panel and every figure.
+    """
+    return ((np.asarray(trials) * _GOLDEN) % 1.0 - 0.5) * width
+
+
+def _distributions(
+    ax: Axes, rows: Sequence[dict[str, Any]], panel: _Panel, sizes: list[str]
+) -> None:
+    """Draw one panel: per size, a box and the trials' points for each method."""
+    from analysis.plots import label_log_axis
+
+    methods = [m for m in panel.methods if any(r["method"] == m for r in rows)]
+    slot = _GROUP_WIDTH / max(len(methods), 1)
+    values_shown = []
+    for group, size in enumerate(sizes):
+        for k, method in enumerate(methods):
+            own = [
+                r
+                for r in rows
+                if r["size"] == size and r["method"] == method and r[panel.column] is not None
+            ]
+            if not own:
+                continue
+            values = np.array([r[panel.column] for r in own], dtype=float)
+            values_shown.append(values)
+            x = group + (k - (len(methods) - 1) / 2) * slot
+            colour = _COLOUR[method]
+            ax.boxplot(
+                values,
+                positions=[x],
+                widths=0.8 * slot,
+                patch_artist=True,
+                showfliers=False,  # every trial is drawn as a point anyway
+                showmeans=True,
+                boxprops={"facecolor": colour, "alpha": 0.3, "edgecolor": colour},
+                whiskerprops={"color": colour},
+                capprops={"color": colour},
+                medianprops={"color": "black", "linewidth": 1.5},
+                meanprops={
+                    "marker": "D",
+                    "markerfacecolor": "white",
+                    "markeredgecolor": "black",
+                    "markersize": 4,
+                },
+            )
+            spread = x + _jitter([r["trial"] for r in own], 0.6 * slot)
+            ax.scatter(spread, values, s=9, color=colour, alpha=0.8, lw=0, zorder=3).set_gid(
+                f"{panel.column}/{size}/{method}"
+            )
+            failed = np.array([r["converged"] is False for r in own])
+            if failed.any():
+                ax.scatter(
+                    spread[failed], values[failed], marker="x", s=22, color="black", lw=1, zorder=4
+                ).set_gid(f"{panel.column}/{size}/{method}/not-converged")
+    shown = np.concatenate(values_shown) if values_shown else np.array([])
+    # Times and counts grow with the swarm: a log axis keeps the small sizes readable.
+    if panel.column != "ratio" and shown.size and (shown > 0).all():
+        ax.set_yscale("log")
+        label_log_axis(ax.yaxis)
+    if panel.column == "ratio":
+        ax.axhline(1.0, color="black", linestyle="--", linewidth=1)
+    ax.set_xticks(range(len(sizes)), sizes)
+    ax.set_xlim(-0.5, len(sizes) - 0.5)
+    ax.set_title(f"{panel.column}: {panel.meaning}, per trial", fontsize=11)
+    ax.set_ylabel(panel.label, fontsize=10)
+    ax.grid(alpha=0.3, axis="y", which="both")
+
+
+def _failures(rows: Sequence[dict[str, Any]], sizes: Sequence[str]) -> str:
+    """The CSV trial numbers whose simulated runs did not converge, per size (at most
+    five each, then their count), so the crossed points can be looked up."""
+    parts = []
+    for size in sizes:
+        trials = sorted({r["trial"] for r in rows if r["size"] == size and r["converged"] is False})
+        if trials:
+            more = f", ... ({len(trials)} in all)" if len(trials) > 5 else ""
+            parts.append(f"{size}: trial {', '.join(map(str, trials[:5]))}{more}")
+    return "; ".join(parts)
 
 
 def compare_figure(rows: Sequence[dict[str, Any]]) -> Figure:
-    """Figs. 10-12 in one figure: per size, each method's result on every trial.
+    """Each method's results over the trials of each size, as distributions.
+
+    Trials are independent random worlds, so they are drawn as a distribution per
+    method and size (a box and the trials' points), never as a line from one trial to
+    the next (cf. paper Figs. 10-12, which join them).
 
     Parameters
     ----------
-    rows : rows of :func:`run_compare`.
+    rows : rows of :func:`run_compare` (the columns of ``compare.csv``).
 
     Returns
     -------
-    A figure with one column per size (in row order). Top row: the global benefit G
-    per trial, as in the paper; bottom row: G / G* per trial, where the methods'
-    differences are visible (they are small beside the spread between trials). In
-    every panel, line ``k`` is method ``k`` (in :data:`METHODS` order among those
-    present).
+    A figure with one panel per column of ``_PANELS`` that some row has (the ratio
+    always), stacked, the sizes on x in row order: ``ratio`` (G / G*, every method
+    but the optimum, which is the dashed line at 1), then ``decision_time_s`` and
+    ``transmissions`` (the distributed methods; a log axis when every value is
+    positive). Per size and method: a box (quartiles, median in black, white diamond
+    = mean, whiskers to the furthest trial within 1.5 interquartile ranges) over
+    every trial with a value, converged or not (as the summary table's means), and
+    one point per trial (gid ``COLUMN/SIZE/METHOD``), crossed (gid
+    ``.../not-converged``) where the run did not converge; the legend names those
+    trials by their CSV ``trial`` number.
     """
-    sizes = list(dict.fromkeys(r["size"] for r in rows))
-    methods = [m for m in METHODS if any(r["method"] == m for r in rows)]
     from matplotlib.figure import Figure
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
 
-    figure = Figure(figsize=(5.2 * len(sizes), 7.5), layout="constrained")
-    grid = figure.subplots(2, len(sizes), squeeze=False, sharex="col")
-    for column, size in enumerate(sizes):
-        top, bottom = grid[0, column], grid[1, column]
-        n_u, n_t = size.split("x")
-        for method in methods:
-            own = [r for r in rows if r["size"] == size and r["method"] == method]
-            own.sort(key=lambda r: r["trial"])
-            trial = [r["trial"] + 1 for r in own]
-            style = {"markersize": 3.5, "linewidth": 1.0, **_STYLE[method]}
-            label = "optimum G*" if method == "optimum" else method.upper()
-            top.plot(trial, [r["G"] for r in own], label=label, **style)
-            ratio = [math.nan if r["ratio"] is None else r["ratio"] for r in own]
-            bottom.plot(trial, ratio, label=label, **style)
-        top.set_title(f"{n_u} UAVs strike {n_t} targets")
-        top.set_ylabel("global benefit G (value units)")
-        bottom.set_ylabel("G / G* (1 = optimum)")
-        bottom.set_xlabel("trial (random layout)")
-        for ax in (top, bottom):
-            ax.grid(alpha=0.3)
-    grid[0, 0].legend(fontsize=8)
-    figure.suptitle("Decision results per random trial (cf. paper Figs. 10-12)")
+    sizes = list(dict.fromkeys(r["size"] for r in rows))
+    # The ratio panel always stands: it holds the optimum, even alone.
+    panels = [
+        p
+        for p in _PANELS
+        if p.column == "ratio"
+        or any(r["method"] in p.methods and r[p.column] is not None for r in rows)
+    ]
+    figure = Figure(
+        figsize=(max(7.0, 1.0 + 2.6 * len(sizes)), 1.5 + 3.2 * len(panels)), layout="constrained"
+    )
+    axes = figure.subplots(len(panels), 1, squeeze=False, sharex=True)[:, 0]
+    for ax, panel in zip(axes, panels, strict=True):
+        _distributions(ax, rows, panel, sizes)
+    axes[-1].set_xlabel("size (UAVs x targets)", fontsize=10)
+    present = [m for m in _COLOUR if any(r["method"] == m for r in rows)]
+    handles = [Patch(facecolor=_COLOUR[m], alpha=0.6, label=m) for m in present] + [
+        Line2D([], [], color="black", linestyle="--", label="optimum G* (ratio 1)"),
+        Line2D([], [], color="k", marker="D", markerfacecolor="w", ls="", label="mean"),
+    ]
+    failures = _failures(rows, sizes)
+    if failures:
+        label = f"run did not converge ({failures})"
+        handles.append(Line2D([], [], color="black", marker="x", linestyle="", label=label))
+    figure.legend(handles=handles, loc="outside lower center", ncols=4, fontsize=9)
+    trials = sorted({len({r["trial"] for r in rows if r["size"] == s}) for s in sizes})
+    count = "/".join(map(str, trials))
+    figure.suptitle(
+        f"compare.csv: {count} random trials per size, one point each\n"
+        "box: quartiles and median (black), whiskers: furthest trial within 1.5 IQR",
+        fontsize=12,
+    )
     return figure
 
 

@@ -56,7 +56,7 @@ the "two or more targets" check is for (rival methods such as PSO produce arrays
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -152,7 +152,11 @@ def eq18_value(problem: AllocationProblem, f: AssignmentLike) -> float:
 
 
 def violations(
-    problem: AllocationProblem, f: AssignmentLike, *, priority: bool = True
+    problem: AllocationProblem,
+    f: AssignmentLike,
+    *,
+    priority: bool = True,
+    lost: Iterable[int] = (),
 ) -> list[str]:
     """Every constraint the assignment breaks, one sentence each, with 1-based scenario ids.
 
@@ -163,6 +167,8 @@ def violations(
     priority : also check Eq. 7 (see the module docstring for the precise rule); pass
         ``False`` to check only the structural constraints, e.g. for the exact optimum,
         which maximises ``G`` and does not impose Eq. 7.
+    lost : indices of UAVs that could take no target (killed before they committed):
+        Eq. 7 does not count them among the UAVs a higher-value target could have had.
 
     Returns
     -------
@@ -184,20 +190,22 @@ def violations(
         elif n > need:
             found.append(f"target {tgt[j]} over-filled: {n} UAVs, {need} required")
     if priority and problem.scarce:
-        found.extend(_priority_violations(problem, m, counts))
+        found.extend(_priority_violations(problem, m, counts, sorted(lost)))
     return found
 
 
 def _priority_violations(
-    problem: AllocationProblem, m: np.ndarray, counts: np.ndarray
+    problem: AllocationProblem, m: np.ndarray, counts: np.ndarray, lost: list[int]
 ) -> list[str]:
-    """Eq. 7 breaches of decision matrix ``m`` (bool) by the rule of the module docstring."""
+    """Eq. 7 breaches of decision matrix ``m`` (bool) by the rule of the module docstring;
+    UAVs in ``lost`` are available to no target."""
     value, required = problem.value, problem.required
     ids_u, ids_t = problem.uav_ids, problem.target_ids
     struck = counts >= required
     # Highest value a UAV is committed to (-inf in reserve): a UAV counts as available
     # for j only if everything it is on is worth less than j.
     top_value = np.where(m, value, -np.inf).max(axis=1, initial=-np.inf)
+    top_value[lost] = np.inf
     found: list[str] = []
     for j in np.flatnonzero(~struck):
         lower_struck = struck & (value < value[j])
@@ -266,7 +274,10 @@ class Evaluation:
 
 
 def evaluate(
-    problem: AllocationProblem, f: AssignmentLike, g_opt: float | None = None
+    problem: AllocationProblem,
+    f: AssignmentLike,
+    g_opt: float | None = None,
+    lost: Iterable[int] = (),
 ) -> Evaluation:
     """Score a decision and check every constraint, Eq. 7 included.
 
@@ -276,6 +287,7 @@ def evaluate(
     f : an assignment tuple or an ``(N_u, N_t)`` 0/1 decision matrix.
     g_opt : the exact optimum ``G*`` of the same problem (see ``analysis.optimum``), or
         ``None`` if not computed.
+    lost : UAVs killed before they committed (see :func:`violations`).
 
     Returns
     -------
@@ -290,7 +302,7 @@ def evaluate(
         eq18=eq18_value(problem, m),
         G_opt=g_opt,
         ratio=g / g_opt if g_opt is not None and g_opt > 0 else None,
-        violations=tuple(violations(problem, m)),
+        violations=tuple(violations(problem, m, lost=lost)),
         counts=tuple(int(n) for n in counts),
         struck_target_ids=tuple(problem.target_ids[j] for j in np.flatnonzero(struck)),
         unassigned_uav_ids=tuple(problem.uav_ids[i] for i in np.flatnonzero(m.sum(axis=1) == 0)),

@@ -1,40 +1,70 @@
 """Figures of a sweep: heatmaps over latency x loss, and curves against swarm size.
 
-Everything is drawn from a finished sweep's rows (``OUT/sweep.parquet``) and its spec
-(``OUT/spec.json``, which gives the axes and their order). Aggregation and drawing are
-separate: :func:`heatmaps` and :func:`size_curves` compute the numbers, the
-``*_figure`` functions only draw them, so a test can check that a figure shows exactly
-the aggregates of the rows.
+Everything is drawn from a finished sweep's rows (``OUT/sweep.parquet``, the same
+rows as ``OUT/sweep.csv``) and its spec (``OUT/spec.json``, which gives the axes and
+their order). Aggregation and drawing are separate: :func:`heatmaps` and
+:func:`size_curves` compute the numbers, the ``*_figure`` functions only draw them, so
+a test can check that a figure shows exactly the aggregates of the rows.
 
 Aggregates (choices where the task left them open)
     Rows are grouped into *cells* by every axis but ``seed``; a cell's seeds are its
     samples.
 
-    - **convergence rate**: the fraction of the cell's runs with ``converged`` true
-      (the runner's convergence: every live agent finished, nothing in flight, and
-      one shared view of the decision).
-    - **median decision time**, over the runs that *converged* only: a run that did
-      not converge has no final decision, and its last decision change is only a
-      lower bound. A cell with no converged run is blank (grey).
-    - **median transmissions** (frames put on the air, relays included), over all
-      runs: the channel is used whether or not the decision converges.
-    - **mean G / G\\***, over the runs that have a ratio (``G* > 0``), converged or
-      not: the value of what the swarm would actually strike.
+    - **convergence rate**: the mean of ``converged`` (the runner's convergence: every
+      live agent finished, nothing in flight, and one shared view of the decision).
+    - **median decision time** (``decision_time_s``), over the runs that *converged*
+      only: a run that did not converge has no final decision, and its last decision
+      change is only a lower bound. A cell where not all runs converged also shows
+      ``k/n``: the median is over ``k`` of its ``n`` runs.
+    - **median transmissions** (``messages.transmissions``, frames put on the air,
+      relays included), over all runs: the channel is used whether or not the
+      decision converges.
+    - **mean G / G\\*** (``benefit.ratio``), over the runs that have a ratio
+      (``G* > 0``), converged or not: the value of what the swarm would actually
+      strike.
 
-    Heatmaps (when the sweep has at least two latencies and two losses): one figure
-    per combination of the other axes but seed (scenario, topology, protocol,
-    bitrate), four panels, loss on x and latency on y, each cell annotated
-    with its value. Size curves: when the rows cover at least two swarm sizes, one
-    figure with median decision time and median transmissions against the number of
-    UAVs, one line per combination of the other axes, shaded between the quartiles.
+Heatmaps
+    Drawn when the sweep has at least two latencies and two losses: one figure per
+    combination of the other axes but seed (scenario, topology, protocol, bitrate),
+    four panels, ``grid.loss`` on x and ``grid.latency`` on y, ticks spelled as in the
+    CSV, each cell annotated with its value. The colour scale of each panel is fitted
+    to its data:
+
+    - convergence rate: 0 to 1, fixed, so panels of different figures compare;
+    - decision time: logarithmic, from the smallest to the largest positive cell (the
+      times span orders of magnitude between a lossless short hop and a lossy
+      satellite link);
+    - transmissions: linear, from the smallest to the largest cell;
+    - G / G\\*: linear, up to the largest cell but never above 1 (the optimum), down to
+      the smallest cell rounded down (:func:`ratio_limits`), so 0.994 and 0.999 get
+      different colours; cells are annotated with four decimals.
+
+    A cell without a value (no run converged, or no run has a ratio) is hatched grey,
+    and a legend under the panels says what hatching means in which panel.
+
+Names
+    Every panel title names the CSV column it shows (``Median of decision_time_s``),
+    axis labels name the ``grid.*`` or ``n_uavs`` column on the axis, and ticks and
+    titles spell values as the CSV does (``const:0.005``, loss ``0.2``, scenario
+    ``random:20x10:{seed}``).
+
+Size curves
+    Drawn when the rows cover at least two swarm sizes: median decision time,
+    transmissions and bytes sent against ``n_uavs`` on log-log axes, one line per
+    combination of the other axes, shaded between the quartiles. Each line carries a
+    least-squares power law fitted to its medians over the sizes shown
+    (:func:`power_law_fit`), dashed, with the exponent in the legend
+    (``bytes ~ N^1.46``).
 
 Figures are built on :class:`matplotlib.figure.Figure` directly, never through
 ``pyplot``, so no global backend or figure registry is touched (PNG and SVG need no
-display); each is written as PNG (150 dpi) and SVG.
+display); each is written as PNG (150 dpi) and SVG. Colours come from viridis, which is
+perceptually uniform and reads in greyscale and for colour-blind readers.
 """
 
 from __future__ import annotations
 
+import math
 import re
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
@@ -42,6 +72,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.colors import Normalize
     from matplotlib.figure import Figure
 
 import numpy as np
@@ -50,81 +82,165 @@ from analysis.sweep import AXES, SweepSpec, read_rows, read_spec
 from netsim.errors import UserError
 
 FORMATS = ("png", "svg")
+DPI = 150
 FACET_AXES = ("scenario", "topology", "protocol", "bitrate_bps")
 """Axes that pick a heatmap figure; latency and loss are its y and x, seeds its samples."""
 
-# Viridis reads in greyscale and for colour-blind readers; empty cells are light grey.
+COLORMAP = "viridis"
+EMPTY_COLOUR = "0.9"
+EMPTY_HATCH = "///"
+EMPTY_HATCH_COLOUR = "0.6"
+"""How a heatmap cell without a value is drawn: hatched light grey, not a colour of the scale."""
+ANNOTATION_PT = 8.0
+CELL_IN = (0.58, 0.42)
+"""Font size of a heatmap cell's annotation, and the cell's width and height in inches."""
 
 
-def _converged(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
-    return [r for r in rows if r["converged"]]
+@dataclass(frozen=True)
+class Column:
+    """A per-run column of ``sweep.csv`` that a figure shows.
+
+    Attributes
+    ----------
+    name : the column's name in the CSV, and the row key.
+    label : axis or colourbar label: the quantity and its unit.
+    symbol : its short name in a fitted law's legend (``bytes ~ N^1.46``).
+    converged_only : take it from converged runs only (a run that did not converge has
+        no final decision, so its decision time is only a lower bound).
+    """
+
+    name: str
+    label: str
+    symbol: str
+    converged_only: bool = False
+
+    def values(self, rows: Iterable[dict[str, Any]]) -> list[Any]:
+        """The column over the rows it applies to, missing cells left out.
+
+        Parameters
+        ----------
+        rows : runs (flat dicts, as in the CSV).
+
+        Returns
+        -------
+        The non-null values of :attr:`name`, over the converged rows if
+        :attr:`converged_only`; a row without the column counts as missing.
+        """
+        chosen = (r for r in rows if r["converged"]) if self.converged_only else rows
+        return [v for r in chosen if (v := r.get(self.name)) is not None]
 
 
-def _median(values: Iterable[float | None]) -> float:
-    present = [v for v in values if v is not None]
-    return float(np.median(present)) if present else float("nan")
+CONVERGED = Column("converged", "runs converged (fraction)", "converged")
+DECISION_TIME = Column(
+    "decision_time_s", "decision time (s, simulated)", "time", converged_only=True
+)
+TRANSMISSIONS = Column(
+    "messages.transmissions", "transmissions (frames, relays included)", "frames"
+)
+BYTES = Column("messages.bytes", "bytes sent (B, relays included)", "bytes")
+RATIO = Column("benefit.ratio", "G / G* (1 = optimum)", "G/G*")
 
 
-def _mean(values: Iterable[float | None]) -> float:
-    present = [v for v in values if v is not None]
-    return float(np.mean(present)) if present else float("nan")
+def _finite(data: np.ndarray) -> np.ndarray:
+    return data[np.isfinite(data)]
+
+
+def _fraction_norm(data: np.ndarray) -> Normalize:
+    """0 to 1 whatever the data: a rate reads the same in every figure."""
+    from matplotlib.colors import Normalize
+
+    return Normalize(0.0, 1.0)
+
+
+def _linear_norm(data: np.ndarray) -> Normalize:
+    """The data's finite range."""
+    from matplotlib.colors import Normalize
+
+    finite = _finite(data)
+    return Normalize(finite.min(), finite.max()) if finite.size else Normalize(0.0, 1.0)
+
+
+def _log_norm(data: np.ndarray) -> Normalize:
+    """Logarithmic over the data's positive range (a log scale has no place for 0)."""
+    from matplotlib.colors import LogNorm
+
+    positive = data[np.isfinite(data) & (data > 0)]
+    return LogNorm(positive.min(), positive.max()) if positive.size else LogNorm(1.0, 10.0)
+
+
+def ratio_limits(data: np.ndarray) -> tuple[float, float]:
+    """The colour range of a G / G* panel: fitted to the data, never above 1.
+
+    Parameters
+    ----------
+    data : cell values (NaN where a cell has none).
+
+    Returns
+    -------
+    ``(low, high)``: ``high`` is the largest value, or 1 if that is larger (1 is the
+    optimum: nothing above it is a result). ``low`` is the smallest value rounded down
+    to a tenth of the range's power of ten: in a range of 0.005 (steps of 0.0001)
+    0.99137 goes down to 0.9913, in a range of 1.2 (steps of 0.1) -0.188 goes down to
+    -0.2; so the scale starts at a round number. A range of zero (one value) is opened
+    downwards by a thousandth of the value. ``(0, 1)`` when there is no value.
+    """
+    finite = _finite(data)
+    if not finite.size:
+        return 0.0, 1.0
+    high = min(1.0, float(finite.max()))
+    low = min(float(finite.min()), high)
+    span = high - low
+    step = 10.0 ** (math.floor(math.log10(span)) - 1) if span > 0 else 1e-3 * max(abs(high), 1.0)
+    floor = min(low, math.floor(low / step) * step)
+    return (floor if floor < high else high - step), high
+
+
+def _ratio_norm(data: np.ndarray) -> Normalize:
+    from matplotlib.colors import Normalize
+
+    return Normalize(*ratio_limits(data))
 
 
 @dataclass(frozen=True)
 class Metric:
-    """One aggregate of a cell of runs, and how to show it.
+    """One aggregate of a cell of runs, and how its heatmap panel shows it.
 
     Attributes
     ----------
     name : key in :attr:`Heatmap.values`.
-    title : panel title.
-    unit_label : colourbar label, with the unit.
-    aggregate : rows of one cell -> number (NaN: nothing to aggregate).
-    limits : fixed ends of the colour range; None = fit to the data.
-    fmt : format of the cell annotation.
+    statistic : ``"mean"`` or ``"median"``, of :attr:`column` over a cell's runs.
+    column : the CSV column aggregated (its label goes on the colourbar).
+    norm : a panel's values -> its colour scale (fitted to them; NaN = no value).
+    fmt : format of a cell annotation.
+    missing : why a cell has no value (the legend of hatched cells).
     """
 
     name: str
-    title: str
-    unit_label: str
-    aggregate: Callable[[Sequence[dict[str, Any]]], float]
-    limits: tuple[float | None, float | None]
+    statistic: str
+    column: Column
+    norm: Callable[[np.ndarray], Normalize]
     fmt: str
+    missing: str
+
+    @property
+    def title(self) -> str:
+        """Panel title: the statistic and the CSV column it is taken of."""
+        scope = ", converged runs\n(k/n in a cell: k of its n runs converged)"
+        return f"{self.statistic.capitalize()} of {self.column.name}" + (
+            scope if self.column.converged_only else ""
+        )
+
+    def aggregate(self, rows: Sequence[dict[str, Any]]) -> float:
+        """The statistic over one cell's runs; NaN when no run has a value."""
+        values = self.column.values(rows)
+        return float(getattr(np, self.statistic)(values)) if values else math.nan
 
 
 METRICS = (
-    Metric(
-        "convergence_rate",
-        "Convergence rate",
-        "runs converged (fraction)",
-        lambda rows: sum(bool(r["converged"]) for r in rows) / len(rows),
-        (0.0, 1.0),
-        "{:.2f}",
-    ),
-    Metric(
-        "decision_time_s",
-        "Median decision time (converged runs)",
-        "decision time (s, simulated)",
-        lambda rows: _median(r["decision_time_s"] for r in _converged(rows)),
-        (None, None),
-        "{:.3g}",
-    ),
-    Metric(
-        "transmissions",
-        "Median transmissions",
-        "transmissions (frames, relays included)",
-        lambda rows: _median(r["messages.transmissions"] for r in rows),
-        (None, None),
-        "{:.0f}",
-    ),
-    Metric(
-        "ratio",
-        "Mean benefit ratio G / G*",
-        "G / G* (1 = optimum)",
-        lambda rows: _mean(r["benefit.ratio"] for r in rows),
-        (None, 1.0),
-        "{:.3f}",
-    ),
+    Metric("convergence_rate", "mean", CONVERGED, _fraction_norm, "{:.2f}", "no run"),
+    Metric("decision_time_s", "median", DECISION_TIME, _log_norm, "{:.3g}", "no run converged"),
+    Metric("transmissions", "median", TRANSMISSIONS, _linear_norm, "{:.0f}", "no run"),
+    Metric("ratio", "mean", RATIO, _ratio_norm, "{:.4f}", "no run with G* > 0"),
 )
 
 
@@ -140,6 +256,7 @@ class Heatmap:
     values : metric name -> array of shape (len(latencies), len(losses)); NaN where a
         cell has nothing to aggregate.
     runs : runs per cell, same shape.
+    converged : converged runs per cell, same shape.
     """
 
     facet: tuple[tuple[str, Any], ...]
@@ -147,6 +264,7 @@ class Heatmap:
     losses: tuple[float, ...]
     values: dict[str, np.ndarray]
     runs: np.ndarray
+    converged: np.ndarray
 
 
 def _cells(rows: Iterable[dict[str, Any]], axes: Sequence[str]) -> dict[tuple, list[dict]]:
@@ -162,8 +280,7 @@ def heatmaps(spec: SweepSpec, rows: Sequence[dict[str, Any]]) -> list[Heatmap]:
     Parameters
     ----------
     spec : the sweep's spec (axes and their order).
-    rows : its rows (``grid.*`` columns, ``converged``, ``decision_time_s``,
-        ``messages.transmissions``, ``benefit.ratio``).
+    rows : its rows (``grid.*`` columns and the columns of :data:`METRICS`).
 
     Returns
     -------
@@ -172,15 +289,16 @@ def heatmaps(spec: SweepSpec, rows: Sequence[dict[str, Any]]) -> list[Heatmap]:
     cell_axes = [a for a in AXES if a != "seed"]
     cells = _cells(rows, cell_axes)
     result = []
-    facets = _product(spec, FACET_AXES)
-    for facet in facets:
+    for facet in _product(spec, FACET_AXES):
         shape = (len(spec.latency), len(spec.loss))
         values = {m.name: np.full(shape, np.nan) for m in METRICS}
         runs = np.zeros(shape, dtype=int)
+        converged = np.zeros(shape, dtype=int)
         for y, latency in enumerate(spec.latency):
             for x, loss in enumerate(spec.loss):
                 cell = cells.get((*facet, latency, loss), [])
                 runs[y, x] = len(cell)
+                converged[y, x] = sum(bool(r["converged"]) for r in cell)
                 for metric in METRICS if cell else ():
                     values[metric.name][y, x] = metric.aggregate(cell)
         if runs.any():
@@ -191,6 +309,7 @@ def heatmaps(spec: SweepSpec, rows: Sequence[dict[str, Any]]) -> list[Heatmap]:
                     losses=spec.loss,
                     values=values,
                     runs=runs,
+                    converged=converged,
                 )
             )
     return result
@@ -204,6 +323,7 @@ def _product(spec: SweepSpec, axes: Sequence[str]) -> list[tuple]:
 
 
 def _facet_text(facet: Iterable[tuple[str, Any]]) -> str:
+    """The values of some axes, as in the CSV (also the stem of figure file names)."""
     parts = []
     for axis, value in facet:
         if axis == "topology":
@@ -219,11 +339,37 @@ def _facet_text(facet: Iterable[tuple[str, Any]]) -> str:
     return ", ".join(parts)
 
 
-def _latency_axis(latencies: Sequence[str]) -> tuple[str, list[str]]:
-    """Axis label and tick labels: milliseconds when every model is constant."""
-    if all(s.startswith("const:") for s in latencies):
-        return "per-hop latency (ms)", [f"{1e3 * float(s[6:]):g}" for s in latencies]
-    return "per-hop latency model (s)", list(latencies)
+def label_log_axis(axis: Any) -> None:
+    """Label a logarithmic axis at 1, 2 and 5 times each power of ten, in plain numbers.
+
+    A decision time from 0.3 to 20 s would otherwise be labelled at 1 and 10 only, or
+    at a few minor ticks in scientific notation.
+
+    Parameters
+    ----------
+    axis : a matplotlib ``XAxis`` or ``YAxis`` (of a log-scaled axes or colourbar).
+    """
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+    axis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+    axis.set_major_formatter(FuncFormatter(lambda value, _: f"{value:g}"))
+    axis.set_minor_formatter(NullFormatter())
+
+
+def _cell_text(metric: Metric, value: float, runs: int, converged: int) -> str:
+    """A cell's annotation: its value, and the converged share its value is taken from."""
+    lines = [] if math.isnan(value) else [metric.fmt.format(value)]
+    if metric.column.converged_only and converged < runs:
+        lines.append(f"{converged}/{runs}")
+    return "\n".join(lines) or "n/a"
+
+
+def _hatch_empty(ax: Axes) -> None:
+    """Show the axes background, hatched grey, through the cells without a value."""
+    ax.set_facecolor(EMPTY_COLOUR)
+    ax.patch.set_hatch(EMPTY_HATCH)
+    # A hatch takes the patch's edge colour; the axes patch has no edge to draw.
+    ax.patch.set_edgecolor(EMPTY_HATCH_COLOUR)
 
 
 def heatmap_figure(heatmap: Heatmap, seeds: int) -> Figure:
@@ -236,65 +382,140 @@ def heatmap_figure(heatmap: Heatmap, seeds: int) -> Figure:
 
     Returns
     -------
-    The figure; panel ``k`` shows ``heatmap.values[METRICS[k].name]``.
+    The figure; panel ``k`` is an image of ``heatmap.values[METRICS[k].name]``
+    (masked where NaN) with the colour scale ``METRICS[k].norm`` fits to it; the last
+    axes are the colourbars. When some cell has no value, a figure legend explains the
+    hatching, one entry per panel concerned.
     """
     import matplotlib as mpl  # matplotlib only where used: `netsim --help` stays fast
+    from matplotlib.colors import LogNorm
     from matplotlib.figure import Figure
+    from matplotlib.patches import Patch
 
-    cmap = mpl.colormaps["viridis"].with_extremes(bad="0.85")
-    figure = Figure(figsize=(12, 9.5), layout="constrained")
-    axes = figure.subplots(2, 2)
-    y_label, y_ticks = _latency_axis(heatmap.latencies)
+    # Cells without a value are transparent: the hatched background shows through.
+    cmap = mpl.colormaps[COLORMAP].with_extremes(bad=(0, 0, 0, 0))
+    # Ticks are spelled as the CSV's grid.latency and grid.loss cells.
+    y_ticks = list(heatmap.latencies)
     x_ticks = [f"{p:g}" for p in heatmap.losses]
-    for ax, metric in zip(axes.flat, METRICS, strict=True):
+    # The figure grows with the grid, so that every cell has room for "-0.1234" at
+    # ANNOTATION_PT; the constants are the room the labels and the colourbar take.
+    width = 2 * (2.9 + CELL_IN[0] * max(len(x_ticks), 4))
+    height = 1.8 + 2 * (1.5 + CELL_IN[1] * max(len(y_ticks), 3))
+    figure = Figure(figsize=(width, height), layout="constrained")
+    panels = figure.subplots(2, 2).flat
+    empty = []
+    for ax, metric in zip(panels, METRICS, strict=True):
         data = heatmap.values[metric.name]
-        masked = np.ma.masked_invalid(data)
-        vmin, vmax = metric.limits
-        image = ax.imshow(masked, origin="lower", aspect="auto", vmin=vmin, vmax=vmax, cmap=cmap)
-        colorbar = figure.colorbar(image, ax=ax)
-        colorbar.set_label(metric.unit_label)
-        ax.set_title(metric.title)
-        ax.set_xlabel("loss probability per reception")
-        ax.set_ylabel(y_label)
+        _hatch_empty(ax)
+        norm = metric.norm(data)
+        image = ax.imshow(
+            np.ma.masked_invalid(data), origin="lower", aspect="auto", cmap=cmap, norm=norm
+        )
+        if np.isfinite(data).any():
+            colorbar = figure.colorbar(image, ax=ax)
+            colorbar.set_label(metric.column.label, fontsize=10)
+            if isinstance(norm, LogNorm):
+                label_log_axis(colorbar.ax.yaxis)
+        if np.isnan(data).any():
+            empty.append(metric)
+        ax.set_title(metric.title, fontsize=11)
+        ax.set_xlabel("loss probability per reception, grid.loss", fontsize=10)
+        ax.set_ylabel("per-hop latency model (s), grid.latency", fontsize=10)
         ax.set_xticks(range(len(x_ticks)), x_ticks)
         ax.set_yticks(range(len(y_ticks)), y_ticks)
-        low, high = image.get_clim()
-        middle = (low + high) / 2
         for (y, x), value in np.ndenumerate(data):
-            text = "n/a" if np.isnan(value) else metric.fmt.format(value)
+            text = _cell_text(metric, value, heatmap.runs[y, x], heatmap.converged[y, x])
             # Viridis is bright at the top of its range: dark text there, light below.
-            bright = np.isnan(value) or value > middle
+            bright = not np.isfinite(value) or norm(value) > 0.55
             colour = "black" if bright else "white"
-            ax.text(x, y, text, ha="center", va="center", fontsize=7, color=colour)
+            ax.text(x, y, text, ha="center", va="center", fontsize=ANNOTATION_PT, color=colour)
+    if empty:
+        figure.legend(
+            handles=[
+                Patch(
+                    facecolor=EMPTY_COLOUR,
+                    edgecolor=EMPTY_HATCH_COLOUR,
+                    hatch=EMPTY_HATCH,
+                    label=f"{m.column.name}: {m.missing}",
+                )
+                for m in empty
+            ],
+            title="hatched cell",
+            loc="outside lower center",
+            ncols=len(empty),
+            fontsize=9,
+        )
     figure.suptitle(
-        f"{_facet_text(heatmap.facet)}: latency x loss, {seeds} seed{'s' * (seeds != 1)} per cell"
+        f"{_facet_text(heatmap.facet)}: cells of grid.latency x grid.loss, "
+        f"{seeds} seed{'s' * (seeds != 1)} each (sweep.csv)",
+        fontsize=12,
     )
     return figure
 
 
+SIZE_COLUMNS = (DECISION_TIME, TRANSMISSIONS, BYTES)
+"""The columns drawn against swarm size, one panel each."""
+
+
 @dataclass(frozen=True)
-class SizeCurve:
-    """Decision time and transmissions against swarm size, for one line.
+class PowerLaw:
+    """``y = coefficient * N ** exponent``.
 
     Attributes
     ----------
-    label : the other axes' values.
+    exponent : the power of N.
+    coefficient : the value at N = 1.
+    """
+
+    exponent: float
+    coefficient: float
+
+    def __call__(self, n: np.ndarray) -> np.ndarray:
+        """The law at sizes ``n``."""
+        return self.coefficient * np.asarray(n, dtype=float) ** self.exponent
+
+
+def power_law_fit(n: np.ndarray, y: np.ndarray) -> PowerLaw | None:
+    """Fit ``y ~ a N^b`` by least squares on ``log y = log a + b log N``.
+
+    Parameters
+    ----------
+    n : sizes.
+    y : values at those sizes; points where ``y`` is NaN or not positive are left out.
+
+    Returns
+    -------
+    The fitted law, or None when fewer than two distinct sizes remain.
+    """
+    n, y = np.asarray(n, dtype=float), np.asarray(y, dtype=float)
+    keep = np.isfinite(y) & (y > 0)
+    if len(np.unique(n[keep])) < 2:
+        return None
+    exponent, log_coefficient = np.polyfit(np.log(n[keep]), np.log(y[keep]), 1)
+    return PowerLaw(float(exponent), float(np.exp(log_coefficient)))
+
+
+@dataclass(frozen=True)
+class SizeCurve:
+    """The :data:`SIZE_COLUMNS` against swarm size, for one combination of the other axes.
+
+    Attributes
+    ----------
+    label : the other axes' values (those that vary in the sweep).
     n_uavs : swarm sizes (x), increasing.
-    decision_time_s : (q1, median, q3) rows over converged runs, shape (3, len(n_uavs)).
-    transmissions : (q1, median, q3) rows over all runs, same shape.
+    quartiles : column name -> rows (q1, median, q3) over its runs (converged ones for
+        decision time), shape (3, len(n_uavs)); NaN where a size has no value.
+    fits : column name -> :func:`power_law_fit` of the medians over ``n_uavs``.
     """
 
     label: str
     n_uavs: np.ndarray
-    decision_time_s: np.ndarray
-    transmissions: np.ndarray
+    quartiles: dict[str, np.ndarray]
+    fits: dict[str, PowerLaw | None]
 
 
-def _quartiles(values: Iterable[float | None]) -> np.ndarray:
-    present = [v for v in values if v is not None]
-    if not present:
-        return np.full(3, np.nan)
-    return np.percentile(present, [25, 50, 75])
+def _quartiles(values: Sequence[float]) -> np.ndarray:
+    return np.percentile(values, [25, 50, 75]) if values else np.full(3, np.nan)
 
 
 def size_curves(spec: SweepSpec, rows: Sequence[dict[str, Any]]) -> list[SizeCurve]:
@@ -319,20 +540,16 @@ def size_curves(spec: SweepSpec, rows: Sequence[dict[str, Any]]) -> list[SizeCur
         by_size = _sorted_by_size(members)
         sizes = np.array(sorted(by_size))
         named = dict(zip(line_axes, combo, strict=True))
-        label = _facet_text((a, named[a]) for a in varying) or named["protocol"]
+        quartiles = {
+            c.name: np.column_stack([_quartiles(c.values(by_size[n])) for n in sizes])
+            for c in SIZE_COLUMNS
+        }
         curves.append(
             SizeCurve(
-                label=label,
+                label=_facet_text((a, named[a]) for a in varying) or named["protocol"],
                 n_uavs=sizes,
-                decision_time_s=np.column_stack(
-                    [
-                        _quartiles(r["decision_time_s"] for r in _converged(by_size[n]))
-                        for n in sizes
-                    ]
-                ),
-                transmissions=np.column_stack(
-                    [_quartiles(r["messages.transmissions"] for r in by_size[n]) for n in sizes]
-                ),
+                quartiles=quartiles,
+                fits={name: power_law_fit(sizes, q[1]) for name, q in quartiles.items()},
             )
         )
     return curves
@@ -345,8 +562,13 @@ def _sorted_by_size(rows: Iterable[dict[str, Any]]) -> dict[int, list[dict[str, 
     return groups
 
 
+def fit_label(label: str, symbol: str, fit: PowerLaw | None) -> str:
+    """A size curve's legend entry: its label and fitted exponent, ``bytes ~ N^1.46``."""
+    return f"{label}: {symbol} ~ N^{fit.exponent:.2f}" if fit else f"{label}: no fit"
+
+
 def size_figure(curves: Sequence[SizeCurve], title: str) -> Figure:
-    """Draw decision time and transmissions against swarm size (two panels).
+    """Draw the :data:`SIZE_COLUMNS` against swarm size on log-log axes, one panel each.
 
     Parameters
     ----------
@@ -355,25 +577,49 @@ def size_figure(curves: Sequence[SizeCurve], title: str) -> Figure:
 
     Returns
     -------
-    The figure; line ``k`` of each panel is the median of ``curves[k]``.
+    The figure; in panel ``p`` (column ``SIZE_COLUMNS[p]``), the ``k``-th line with a
+    legend label is the median of ``curves[k]`` (labelled by :func:`fit_label`), shaded
+    between the quartiles; its fitted law is the dashed line of the same colour,
+    drawn over the sizes the curve covers.
     """
     from matplotlib.figure import Figure
+    from matplotlib.ticker import NullLocator
 
-    figure = Figure(figsize=(12, 4.8), layout="constrained")
-    left, right = figure.subplots(1, 2)
-    for curve in curves:
-        for ax, band in ((left, curve.decision_time_s), (right, curve.transmissions)):
-            (line,) = ax.plot(curve.n_uavs, band[1], marker="o", label=curve.label)
-            ax.fill_between(curve.n_uavs, band[0], band[2], color=line.get_color(), alpha=0.2)
-    left.set_title("Decision time (median of converged runs, quartile band)")
-    left.set_ylabel("decision time (s, simulated)")
-    right.set_title("Transmissions (median, quartile band)")
-    right.set_ylabel("transmissions (frames, relays included)")
-    for ax in (left, right):
-        ax.set_xlabel("swarm size (UAVs)")
-        ax.grid(alpha=0.3)
-    left.legend(fontsize=8)
-    figure.suptitle(title)
+    # The legends sit under the panels, so the figure grows with them.
+    height = 5.0 + 0.16 * len(curves)
+    figure = Figure(figsize=(5.2 * len(SIZE_COLUMNS), height), layout="constrained")
+    panels = figure.subplots(1, len(SIZE_COLUMNS), squeeze=False)[0]
+    sizes = sorted({int(n) for c in curves for n in c.n_uavs})
+    for ax, column in zip(panels, SIZE_COLUMNS, strict=True):
+        for k, curve in enumerate(curves):
+            band, fit = curve.quartiles[column.name], curve.fits[column.name]
+            colour = f"C{k % 10}"
+            ax.fill_between(curve.n_uavs, band[0], band[2], color=colour, alpha=0.2, lw=0)
+            label = fit_label(curve.label, column.symbol, fit)
+            ax.plot(curve.n_uavs, band[1], marker="o", color=colour, label=label)
+            if fit:
+                ends = curve.n_uavs[[0, -1]]
+                ax.plot(ends, fit(ends), linestyle="--", linewidth=1, color=colour)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        label_log_axis(ax.yaxis)
+        # The sizes run, not powers of ten, are the ticks: they are the CSV's n_uavs.
+        ax.set_xticks(sizes, [str(n) for n in sizes])
+        ax.xaxis.set_minor_locator(NullLocator())
+        scope = ", converged runs" if column.converged_only else ""
+        ax.set_title(f"Median of {column.name}{scope}", fontsize=11)
+        ax.set_xlabel("swarm size N (UAVs), n_uavs", fontsize=10)
+        ax.set_ylabel(column.label, fontsize=10)
+        ax.grid(alpha=0.3, which="both")
+        # Under the panel: inside, a legend would hide some curve of some sweep.
+        ax.legend(
+            fontsize=8,
+            title="median; dashed: least-squares power law",
+            title_fontsize=8,
+            loc="upper center",
+            bbox_to_anchor=(0.5, -0.14),
+        )
+    figure.suptitle(f"{title}\nshaded: interquartile range", fontsize=12)
     return figure
 
 
@@ -382,11 +628,22 @@ def _slug(text: str) -> str:
 
 
 def save(figure: Figure, stem: Path, formats: Sequence[str] = FORMATS) -> list[Path]:
-    """Write ``figure`` as ``stem.<format>`` for each format; return the paths."""
+    """Write ``figure`` as ``stem.<format>`` for each format.
+
+    Parameters
+    ----------
+    figure : the figure.
+    stem : the path without suffix.
+    formats : image formats matplotlib can write (raster ones at :data:`DPI`).
+
+    Returns
+    -------
+    The paths written, in ``formats`` order.
+    """
     paths = []
     for fmt in formats:
         path = stem.with_suffix(f".{fmt}")
-        figure.savefig(path, dpi=150)
+        figure.savefig(path, dpi=DPI)
         paths.append(path)
     return paths
 
@@ -432,6 +689,7 @@ def plot_sweep(
         written += save(heatmap_figure(heatmap, len(spec.seed)), directory / name, formats)
     curves = size_curves(spec, rows)
     if curves:
-        title = f"Cost of the decision against swarm size ({len(spec.seed)} seeds per point)"
+        seeds = len(spec.seed)
+        title = f"Cost of the decision against swarm size ({seeds} seeds per point, sweep.csv)"
         written += save(size_figure(curves, title), directory / "size", formats)
     return written

@@ -57,14 +57,16 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import hashlib
 import itertools
 import json
 import math
 import os
 import signal
 import sys
+import threading
 import time
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from functools import partial
@@ -76,8 +78,7 @@ if TYPE_CHECKING:
 
 from netsim.channel import parse_latency
 from netsim.errors import UserError
-from netsim.runner import PROTOCOLS, RunConfig, run
-from scenarios.builtin import get_scenario
+from netsim.runner import PROTOCOLS, RunConfig, check_config, run
 
 AXES = ("scenario", "topology", "protocol", "bitrate_bps", "latency", "loss", "seed")
 """The axes of a sweep, in grid order (first outermost); each is a RunConfig field."""
@@ -338,7 +339,9 @@ def open_executor(workers: int | None = None, dask: str | None = None) -> Iterat
         if workers == 1:
             yield None
             return
-        pool = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_interrupts)
+        pool = ProcessPoolExecutor(
+            max_workers=workers, initializer=_init_worker, initargs=(os.getpid(),)
+        )
         try:
             yield pool
         finally:
@@ -366,9 +369,22 @@ def open_executor(workers: int | None = None, dask: str | None = None) -> Iterat
         yield client.get_executor(pure=False)
 
 
-def _ignore_interrupts() -> None:
-    """Worker initializer: Ctrl-C is the parent's to handle (it cancels what is queued)."""
+ORPHAN_CHECK_S = 0.5
+"""How often a pool worker checks that the process that started it is still alive."""
+
+
+def _init_worker(parent_pid: int) -> None:
+    """Pool worker initializer: Ctrl-C is the parent's to handle (it cancels what is
+    queued); and a worker whose parent died (``kill -9`` gives it no chance to stop the
+    pool) exits within :data:`ORPHAN_CHECK_S` instead of living on for good."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    threading.Thread(target=_exit_when_orphaned, args=(parent_pid,), daemon=True).start()
+
+
+def _exit_when_orphaned(parent_pid: int) -> None:
+    while os.getppid() == parent_pid:
+        time.sleep(ORPHAN_CHECK_S)
+    os._exit(1)
 
 
 def map_unordered(
@@ -577,10 +593,14 @@ def read_spec(out: Path) -> SweepSpec:
     UserError : no readable ``OUT/spec.json``.
     """
     path = Path(out) / SPEC_FILE
+    if not Path(out).is_dir():
+        raise UserError(f"{out}: not a sweep output directory (not a directory)")
     try:
         return SweepSpec.from_json(json.loads(path.read_text()))
     except FileNotFoundError:
         raise UserError(f"{out}: not a sweep output directory (no {SPEC_FILE})") from None
+    except OSError as err:
+        raise UserError(f"{path}: cannot read it ({err.strerror})") from None
     except (ValueError, KeyError, TypeError) as err:
         raise UserError(f"{path}: not a readable sweep spec ({err})") from None
 
@@ -590,18 +610,56 @@ def read_rows(out: Path) -> list[dict[str, Any]]:
 
     Raises
     ------
-    UserError : the Parquet file is missing (the sweep has not finished).
+    UserError : the Parquet file is missing (the sweep has not finished) or damaged.
     """
+    import pyarrow as pa
     import pyarrow.parquet as pq
 
     path = Path(out) / PARQUET_FILE
     if not path.exists():
         raise UserError(f"{out}: no {PARQUET_FILE} (run or resume the sweep to the end first)")
-    return pq.read_table(path).to_pylist()
+    try:
+        return pq.read_table(path).to_pylist()
+    except (OSError, pa.ArrowException) as err:
+        # rows.jsonl is the durable record; the tables are rebuilt from it on a re-run.
+        raise UserError(
+            f"{path}: not a readable Parquet file ({str(err).splitlines()[0]}); re-run the "
+            "same sweep to rewrite it from rows.jsonl"
+        ) from None
 
 
 # ---------------------------------------------------------------------------------------------
 # The sweep
+
+
+def check_points(points: Sequence[GridPoint], base: RunConfig) -> None:
+    """Validate every run of a grid before any is started or any output is written.
+
+    Each distinct run, seeds aside (a seed cannot make a run invalid, except through
+    the scenario it names), goes through :func:`netsim.runner.check_config`, so a bad
+    value anywhere in any axis fails here with one line, not hours into the sweep.
+
+    Raises
+    ------
+    UserError : the first bad run, naming its option.
+    """
+    checked: set[RunConfig] = set()
+    for point in points:
+        config = dataclasses.replace(point.config(base), seed=0)
+        if config not in checked:
+            check_config(config)
+            checked.add(config)
+
+
+def default_out(spec: SweepSpec) -> Path:
+    """``runs/sweep-<digest>``: a directory of its own for every different grid.
+
+    The digest covers the axes and the fixed knobs, so re-running the same sweep resumes
+    it and a different sweep never meets "the output directory holds a sweep that...".
+    (To extend a sweep with more values, give its directory as ``--out``.)
+    """
+    text = json.dumps(spec.to_json(), sort_keys=True)
+    return Path("runs") / f"sweep-{hashlib.sha256(text.encode()).hexdigest()[:8]}"
 
 
 def run_sweep(
@@ -618,7 +676,8 @@ def run_sweep(
     spec : the grid and the fixed knobs.
     out : output directory (created; resumed if it holds a compatible sweep).
     executor : where runs go (see :func:`open_executor`); None = this process.
-    progress : show a progress bar on stderr.
+    progress : show a progress bar on stderr (the command asks for one only when
+        stderr is a terminal, so logs get no ``\\r`` lines).
     on_row : called with each new row right after it is stored (a hook for progress
         reports; an exception raised in it stops the sweep, every stored row kept).
 
@@ -631,12 +690,9 @@ def run_sweep(
     UserError : a bad scenario or option, an incompatible ``out``.
     """
     out = Path(out)
-    # Fail on a bad scenario name or channel setting before anything is written.
-    for name in {p.scenario_name() for p in spec.points()}:
-        get_scenario(name)
-    spec.points()[0].config(spec.base).channel()
-    done = _open_out(out, spec)
     points = spec.points()
+    check_points(points, spec.base)
+    done = _open_out(out, spec)
     todo = [p for p in points if p.key() not in done]
     from tqdm import tqdm
 

@@ -7,8 +7,8 @@ best-of-``--repeat``, so compare ratios run to run, not seconds):
    the reference decision, in what decision time, with how many bytes, beside two
    lower bounds computed from the reference run (:func:`lower_bounds`);
 2. ``paper`` at ``const:0.5`` against ``const:0.005``: transmissions and their ratio;
-3. bytes per decision against N (``random:Nx10:0``, lossless) and the fitted
-   exponent over the benchmark's series 25-200 (and to 400);
+3. bytes and CPU per decision against N (``random:Nx10:0``, lossless) and the
+   fitted exponents over the benchmark's series 25-200 (and to 400);
 4. ``netsim run`` on paper (decide, fly, record), timed as a command, against its own
    work (``run`` + ``write_recording`` in a warm process);
 5. the network layer against bare SimPy doing the same work (``bench_network.py``).
@@ -124,20 +124,33 @@ def main() -> None:
         )
     print(f"   ratio {frames['const:0.5'] / frames['const:0.005']:.2f}x (goal <= 2x)")
 
-    print("3. bytes per decision against N (random:Nx10:0, lossless)")
-    print("   N     frames      bytes  decision_s  wall_s")
-    sizes, volume = [], []
+    print("3. bytes and CPU per decision against N (random:Nx10:0, lossless)")
+    print("   N     frames      bytes  decision_s  wall_s   cpu_s")
+    sizes, volume, cpu = [], [], []
     for n in (25, 50, 100, 200, 400):
-        wall, result = best(RunConfig(scenario=f"random:{n}x10:0", fly=False), 1)
+        config = RunConfig(scenario=f"random:{n}x10:0", fly=False)
+        start_cpu = time.process_time()
+        wall, result = best(config, 1)
+        cpu.append(time.process_time() - start_cpu)
         c = result.sim.counters
         sizes.append(n)
         volume.append(c.bytes_sent)
         print(
             f"   {n:<5} {c.transmissions:>7} {c.bytes_sent:>10} "
-            f"{result.sim.decision_time_s:>10.3f} {wall:>7.2f}"
+            f"{result.sim.decision_time_s:>10.3f} {wall:>7.2f} {cpu[-1]:>7.2f}"
         )
-    fit = lambda k: np.polyfit(np.log(sizes[:k]), np.log(volume[:k]), 1)[0]  # noqa: E731
-    print(f"   bytes ~ N^{fit(4):.2f} over 25-200 (goal <= 1.5), N^{fit(5):.2f} over 25-400")
+
+    def fit(series: list[float], k: int) -> float:
+        return float(np.polyfit(np.log(sizes[:k]), np.log(series[:k]), 1)[0])
+
+    print(
+        f"   bytes ~ N^{fit(volume, 4):.2f} over 25-200 (goal <= 1.5), "
+        f"N^{fit(volume, 5):.2f} over 25-400"
+    )
+    print(
+        f"   CPU of a run (engagement, simulation, optimum) ~ N^{fit(cpu, 5):.2f} over "
+        "25-400 (goal <= 2)"
+    )
 
     print("4. netsim run on paper (decide, fly, record): command vs its own work")
     with tempfile.TemporaryDirectory() as tmp:

@@ -65,7 +65,8 @@ def draw_config(rng: np.random.Generator) -> RunConfig:
         )
         loss = min(loss, 0.2)
     kills = []
-    for uav in rng.choice(np.arange(1, n_uavs + 1), size=int(rng.integers(0, 4)), replace=False):
+    count = min(n_uavs, int(rng.integers(0, 4)))  # drawn first: the stream stays the same
+    for uav in rng.choice(np.arange(1, n_uavs + 1), size=count, replace=False):
         kills.append((int(uav), round(float(rng.uniform(0.0, 1.0)), 3)))
     return RunConfig(
         scenario=scenario,

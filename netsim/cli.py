@@ -16,6 +16,7 @@ import sys
 from collections.abc import Sequence
 from typing import NoReturn
 
+from netsim import __version__
 from netsim.errors import UserError
 from scenarios.loader import ScenarioError
 
@@ -29,29 +30,57 @@ class _OneLineParser(argparse.ArgumentParser):
     ``--help`` still prints the full usage.
     """
 
+    commands: dict[str, argparse.ArgumentParser]
+    """The subcommands' parsers by name (set on the top-level parser only)."""
+
     def error(self, message: str) -> NoReturn:
         command = self.prog.removeprefix("netsim").strip()
         where = f"{command}: " if command else ""
         self.exit(2, f"netsim: error: {where}{message}\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser() -> _OneLineParser:
     """Return the top-level parser with every subcommand registered."""
     parser = _OneLineParser(
         prog="netsim",
-        description="Simulate what communication does to a UAV swarm's strike decision.",
+        description="Simulate what communication does to a UAV swarm's strike decision. "
+        "Exit status: 0 success, 2 bad input (one line on stderr), 3 a run that did not "
+        "converge under --strict, 130 interrupted.",
     )
+    parser.add_argument("--version", action="version", version=f"netsim {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in COMMANDS:
         importlib.import_module(f"netsim.commands.{name}").add_parser(sub)
+    parser.commands = sub.choices
     return parser
+
+
+def parse(parser: _OneLineParser, argv: Sequence[str] | None) -> argparse.Namespace:
+    """Parse ``argv``; with ``--config FILE``, the file's options under the command line's.
+
+    The file's options become the subcommand's defaults and ``argv`` is parsed again,
+    so every option given on the command line wins and every other one comes from the
+    file (``--kill`` adds to the file's kills).
+    """
+    args = parser.parse_args(argv)
+    config = getattr(args, "config", None)
+    if not config:
+        return args
+    from netsim.runfile import load_run
+
+    parser.commands[args.command].set_defaults(**load_run(config))
+    return parser.parse_args(argv)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the console script; returns the process exit status."""
     parser = build_parser()
-    args = parser.parse_args(argv)
     try:
+        try:
+            args = parse(parser, argv)
+        except SystemExit as done:  # --help, --version, or argparse's one-line error
+            return done.code if isinstance(done.code, int) else 0
+        args.command_line = ["netsim", *(sys.argv[1:] if argv is None else argv)]
         return int(args.func(args) or 0)
     except (UserError, ScenarioError) as err:
         print(f"netsim: error: {err}", file=sys.stderr)

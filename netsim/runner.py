@@ -31,6 +31,9 @@ gives the same result.
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
+import json
 import math
 import time
 from collections import Counter
@@ -44,6 +47,7 @@ import numpy as np
 
 from analysis.objective import Evaluation, evaluate, violations
 from analysis.optimum import Optimum, optimal_assignment
+from netsim import __version__
 from netsim.channel import ChannelConfig, parse_burst, parse_latency
 from netsim.engagement import Engagement, compute_engagement
 from netsim.errors import UserError
@@ -57,11 +61,20 @@ from protocol.dcsdm_agent import DcsdmAgent, DcsdmConfig
 from protocol.gossip import SharedRounds
 from protocol.problem import AllocationProblem, Assignment
 from scenarios.builtin import get_scenario
+from scenarios.loader import dump_scenario
 from scenarios.model import Scenario
+
+SCHEMA_VERSION = 2
+"""Version of the ``netsim run --json`` document (``docs/run.schema.json``); 2 added the
+verdict, the configuration and the provenance keys."""
 
 PROTOCOLS = ("dcsdm", "dcsdm-vector", "cbaa")
 """``dcsdm`` is the paper's exchange, ``dcsdm-vector`` the full-information variant
 (``protocol.dcsdm.Variant``), ``cbaa`` the consensus-based auction."""
+
+ONE_HOP_PROTOCOLS = PROTOCOLS
+"""Protocols that send one-hop frames and relay by themselves: the network's flooding
+TTL and routing never touch their traffic, so a run refuses those options for them."""
 
 
 class EndReason(StrEnum):
@@ -89,7 +102,8 @@ class RunConfig:
 
     Parameters
     ----------
-    scenario : built-in name (``paper``, ``swarmA``, ``random:50x15:3`` ...) or TOML path.
+    scenario : built-in name (``paper``, ``swarmA``, ``random:50x15:3`` ...), TOML path,
+        or a :class:`~scenarios.model.Scenario` object.
     topology : topology spec; None = the scenario's default.
     latency : per-hop latency model, MODEL:PARAMS in seconds (default ``const:0.005``).
     latency_per_link : draw the latency per reception instead of once per frame.
@@ -109,7 +123,7 @@ class RunConfig:
     fly : fly the decision afterwards (``netsim.flight``), default True.
     """
 
-    scenario: str = "paper"
+    scenario: str | Scenario = "paper"
     topology: str | None = None
     latency: str = "const:0.005"
     latency_per_link: bool = False
@@ -185,9 +199,14 @@ class Verdict:
 class RunResult:
     """Everything one run produced (see :func:`run`).
 
-    ``assignment`` is the decision the swarm committed to: each UAV's own committed
-    target, including UAVs killed after they committed (their strike is lost in
-    flight, not their place in the decision).
+    ``assignment`` is the decision the run reports (:func:`decided_assignment`): when
+    it converged, the swarm's common decision, including UAVs killed after they
+    committed that the swarm still counts (their strike is lost in flight, not their
+    place in the decision); otherwise each UAV's own last commitment. Like
+    ``reference`` and the arrays of ``engagement``, it is indexed by position in the
+    scenario (UAV k, target j, from 0), the protocols' internal numbering;
+    :attr:`teams` and :meth:`to_json` give the scenario's ids, as the CLI prints them
+    (``problem.uav_ids[k]`` maps one to the other).
     """
 
     config: RunConfig
@@ -209,6 +228,11 @@ class RunResult:
         return self.engagement.problem
 
     @property
+    def teams(self) -> dict[int, list[int]]:
+        """The decision by scenario ids, as the CLI and JSON give it: target id -> UAV ids."""
+        return {int(t): ids for t, ids in _teams(self.problem, self.assignment).items()}
+
+    @property
     def converged(self) -> bool:
         """True only for an agreed, consistent, valid decision (module docstring)."""
         return self.verdict.converged
@@ -223,6 +247,45 @@ class RunResult:
         return run_json(self)
 
 
+def resolve_scenario(spec: str | Scenario) -> Scenario:
+    """The scenario a :class:`RunConfig` names (a Scenario object is taken as it is)."""
+    return spec if isinstance(spec, Scenario) else get_scenario(spec)
+
+
+def scenario_digest(scenario: Scenario) -> str:
+    """16 hex digits naming a scenario's content (of its TOML file): an edited copy of a
+    built-in differs from it even under the same name."""
+    return hashlib.sha256(dump_scenario(scenario).encode()).hexdigest()[:16]
+
+
+def config_document(config: RunConfig) -> dict[str, Any]:
+    """Every option of a run, JSON-ready (the scenario as its name or source path)."""
+    doc = {
+        f.name: getattr(config, f.name)
+        for f in dataclasses.fields(config)
+        if f.name not in ("log_transmissions",)
+    }
+    doc["scenario"] = (
+        config.scenario.name if isinstance(config.scenario, Scenario) else config.scenario
+    )
+    doc["kills"] = [list(kill) for kill in config.kills]
+    return doc
+
+
+def run_digest(config: RunConfig, scenario: Scenario) -> str:
+    """8 hex digits naming a run: its options and its scenario's content.
+
+    Two runs with the same digest are the same run (same seed, same result); any
+    difference of option or scenario gives another digest, so output files named by it
+    never collide.
+    """
+    doc = config_document(config)
+    doc["scenario"] = scenario_digest(scenario)
+    doc.pop("fly")
+    text = json.dumps(doc, sort_keys=True, allow_nan=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:8]
+
+
 def parse_kill(text: str, scenario: Scenario) -> tuple[int, float]:
     """Parse ``UAV@T`` (1-based UAV id, seconds) against a scenario's roster."""
     uav, sep, when = text.partition("@")
@@ -235,6 +298,53 @@ def parse_kill(text: str, scenario: Scenario) -> tuple[int, float]:
     if uav_id not in {u.id for u in scenario.uavs}:
         raise UserError(f"--kill {text}: scenario {scenario.name!r} has no UAV {uav_id}")
     return uav_id, t_s
+
+
+def check_config(config: RunConfig) -> Scenario:
+    """Validate every knob of ``config`` without running it; return its scenario.
+
+    :func:`run` calls it first; the commands call it before they prepare any output, so
+    that bad input costs one line and no work. The topology is built once here (with a
+    generator of its own, so the run's draws are untouched) to check its spec.
+
+    Raises
+    ------
+    UserError : (or a subclass: ScenarioError, ChannelError, TopologyError) naming the
+        first bad option.
+    """
+    if config.protocol not in PROTOCOLS:
+        raise UserError(
+            f"unknown protocol {config.protocol!r} (choose from {', '.join(PROTOCOLS)})"
+        )
+    if not (math.isfinite(config.until_s) and config.until_s > 0):
+        raise UserError(f"--until must be a positive number of seconds, got {config.until_s}")
+    if isinstance(config.seed, bool) or not isinstance(config.seed, int) or config.seed < 0:
+        raise UserError(f"--seed must be an integer >= 0, got {config.seed!r}")
+    defaults = RunConfig()
+    if config.protocol in ONE_HOP_PROTOCOLS and (
+        config.ttl != defaults.ttl or config.routing != defaults.routing
+    ):
+        raise UserError(
+            f"--ttl and --routing shape messages the network relays; {config.protocol} sends "
+            "one-hop frames and relays itself, so they would change nothing: leave them out"
+        )
+    config.channel()
+    scenario = resolve_scenario(config.scenario)
+    ids = {u.id for u in scenario.uavs}
+    seen: set[int] = set()
+    for uav_id, t_s in config.kills:
+        if uav_id not in ids:
+            raise UserError(
+                f"--kill {uav_id}@{t_s:g}: scenario {scenario.name!r} has no UAV {uav_id}"
+            )
+        if not (math.isfinite(t_s) and t_s >= 0):
+            raise UserError(f"--kill {uav_id}@{t_s}: the time must be a number of seconds >= 0")
+        if uav_id in seen:
+            raise UserError(f"--kill names UAV {uav_id} twice (a UAV dies once)")
+        seen.add(uav_id)
+    positions = np.array([u.position_m for u in scenario.uavs], dtype=float)
+    build_topology(config.topology or scenario.topology, positions, np.random.default_rng(0))
+    return scenario
 
 
 def dcsdm_config(protocol: str, config: RunConfig) -> DcsdmConfig:
@@ -283,13 +393,7 @@ def run(config: RunConfig) -> RunResult:
     RunResult. Bad input raises :class:`UserError` (or a subclass) with one clear line.
     """
     start = time.perf_counter()
-    if config.protocol not in PROTOCOLS:
-        raise UserError(
-            f"unknown protocol {config.protocol!r} (choose from {', '.join(PROTOCOLS)})"
-        )
-    if not (math.isfinite(config.until_s) and config.until_s > 0):
-        raise UserError(f"--until must be a positive number of seconds, got {config.until_s}")
-    scenario = get_scenario(config.scenario)
+    scenario = check_config(config)
     channel = config.channel()
     engagement = compute_engagement(scenario)
     problem = engagement.problem
@@ -308,11 +412,12 @@ def run(config: RunConfig) -> RunResult:
         kills,
         log_transmissions=config.log_transmissions,
     )
-    assignment = sim.decisions
-    optimum = optimal_assignment(problem)
-    evaluation = evaluate(problem, assignment, optimum.G)
-    partition = _partition_report(problem, assignment, agents, sim)
     verdict = judge(problem, agents, sim)
+    assignment = decided_assignment(agents, sim, verdict)
+    optimum = optimal_assignment(problem)
+    lost = [k for k, alive in enumerate(sim.alive) if not alive and assignment[k] is None]
+    evaluation = evaluate(problem, assignment, optimum.G, lost=lost)
+    partition = _partition_report(problem, assignment, agents, sim)
     flight = _fly(scenario, engagement, sim, kills) if config.fly else None
     return RunResult(
         config=config,
@@ -373,6 +478,22 @@ def judge(problem: AllocationProblem, agents: Sequence[Agent], sim: SimResult) -
     if problems:
         return Verdict(EndReason.INVALID_DECISION, tuple(problems))
     return Verdict(EndReason.CONVERGED, ())
+
+
+def decided_assignment(agents: Sequence[Agent], sim: SimResult, verdict: Verdict) -> Assignment:
+    """The decision a run reports (``RunResult.assignment``), by UAV index.
+
+    Converged: the swarm's common view. A UAV killed after committing keeps its entry
+    when the swarm still counts it (``judge`` checked that its commitment is the view's),
+    and drops out when the swarm released its team after it died: its promise was never
+    carried out (a UAV promises in the CONFIRM round, before it can know that every
+    teammate did). Otherwise there is no common decision, and each UAV's own last
+    commitment is reported (what each would fly).
+    """
+    if verdict.converged:
+        live = next(k for k, alive in enumerate(sim.alive) if alive)
+        return agents[live].view
+    return sim.decisions
 
 
 def commit_times_s(sim: SimResult) -> tuple[float | None, ...]:
@@ -448,7 +569,14 @@ def run_json(result: RunResult) -> dict[str, Any]:
     part = result.partition
     commit = {uid[k]: t for k, t in enumerate(commit_times_s(sim)) if t is not None}
     document = {
+        "schema_version": SCHEMA_VERSION,
+        "netsim_version": __version__,
+        "command_line": None,
+        "config": config_document(config),
         "scenario": result.scenario.name,
+        "scenario_source": config_document(config)["scenario"],
+        "scenario_digest": scenario_digest(result.scenario),
+        "run_digest": run_digest(config, result.scenario),
         "protocol": config.protocol,
         "seed": config.seed,
         "channel": {

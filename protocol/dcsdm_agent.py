@@ -16,11 +16,13 @@ moment its radio can take one, never queues a second behind it (it waits for
 * **push**: records of the rounds it has entered that it holds and has never sent
   (its own at round entry; in a BID round only bids that can matter),
   ``forward_delay_s`` after learning something, so that what arrives together
-  leaves together. A summary that grew without new records (a BID round's
-  coverage) waits half a round trip for more growth before it is worth a frame. Each record therefore leaves each UAV at most once unless asked
-  for: a flood. (Skipping a record that every neighbour already advertised would
-  save frames, but an agent only knows the neighbours it has heard, so it cannot
-  tell "every neighbour".)
+  leaves together: a flood, each record leaving each UAV once. (Skipping the first
+  push of a record that every neighbour already advertised would save frames, but an
+  agent knows only the neighbours it has heard, so it cannot tell "every
+  neighbour".) Each pushed record is repeated once, a round trip later, unless every
+  neighbour heard in its round has it by then. A summary that grew without new
+  records (a BID round's coverage) waits half a round trip for more growth before it
+  is worth a frame.
 * **pull**: it broadcasts its summary with the flag ``pull`` a round trip after a
   neighbour's summary showed records of its round that it lacks, if it still lacks
   them (another neighbour's push may have been on its way), and, while its round is
@@ -268,8 +270,8 @@ class DcsdmAgent:
         self._table_mask = 0
         self._tables: dict[tuple[int, int], tuple[int, int]] = {}  # past BID rounds' tables
         self._pieces: dict[tuple[int, int, int], set[int]] = {}
-        # Summaries that arrived before the bids backing them: (round, basis) -> sender ->
-        # (covered, table), taken over as soon as the bids are held.
+        # Summaries not yet taken over: (round, basis) -> sender -> (covered, table), taken
+        # over once we account for every bid of that table (``_take_summaries``).
         self._waiting: dict[tuple[int, int], dict[int, tuple[int, int]]] = {}
         self._fragments_out: list[Fragment] = []
         self._neighbours: dict[int, _Neighbour] = {}
@@ -288,7 +290,6 @@ class DcsdmAgent:
         )
         self._probe: tuple[int, int, float] | None = None  # own record pushed: (round, basis, t)
         self._tx_busy = self._want = self._forward_armed = False
-        self._repeat_timer: SetTimer | None = None
         self._repeat_armed = False
         self._summary_armed = False
         self._check_armed = False
@@ -848,14 +849,15 @@ class DcsdmAgent:
         return [SetTimer("forward", self.config.forward_delay_s)]
 
     def _send_now(self, now_s: float) -> list[Action]:
-        self._repeat_timer = None
         frame = self._build_frame(now_s)
         if frame is None:
             return []
         self._tx_busy = True
         actions: list[Action] = [Transmit(frame, destination=None, hops=1)]
-        if self._repeat_timer is not None:
-            actions.append(self._repeat_timer)
+        pending = [queue[0][0] for queue in self._repeats.values() if queue]
+        if pending and not self._repeat_armed:
+            self._repeat_armed = True
+            actions.append(SetTimer("repeat", max(0.0, min(pending) + self._rtt_s() - now_s)))
         return actions
 
     def _rtt_s(self) -> float:
@@ -936,14 +938,16 @@ class DcsdmAgent:
         # one that should adopt the other can (``_try_adopt``).
         for n in self._neighbours.values():
             ours = self._chain.get(n.round)
-            if (
+            if not (
                 n.foreign
                 and n.round < state.round
                 and ours is not None
                 and n.round not in self._lineage_sent
-                and budget >= SECTION_HEADER_BYTES
             ):
-                lineage = self._lineage(n.round)
+                continue
+            # Its size grows with the absentees it names: it may not fit this frame.
+            lineage = self._lineage(n.round)
+            if lineage.size_bytes <= budget:
                 sections.append(lineage)
                 budget -= lineage.size_bytes
                 self._lineage_sent.add(n.round)
@@ -1005,10 +1009,6 @@ class DcsdmAgent:
             fragments=tuple(fragments),
         )
         self._pull_due = self._final_due = False
-        pending = [t for queue in self._repeats.values() for t, _ in queue[:1]]
-        if pending and not self._repeat_armed:
-            self._repeat_armed = True
-            self._repeat_timer = SetTimer("repeat", max(0.0, min(pending) + self._rtt_s() - now_s))
         if self._pushable() or self._fragments_out or self._answers:
             self._want = True
         return frame

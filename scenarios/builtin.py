@@ -77,7 +77,7 @@ from types import MappingProxyType
 
 import numpy as np
 
-from scenarios.loader import ScenarioError, load_scenario
+from scenarios.loader import ScenarioError, check_size, load_scenario
 from scenarios.model import Scenario, Target, UAVState
 
 ALTITUDE_M = 50.0
@@ -203,6 +203,7 @@ def random_scenario(n_uavs: int, n_targets: int, seed: int = 0) -> Scenario:
             raise ScenarioError(
                 f"random scenario {field}: must be an integer >= {low}, got {value!r}"
             )
+    check_size(n_uavs, n_targets, f"random:{n_uavs}x{n_targets}")
     rng = np.random.default_rng(seed)
     is_type_a = rng.permutation(n_targets) < math.ceil(n_targets / 2)
     side_m = TARGET_SPACING_M * math.sqrt(n_targets)

@@ -31,7 +31,9 @@ components of a position are named by axis (``uav[3].position_m[y]``). Checked:
 - pitch 0 (the arc-tangent plan starts level, as Table 2), dive limit inside (0, pi/2];
 - accelerations: ``accel_min_mps2 < 0 < accel_max_mps2`` and Eq. 9's
   ``|accel_min_mps2| < accel_max_mps2``; ``v_min_mps < v_max_mps``;
-- targets: ``value > 0``, ``required >= 1``, a non-empty ``kind``;
+- targets: ``0 < value <= 1e9``, ``1 <= required <= 5000``, a non-empty ``kind``;
+- bounds (``scenarios.model``, each with its reason): at most 5000 UAVs and 1000
+  targets, coordinates within +-1e6 m, ``cost_per_m <= 1e6``;
 - ``detonation_multiple >= 1`` (b < 1 would let a UAV "detonate" by slowing down),
   ``cost_per_m >= 0``;
 - at least one UAV and one target.
@@ -53,7 +55,18 @@ from numbers import Integral
 from pathlib import Path
 from typing import Any, TypeVar
 
-from scenarios.model import KinematicLimits, Scenario, Target, UAVState, Vec3
+from scenarios.model import (
+    MAX_COORDINATE_M,
+    MAX_COST_PER_M,
+    MAX_TARGETS,
+    MAX_UAVS,
+    MAX_VALUE,
+    KinematicLimits,
+    Scenario,
+    Target,
+    UAVState,
+    Vec3,
+)
 
 
 class ScenarioError(ValueError):
@@ -115,6 +128,13 @@ def _integer(where: str, raw: object) -> int:
     return raw
 
 
+def _required(where: str, raw: object) -> int:
+    value = _integer(where, raw)
+    if not 1 <= value <= MAX_UAVS:
+        raise _fail(where, f"an integer in [1, {MAX_UAVS}]", raw)
+    return value
+
+
 def _text(where: str, raw: object) -> str:
     if not isinstance(raw, str):
         raise _fail(where, "a string", raw)
@@ -132,11 +152,16 @@ def _vec3(where: str, raw: object) -> Vec3:
         raise _fail(where, "an array of 3 numbers [x, y, z]", raw)
     # Components are named by axis, not index, so the path reads the same whatever
     # the convention for counting: position_m[y].
-    x, y, z = (_number(f"{where}[{axis}]", c) for axis, c in zip("xyz", raw, strict=True))
+    x, y, z = (_coordinate(f"{where}[{axis}]", c) for axis, c in zip("xyz", raw, strict=True))
     return (x, y, z)
 
 
 _positive = _bounded("a positive number", lambda v: v > 0)
+_coordinate = _bounded(
+    f"a coordinate within +-{MAX_COORDINATE_M:g} m", lambda v: abs(v) <= MAX_COORDINATE_M
+)
+_target_value = _bounded(f"a positive number <= {MAX_VALUE:g}", lambda v: 0 < v <= MAX_VALUE)
+_cost = _bounded(f"a number in [0, {MAX_COST_PER_M:g}]", lambda v: 0 <= v <= MAX_COST_PER_M)
 _negative = _bounded("a negative number", lambda v: v < 0)
 _non_negative = _bounded("a number >= 0", lambda v: v >= 0)
 _at_least_one = _bounded("a number >= 1", lambda v: v >= 1)
@@ -155,7 +180,7 @@ _SCENARIO_KEYS: dict[str, Reader] = {
     "description": _text,
     "topology": _label,
     "detonation_multiple": _at_least_one,
-    "cost_per_m": _non_negative,
+    "cost_per_m": _cost,
 }
 _LIMITS_KEYS: dict[str, Reader] = {
     "max_turn_rate_radps": _positive,
@@ -177,8 +202,8 @@ _TARGET_KEYS: dict[str, Reader] = {
     "id": _integer,
     "position_m": _vec3,
     "kind": _label,
-    "value": _positive,
-    "required": _integer,
+    "value": _target_value,
+    "required": _required,
 }
 _TOP_KEYS = ("scenario", "limits", "uav", "target")
 
@@ -329,7 +354,17 @@ def _build(doc: dict[str, Any], default_name: str | None) -> Scenario:
     _check_limits(limits)
     uavs = _read_items(doc.get("uav", _MISSING), "uav", _UAV_KEYS, UAVState, _speed_within(limits))
     targets = _read_items(doc.get("target", _MISSING), "target", _TARGET_KEYS, Target)
+    check_size(len(uavs), len(targets), "the file")
     return Scenario(uavs=uavs, targets=targets, limits=limits, **head)
+
+
+def check_size(n_uavs: int, n_targets: int, what: str) -> None:
+    """Raise :class:`ScenarioError` if a scenario would exceed :data:`MAX_UAVS` or
+    :data:`MAX_TARGETS` (``what`` names it in the message)."""
+    if n_uavs > MAX_UAVS:
+        raise ScenarioError(f"{what} has {n_uavs} UAVs; at most {MAX_UAVS} are supported")
+    if n_targets > MAX_TARGETS:
+        raise ScenarioError(f"{what} has {n_targets} targets; at most {MAX_TARGETS} are supported")
 
 
 def load_scenario(path: str | os.PathLike[str]) -> Scenario:

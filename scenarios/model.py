@@ -14,6 +14,19 @@ from dataclasses import dataclass, field
 
 Vec3 = tuple[float, float, float]
 
+# Bounds a scenario must keep (file or built-in), each with its reason. Beyond them the
+# arrays, the MILP or the geometry stop being meaningful long before Python fails.
+MAX_UAVS = 5000
+"""UAVs per scenario: the engagement holds N_u x N_t pairs, the simulator N_u agents."""
+MAX_TARGETS = 1000
+"""Targets per scenario (the same arrays; the MILP has a column per feasible pair)."""
+MAX_COORDINATE_M = 1.0e6
+"""|x|, |y|, |z| in metres: 1000 km, far beyond any swarm, far inside float precision."""
+MAX_VALUE = 1.0e9
+"""A target's damage income V_j: larger values swamp the MILP's tolerances."""
+MAX_COST_PER_M = 1.0e6
+"""The cost c per metre of path, likewise."""
+
 
 @dataclass(frozen=True)
 class UAVState:

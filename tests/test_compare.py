@@ -126,17 +126,51 @@ def test_summary_counts_ties_for_every_tied_method():
     assert table[2].split()[3] == "50%"
 
 
-def test_figure_shows_g_and_ratio_per_trial_for_each_size(rows):
+def strips(panel):
+    """The panel's per-trial point sets, by gid ``COLUMN/SIZE/METHOD[/not-converged]``."""
+    return {c.get_gid(): c.get_offsets()[:, 1].tolist() for c in panel.collections if c.get_gid()}
+
+
+def test_figure_shows_each_methods_trials_as_a_distribution_per_size(rows):
     figure = compare_figure(rows)
-    assert len(figure.axes) == 2 * len(SIZES)
-    tops, bottoms = figure.axes[: len(SIZES)], figure.axes[len(SIZES) :]
-    for top, bottom, size in zip(tops, bottoms, SIZES, strict=True):
-        for panel, column in ((top, "G"), (bottom, "ratio")):
-            assert len(panel.lines) == len(METHODS)
-            for line, method in zip(panel.lines, METHODS, strict=True):
-                own = [r[column] for r in rows if r["size"] == size and r["method"] == method]
-                assert list(line.get_ydata()) == own
-                assert list(line.get_xdata()) == [1, 2]
+    columns = ("ratio", "decision_time_s", "transmissions")
+    assert [ax.get_title().split(":")[0] for ax in figure.axes] == list(columns)
+    for panel, column in zip(figure.axes, columns, strict=True):
+        methods = [m for m in METHODS if m != "optimum"] if column == "ratio" else DISTRIBUTED
+        expected = {
+            f"{column}/{size}/{method}": [
+                r[column] for r in rows if r["size"] == size and r["method"] == method
+            ]
+            for size in SIZES
+            for method in methods
+        }
+        assert strips(panel) == expected
+        # One box per size and method, and no line joins one trial to the next: every
+        # line (whisker, cap, median, the optimum's reference) has at most two points.
+        assert len([p for p in panel.patches if type(p).__name__ == "PathPatch"]) == len(expected)
+        assert all(len(line.get_xdata()) <= 2 for line in panel.lines)
+    # The panels share the x axis: the sizes as in the CSV, under the last one.
+    assert [t.get_text() for t in figure.axes[-1].get_xticklabels()] == list(SIZES)
+    assert figure.axes[0].get_yscale() == "linear"
+    assert {ax.get_yscale() for ax in figure.axes[1:]} == {"log"}
+
+
+def test_figure_crosses_and_names_the_trials_that_did_not_converge():
+    rows = [
+        hand_row(0, "dcsdm", 10.0, converged=True, decision_time_s=0.2, transmissions=100),
+        hand_row(1, "dcsdm", 8.0, converged=False, decision_time_s=0.4, transmissions=300),
+        hand_row(0, "optimum", 11.0),
+        hand_row(1, "optimum", 11.0),
+    ]
+    figure = compare_figure(rows)
+    columns = ("ratio", "decision_time_s", "transmissions")
+    for panel, column in zip(figure.axes, columns, strict=True):
+        failed = strips(panel)[f"{column}/9x9/dcsdm/not-converged"]
+        assert failed == [rows[1][column]]
+    (legend,) = figure.legends
+    assert "run did not converge (9x9: trial 1)" in [t.get_text() for t in legend.get_texts()]
+    only_optimum = compare_figure(rows[2:])
+    assert [ax.get_title() for ax in only_optimum.axes] == ["ratio: G / G*, per trial"]
 
 
 def test_sizes_and_trials_are_validated():

@@ -269,3 +269,12 @@ def test_eq18_exceeds_benefit_by_the_unearned_shares(case):
     assert gap == pytest.approx(unearned.sum(), abs=1e-9)
     exact = bool(np.all((n == 0) | (n == problem.required)) and np.all(f.sum(axis=1) <= 1))
     assert (violations(problem, f, priority=False) == []) == exact
+
+
+def test_eq7_does_not_count_lost_uavs_as_available(scarce_two_by_two):
+    """A UAV killed before it committed could have filled no target: with UAV 2 lost,
+    UAV 1 alone cannot fill target 1, so striking target 2 breaks no priority."""
+    assignment = (1, None)
+    assert any("priority (Eq. 7)" in v for v in violations(scarce_two_by_two, assignment))
+    assert violations(scarce_two_by_two, assignment, lost=[1]) == []
+    assert evaluate(scarce_two_by_two, assignment, lost=[1]).violations == ()

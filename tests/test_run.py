@@ -12,10 +12,12 @@ import numpy as np
 import pytest
 import rerun_cli
 
+import netsim
 from netsim.cli import main
-from netsim.runner import RunConfig, run
+from netsim.runner import RunConfig, resolve_scenario, run
 from protocol.dcsdm import solve_reference
 from protocol.problem import AllocationProblem
+from scenarios.loader import dump_scenario, load_scenario
 
 
 @pytest.fixture(autouse=True)
@@ -167,7 +169,7 @@ def test_cli_run_swarm_a_prints_a_summary_and_records_by_default(capsys, tmp_pat
     out = capsys.readouterr().out
     assert "scenario swarmA: 6 UAVs, 5 targets" in out
     assert "converged at" in out and "G/G* =" in out
-    recording = tmp_path / "runs" / "swarmA_dcsdm_seed0.rrd"
+    (recording,) = (tmp_path / "runs").glob("swarmA_dcsdm_seed0_*.rrd")
     assert f"netsim view runs/{recording.name}" in out
     verify = subprocess.run(
         [str(Path(rerun_cli.__file__).parent / "rerun"), "rrd", "verify", str(recording)],
@@ -175,6 +177,16 @@ def test_cli_run_swarm_a_prints_a_summary_and_records_by_default(capsys, tmp_pat
         check=False,
     )
     assert verify.returncode == 0
+
+
+def test_cli_default_recording_names_differ_by_settings_and_repeat_for_the_same(tmp_path, capsys):
+    assert main(["run", "--topology", "swarmA"]) == 0
+    assert main(["run", "--topology", "swarmA", "--latency", "const:0.02"]) == 0
+    assert len(list((tmp_path / "runs").glob("swarmA_dcsdm_seed0_*.rrd"))) == 2
+    capsys.readouterr()
+    assert main(["run", "--topology", "swarmA"]) == 0
+    assert "replaced" in capsys.readouterr().out
+    assert len(list((tmp_path / "runs").glob("*.rrd"))) == 2
 
 
 def test_cli_no_record_writes_nothing(tmp_path, capsys):
@@ -195,14 +207,15 @@ def test_cli_json_document_has_the_documented_keys(capsys):
     assert all(isinstance(v, str) for v in doc["violations"])
 
 
-def test_cli_export_writes_the_five_files(tmp_path, capsys):
+def test_cli_export_writes_the_six_files(tmp_path, capsys):
     out = tmp_path / "exp"
     assert main(["run", "--scenario", "swarmA", "--export", str(out)]) == 0
     assert sorted(p.name for p in out.iterdir()) == [
         "decision.json",
         "engagement.csv",
         "metrics.json",
-        "scenario.json",
+        "run.toml",
+        "scenario.toml",
         "trajectories.csv",
     ]
     samples = list(csv.DictReader((out / "trajectories.csv").open()))
@@ -225,7 +238,7 @@ def test_cli_export_writes_the_five_files(tmp_path, capsys):
     metrics = json.loads((out / "metrics.json").read_text())
     decision = json.loads((out / "decision.json").read_text())
     assert decision["assignment"] == metrics["assignment"]
-    assert json.loads((out / "scenario.json").read_text())["name"] == "swarmA"
+    assert load_scenario(out / "scenario.toml") == resolve_scenario("swarmA")
 
 
 @pytest.mark.parametrize(
@@ -246,22 +259,6 @@ def test_cli_bad_options_give_one_line_and_exit_2(argv, needle, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("netsim: error:")
     assert needle in err[0]
-
-
-@pytest.mark.parametrize(
-    ("argv", "needle"),
-    [
-        (["run", "--loss", "abc"], "run: argument --loss: invalid float value: 'abc'"),
-        (["run", "--protocol", "nosuch"], "invalid choice: 'nosuch'"),
-        (["nosuch"], "invalid choice: 'nosuch'"),
-    ],
-)
-def test_cli_argument_errors_are_one_line_too(argv, needle, capsys):
-    with pytest.raises(SystemExit) as stop:
-        main(argv)
-    assert stop.value.code == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("netsim: error: ") and needle in err[0]
 
 
 def test_installed_console_entry_point_runs_and_fails_cleanly():
@@ -302,3 +299,79 @@ def test_a_slow_multi_hop_network_is_waited_for_not_cut_off():
     assert result.converged
     assert result.assignment == result.reference
     assert result.sim.decision_time_s > result.sim.network.diameter * 0.2
+
+
+# --- the JSON document against its published schema ------------------------------------------
+
+SCHEMA = json.loads((Path(__file__).parents[1] / "docs" / "run.schema.json").read_text())
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["--topology", "swarmA"],
+        ["--topology", "swarmB", "--kill", "3@0.05"],
+        ["--scenario", "swarmA", "--protocol", "cbaa", "--loss", "0.3", "--bitrate", "250000"],
+        ["--scenario", "swarmA", "--protocol", "dcsdm-vector", "--seed", "7"],
+        ["--scenario", "swarmA", *(f"--kill={uav}@0" for uav in range(1, 7))],
+    ],
+)
+def test_json_document_follows_the_published_schema(argv, capsys, tmp_path):
+    jsonschema = pytest.importorskip("jsonschema")
+    jsonschema.Draft202012Validator.check_schema(SCHEMA)
+    assert main(["run", *argv, "--json", "--record", str(tmp_path / "r.rrd")]) == 0
+    document = json.loads(capsys.readouterr().out)
+    jsonschema.Draft202012Validator(SCHEMA).validate(document)
+    assert document["netsim_version"] == netsim.__version__
+    assert document["command_line"].startswith("netsim run ")
+
+
+def test_schema_rejects_what_a_run_never_writes():
+    jsonschema = pytest.importorskip("jsonschema")
+    result = run(RunConfig(scenario="swarmA", topology="swarmA", fly=False))
+    document = result.to_json()
+    validator = jsonschema.Draft202012Validator(SCHEMA)
+    validator.validate(document)  # the Python API's document (no command line, no flight)
+    for broken in (
+        {**document, "converged": "yes"},
+        {**document, "end_reason": "finished"},
+        {**document, "surprise": 1},
+        {k: v for k, v in document.items() if k != "end_reason"},
+        {**document, "assignment": {"1": [0]}},  # ids count from 1
+    ):
+        assert not validator.is_valid(broken)
+
+
+def test_export_then_config_repeats_the_run_exactly(tmp_path, capsys):
+    """Every option of a run survives ``--export`` -> ``--config`` (one option of each kind)."""
+    options = ["--scenario", "swarmB", "--loss", "0.2", "--kill", "3@0.05", "--seed", "4"]
+    options += ["--bitrate", "250000", "--latency", "uniform:0.002:0.01", "--mtu", "256"]
+    options += ["--round-timeout", "0.5", "--resend-interval", "0.02", "--until", "60"]
+    options += ["--burst", "ge:0.05:0.3:0.9", "--latency-per-link", "--processing", "0.001"]
+    out = tmp_path / "exp"
+    assert main(["run", *options, "--export", str(out), "--no-record", "--json"]) == 0
+    first = json.loads(capsys.readouterr().out)
+    assert main(["run", "--config", str(out / "run.toml"), "--no-record", "--json"]) == 0
+    again = json.loads(capsys.readouterr().out)
+    differ = {k for k in first if first[k] != again[k]}
+    assert differ == {"command_line", "config", "scenario_source"}
+    assert {k for k in first["config"] if first["config"][k] != again["config"][k]} == {"scenario"}
+    assert again["config"]["scenario"] == str((out / "scenario.toml").resolve())
+    assert again["run_digest"] == first["run_digest"]  # the run is named by its content
+    # an option on the command line wins over the file's
+    assert (
+        main(["run", "--config", str(out / "run.toml"), "--seed", "5", "--no-record", "--json"])
+        == 0
+    )
+    assert json.loads(capsys.readouterr().out)["seed"] == 5
+
+
+def test_an_edited_scenario_under_the_same_name_records_elsewhere(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    edited = tmp_path / "swarmB.toml"
+    text = dump_scenario(resolve_scenario("swarmB"))
+    edited.write_text(text.replace("value = 200.0", "value = 210.0", 1))
+    assert main(["run", "--topology", "swarmB"]) == 0
+    assert main(["run", "--scenario", str(edited), "--topology", "swarmB"]) == 0
+    names = sorted(p.name for p in (tmp_path / "runs").glob("swarmB_dcsdm_seed0_*.rrd"))
+    assert len(names) == 2

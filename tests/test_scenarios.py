@@ -28,7 +28,14 @@ from scenarios.loader import (
     parse_scenario,
     scenario_warnings,
 )
-from scenarios.model import KinematicLimits, Scenario, Target, UAVState
+from scenarios.model import (
+    MAX_COORDINATE_M,
+    MAX_VALUE,
+    KinematicLimits,
+    Scenario,
+    Target,
+    UAVState,
+)
 
 # Table 1 as printed: type, number, coordinates (m), damage income, N_j.
 TABLE1 = [
@@ -251,7 +258,8 @@ def scenarios(draw) -> Scenario:
         v_min_mps=v_min,
         v_max_mps=v_max,
     )
-    position = st.tuples(finite, finite, finite)
+    coordinate = st.floats(-MAX_COORDINATE_M, MAX_COORDINATE_M)
+    position = st.tuples(coordinate, coordinate, coordinate)
     uavs = tuple(
         UAVState(
             id=i,
@@ -267,7 +275,7 @@ def scenarios(draw) -> Scenario:
             id=j,
             position_m=draw(position),
             kind=draw(label),
-            value=draw(st.floats(0, 1e300, exclude_min=True)),
+            value=draw(st.floats(0, MAX_VALUE, exclude_min=True)),
             required=draw(st.integers(1, 50)),
         )
         for j in draw(ids)
@@ -369,7 +377,23 @@ def three_uavs(speed3: str = "10.0", extra_uav3: str = "", head: str = "", limit
         ),
         (three_uavs(head="colour = 1"), "scenario: unknown key 'colour'"),
         (three_uavs(head="detonation_multiple = 0.5"), "scenario.detonation_multiple: must be"),
-        (three_uavs(head="cost_per_m = -1"), "scenario.cost_per_m: must be a number >= 0, got -1"),
+        (three_uavs(head="cost_per_m = -1"), "scenario.cost_per_m: must be a number in [0, 1e+06]"),
+        (
+            three_uavs(head="cost_per_m = 1e300"),
+            "scenario.cost_per_m: must be a number in [0, 1e+06]",
+        ),
+        (
+            three_uavs().replace("[30, 0, 50]", "[1e308, 0, 50]"),
+            "uav[3].position_m[x]: must be a coordinate within +-1e+06 m, got 1e+308",
+        ),
+        (
+            three_uavs().replace("required = 2", "required = 99999999999999999999"),
+            "target[1].required: must be an integer in [1, 5000]",
+        ),
+        (
+            three_uavs().replace("value = 200", "value = 1e308"),
+            "target[1].value: must be a positive",
+        ),
         (three_uavs(head="topology = 3"), "scenario.topology: must be a non-empty string, got 3"),
         (three_uavs(head='topology = " "'), "scenario.topology: must be a non-empty string"),
         (three_uavs(head="description = []"), "scenario.description: must be a string, got an arr"),

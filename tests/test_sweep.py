@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 import subprocess
 import sys
@@ -155,8 +156,8 @@ def test_sweep_killed_hard_resumes_without_duplicates(reference, tmp_path):
 def test_changed_spec_is_refused_or_extended(reference, tmp_path):
     out = tmp_path / "grown"
     run_sweep(tiny_spec(), out, progress=False)
-    with pytest.raises(UserError, match="ttl"):
-        run_sweep(tiny_spec(base=RunConfig(ttl=4, fly=False)), out, progress=False)
+    with pytest.raises(UserError, match="processing"):
+        run_sweep(tiny_spec(base=RunConfig(processing_s=0.001, fly=False)), out, progress=False)
     with pytest.raises(UserError, match=r"--loss 0\.6"):
         run_sweep(tiny_spec(loss=(0.0,)), out, progress=False)
     new = []
@@ -292,26 +293,53 @@ def test_heatmap_figures_show_the_aggregates_of_the_rows(study):
     assert min(rates) < 1.0 and max(rates) == 1.0
 
 
-def test_size_curves_show_the_medians_per_size(study):
+def test_size_curves_show_the_medians_per_size_and_their_fitted_law(study):
     _, spec, rows = study
     curves = plots.size_curves(spec, rows)
     assert len(curves) == len(spec.latency) * len(spec.loss)
     figure = plots.size_figure(curves, "t")
-    left, right = figure.axes[:2]
-    for k, curve in enumerate(curves):
-        assert list(curve.n_uavs) == [6, 12]
-        named = dict(part.split(" ", 1) for part in curve.label.split(", "))
-        mine = [
-            r
-            for r in rows
-            if (r["grid.latency"], r["grid.loss"]) == (named["latency"], float(named["loss"]))
-        ]
-        for n, median in zip(curve.n_uavs, left.lines[k].get_ydata(), strict=True):
-            ok = [r["decision_time_s"] for r in mine if r["n_uavs"] == n and r["converged"]]
-            assert np.isnan(median) if not ok else median == pytest.approx(np.median(ok))
-        for n, median in zip(curve.n_uavs, right.lines[k].get_ydata(), strict=True):
-            sent = [r["messages.transmissions"] for r in mine if r["n_uavs"] == n]
-            assert median == pytest.approx(np.median(sent))
+    for ax, column in zip(figure.axes, plots.SIZE_COLUMNS, strict=True):
+        assert (ax.get_xscale(), ax.get_yscale()) == ("log", "log")
+        medians = [line for line in ax.lines if not line.get_label().startswith("_")]
+        for curve, line in zip(curves, medians, strict=True):
+            assert list(curve.n_uavs) == [6, 12]
+            named = dict(part.split(" ", 1) for part in curve.label.split(", "))
+            mine = [
+                r
+                for r in rows
+                if (r["grid.latency"], r["grid.loss"]) == (named["latency"], float(named["loss"]))
+                and (r["converged"] or not column.converged_only)
+            ]
+            expected = []
+            for n in curve.n_uavs:
+                values = [r[column.name] for r in mine if r["n_uavs"] == n]
+                expected.append(np.median(values) if values else np.nan)
+            np.testing.assert_allclose(line.get_ydata(), expected)
+            if np.isfinite(expected).all():
+                exponent = np.polyfit(np.log(curve.n_uavs), np.log(expected), 1)[0]
+                assert line.get_label().endswith(f"~ N^{exponent:.2f}")
+            else:
+                assert line.get_label().endswith("no fit")
+
+
+def test_figure_ticks_and_titles_are_spelled_as_in_the_csv(study):
+    out, spec, rows = study
+    with open(out / "sweep.csv", newline="") as handle:
+        table = list(csv.DictReader(handle))
+    losses = list(dict.fromkeys(r["grid.loss"] for r in table))
+    latencies = list(dict.fromkeys(r["grid.latency"] for r in table))
+    sizes = sorted({r["n_uavs"] for r in table}, key=int)
+    for heatmap in plots.heatmaps(spec, rows):
+        figure = plots.heatmap_figure(heatmap, len(spec.seed))
+        assert dict(heatmap.facet)["scenario"] in figure.get_suptitle()
+        for ax, metric in zip(figure.axes, plots.METRICS, strict=False):
+            assert metric.column.name in table[0] and metric.column.name in ax.get_title()
+            assert [t.get_text() for t in ax.get_xticklabels()] == losses
+            assert [t.get_text() for t in ax.get_yticklabels()] == latencies
+    figure = plots.size_figure(plots.size_curves(spec, rows), "t")
+    for ax, column in zip(figure.axes, plots.SIZE_COLUMNS, strict=True):
+        assert column.name in table[0] and column.name in ax.get_title()
+        assert [t.get_text() for t in ax.get_xticklabels()] == sizes
 
 
 def cli(*argv: str) -> int:

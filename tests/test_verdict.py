@@ -96,6 +96,53 @@ def test_a_spokesperson_killed_after_inviting_never_leaves_its_team_short():
         assert result.assignment[uav8] is None  # killed before its commit
 
 
+def test_a_promise_released_after_its_maker_died_is_not_reported_as_the_decision():
+    """Soak of 2000 runs, once: converged, yet "target 1 attacked but under-filled: 1 of 2".
+
+    UAV 7 confirmed (promised) T1 at 0.135 s with partner 3, who had died at 0.096 s; the
+    swarm released the team, but UAV 7 died at 0.592 s before it learned so. The swarm's
+    decision is valid; the report used to show UAV 7's stale promise, and Eq. 7 counted
+    the dead UAVs as free."""
+    result = run(
+        RunConfig(
+            scenario="random:7x5:453895",
+            latency="lognormal:0.01:0.5",
+            bitrate_bps=250000.0,
+            seed=1485931824,
+            until_s=120.0,
+            kills=((2, 0.472), (3, 0.096), (7, 0.592)),
+            fly=False,
+        )
+    )
+    assert result.converged
+    uav7 = result.problem.uav_ids.index(7)
+    assert result.sim.decisions[uav7] is not None  # it did promise ...
+    assert result.assignment[uav7] is None  # ... but the swarm's decision does not count it
+    assert result.evaluation.violations == ()
+    assert result.to_json()["violations"] == []
+
+
+def test_a_lineage_naming_many_absentees_never_overflows_the_mtu():
+    """Soak, once: "a 287-byte Frame exceeds the 252-byte MTU" (86 % loss, 44 UAVs: the
+    section saying how a branch arose names every absentee, and was not budgeted)."""
+    result = run(
+        RunConfig(
+            scenario="random:44x11:35254",
+            topology="grid",
+            protocol="dcsdm-vector",
+            latency="uniform:0.001:0.02",
+            loss=0.864,
+            bitrate_bps=57600.0,
+            mtu_bytes=252,
+            seed=1986617720,
+            until_s=120.0,
+            fly=False,
+        )
+    )
+    assert result.sim.counters.max_frame_bytes <= 252
+    assert result.end_reason in {str(r) for r in EndReason}
+
+
 def test_cbaa_on_a_lossy_ring_never_claims_an_invalid_decision():
     """Once: converged with T7 over-filled 3 of 2 (CBAA judged its bid tables, not its
     frozen decisions)."""

@@ -39,9 +39,18 @@ def add_fixed_options(p: argparse.ArgumentParser) -> None:
         help="Gilbert-Elliott burst losses (--loss is then the Good-state loss)",
     )
     p.add_argument(
-        "--ttl", type=int, default=DEFAULTS.ttl, help="flood hop limit (default %(default)s)"
+        "--ttl",
+        type=int,
+        default=DEFAULTS.ttl,
+        help="hop limit of network flooding (default %(default)s); refused for dcsdm, "
+        "dcsdm-vector and cbaa, which send one-hop frames and relay by themselves",
     )
-    p.add_argument("--routing", default=DEFAULTS.routing, choices=("flood", "shortest"))
+    p.add_argument(
+        "--routing",
+        default=DEFAULTS.routing,
+        choices=("flood", "shortest"),
+        help="unicast routing of the network (default %(default)s); refused like --ttl",
+    )
     p.add_argument(
         "--until",
         type=float,

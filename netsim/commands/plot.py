@@ -9,6 +9,7 @@ import argparse
 from pathlib import Path
 
 from analysis.plots import FORMATS, plot_sweep
+from netsim.errors import UserError
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -16,9 +17,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "plot",
         help="draw the figures of a sweep (heatmaps over latency x loss, size curves)",
-        description="Draw heatmaps over latency x loss of convergence rate, median decision "
-        "time, median transmissions and mean G/G*, and curves against swarm size when the "
-        "sweep covers several sizes.",
+        description="Draw heatmaps over latency x loss of the converged fraction, the median "
+        "decision time (log colour scale; cells with no converged run hatched), median "
+        "transmissions and mean G/G* (colour range fitted to the data, at most 1); and, when "
+        "the sweep covers several swarm sizes, log-log curves of decision time, frames and "
+        "bytes against N with the fitted power-law exponent. Titles and ticks use the "
+        "names and values of the sweep's CSV columns.",
     )
     p.add_argument("out", metavar="OUT", help="the sweep's output directory (netsim sweep --out)")
     p.add_argument("--figures", metavar="DIR", help="where to write (default OUT/figures)")
@@ -33,6 +37,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def main(args: argparse.Namespace) -> int:
     """Draw and list the figures; returns the exit status."""
     formats = [f.strip() for f in args.format.split(",") if f.strip()]
+    if not formats:
+        raise UserError(f"--format names no image format: {args.format!r}")
     report(plot_sweep(args.out, args.figures, formats))
     return 0
 

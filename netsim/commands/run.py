@@ -1,4 +1,15 @@
-"""``netsim run``: simulate one decision and report it (summary, JSON, export files)."""
+"""``netsim run``: simulate one decision and report it (summary, JSON, export files).
+
+Outputs are never overwritten by surprise: the default recording is named by the
+run's scenario, protocol, seed and digest (every option and the scenario's content,
+:func:`netsim.runner.run_digest`), so two different runs never share a file and the
+same run replaces its own (saying so); ``--record FILE`` and ``--export DIR`` refuse
+an existing target unless ``--force``. Every output is checked before the run starts,
+so an unwritable path costs a line, not a whole simulation.
+
+Exit status: 0, or 2 for bad input (one line on stderr), or 3 with ``--strict`` when
+the run did not converge.
+"""
 
 from __future__ import annotations
 
@@ -7,18 +18,38 @@ import csv
 import dataclasses
 import json
 import math
+import os
 import re
+import shlex
 import sys
 from pathlib import Path
 from typing import Any
 
 from netsim.commands.options import add_fixed_options, fixed_options
 from netsim.errors import UserError
-from netsim.runner import PROTOCOLS, RunConfig, RunResult, parse_kill, run
+from netsim.runfile import dump_run
+from netsim.runner import (
+    PROTOCOLS,
+    RunConfig,
+    RunResult,
+    check_config,
+    parse_kill,
+    run,
+    run_digest,
+)
 from scenarios.builtin import get_scenario
-from scenarios.loader import scenario_warnings
+from scenarios.loader import dump_scenario, scenario_warnings
 
 DEFAULTS = RunConfig()
+NOT_CONVERGED_EXIT = 3
+EXPORT_FILES = (
+    "run.toml",
+    "scenario.toml",
+    "engagement.csv",
+    "decision.json",
+    "metrics.json",
+    "trajectories.csv",
+)
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -26,27 +57,52 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "run",
         help="simulate one decision on a scenario and report it",
         description="Run the swarm's decision over a simulated network, score it against "
-        "the exact optimum and report it. Channel values are MODEL:PARAMS in seconds.",
+        "the exact optimum, fly and record it, and report it. Channel values are "
+        "MODEL:PARAMS in seconds. Exit status 3 with --strict when it did not converge.",
+    )
+    p.add_argument(
+        "--config",
+        metavar="RUN.toml",
+        help="take every option from a run file (as --export writes it); options given "
+        "here as well override the file's",
     )
     add_run_options(p)
     p.add_argument("--json", action="store_true", help="print one JSON document instead")
     p.add_argument(
         "--export",
         metavar="DIR",
-        help="write scenario, engagement, decision, metrics, trajectories",
+        help=f"write {', '.join(EXPORT_FILES)} (re-run with --config DIR/run.toml)",
     )
     p.add_argument(
         "--record",
         metavar="FILE.rrd",
-        help="Rerun recording of the decision and the flight (default: runs/<scenario>_<protocol>"
-        "_seed<N>.rrd)",
+        help="Rerun recording of the decision and the flight (default: "
+        "runs/<scenario>_<protocol>_seed<N>_<digest>.rrd)",
     )
     p.add_argument("--no-record", action="store_true", help="do not write a recording")
+    p.add_argument("--force", action="store_true", help="overwrite --record/--export targets")
+    p.add_argument("--quiet", action="store_true", help="print nothing but errors (and --json)")
+    p.add_argument(
+        "--strict",
+        action="store_true",
+        help=f"exit with status {NOT_CONVERGED_EXIT} when the run did not converge",
+    )
     p.set_defaults(func=main)
 
 
+def _bitrate(text: str) -> float | None:
+    """``--bitrate``: bit/s, or inf/none/unlimited (as ``netsim sweep`` takes it)."""
+    if text.strip().lower() in ("inf", "none", "unlimited"):
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected bit/s or inf, got {text!r}") from None
+    return None if math.isinf(value) and value > 0 else value
+
+
 def add_run_options(p: argparse.ArgumentParser) -> None:
-    """The options that describe one run (shared with the study commands)."""
+    """The options that describe one run."""
     p.add_argument(
         "--scenario",
         help="built-in name or TOML path (default: paper, or the "
@@ -57,7 +113,13 @@ def add_run_options(p: argparse.ArgumentParser) -> None:
         help="swarmA, swarmB, complete, line, ring, grid, er:P, knn:K, "
         "disk:R (default: the scenario's own)",
     )
-    p.add_argument("--protocol", default=DEFAULTS.protocol, choices=PROTOCOLS)
+    p.add_argument(
+        "--protocol",
+        default=DEFAULTS.protocol,
+        choices=PROTOCOLS,
+        help="dcsdm: the paper's exchange; dcsdm-vector: its full-information variant; "
+        "cbaa: the consensus-based auction (default %(default)s)",
+    )
     p.add_argument(
         "--latency",
         default=DEFAULTS.latency,
@@ -70,14 +132,25 @@ def add_run_options(p: argparse.ArgumentParser) -> None:
         metavar="P",
         help="loss probability per reception (default %(default)s)",
     )
-    p.add_argument("--bitrate", type=float, metavar="BPS", help="transmitter bitrate, bit/s")
-    p.add_argument("--seed", type=int, default=DEFAULTS.seed)
+    p.add_argument(
+        "--bitrate",
+        type=_bitrate,
+        metavar="BPS",
+        help="transmitter bitrate, bit/s; inf = unlimited (default unlimited)",
+    )
+    p.add_argument(
+        "--seed",
+        type=int,
+        default=DEFAULTS.seed,
+        help="seed of the run's one random generator, >= 0 (default %(default)s)",
+    )
     p.add_argument(
         "--kill",
         action="append",
         default=[],
         metavar="UAV@T",
-        help="kill UAV (1-based id) at time T seconds; repeatable",
+        help="kill UAV (its scenario id, from 1) at time T seconds; repeatable, once per "
+        "UAV (default: none)",
     )
     add_fixed_options(p)
 
@@ -87,10 +160,15 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
     name = args.scenario
     if name is None:
         name = args.topology if args.topology in ("swarmA", "swarmB") else DEFAULTS.scenario
+    if not name.strip():
+        raise UserError("--scenario is empty")
+    if args.topology is not None and not args.topology.strip():
+        raise UserError("--topology is empty (leave it out for the scenario's own)")
+    if args.burst is not None and not args.burst.strip():
+        raise UserError("--burst is empty (leave it out for independent losses)")
     scenario = get_scenario(name)
-    for warning in scenario_warnings(scenario):
-        print(f"netsim: warning: {warning}", file=sys.stderr)
-    return RunConfig(
+    kills = tuple(parse_kill(text, scenario) for text in args.kill)
+    config = RunConfig(
         scenario=name,
         topology=args.topology,
         latency=args.latency,
@@ -98,42 +176,111 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
         bitrate_bps=args.bitrate,
         protocol=args.protocol,
         seed=args.seed,
-        kills=tuple(parse_kill(text, scenario) for text in args.kill),
+        kills=kills,
         **fixed_options(args),
     )
+    check_config(config)
+    if not getattr(args, "quiet", False):
+        for warning in scenario_warnings(scenario):
+            print(f"netsim: warning: {warning}", file=sys.stderr)
+    return config
 
 
 def main(args: argparse.Namespace) -> int:
     config = config_from_args(args)
-    if not args.no_record:
-        config = dataclasses.replace(config, log_transmissions=True)
+    scenario = get_scenario(config.scenario)
+    record = None
+    created: list[Path] = []
+    try:
+        if args.export:
+            _prepare_export(Path(args.export), created, force=args.force)
+        if not args.no_record:
+            record = Path(args.record) if args.record else default_recording_path(config, scenario)
+            replaced = _prepare_file(
+                record, "--record", created, force=args.force or not args.record
+            )
+            config = dataclasses.replace(config, log_transmissions=True)
+    except UserError:
+        for directory in reversed(created):  # a refused run leaves nothing behind
+            directory.rmdir()
+        raise
     result = run(config)
     document = result.to_json()
-    record = None
-    if not args.no_record:
+    document["command_line"] = shlex.join(getattr(args, "command_line", ["netsim", "run"]))
+    if record is not None:
         from netsim.recording import write_recording  # rerun only when recording
 
-        record = Path(args.record) if args.record else default_recording_path(result)
-        record.parent.mkdir(parents=True, exist_ok=True)
         write_recording(result, result.flight, record)
         document["recording"] = str(record)
     if args.export:
         export(result, document, Path(args.export))
     if args.json:
         print(json.dumps(document, indent=2, allow_nan=False))
-        return 0
-    print(summary(result, document))
-    if args.export:
-        print(f"exported to {args.export}/")
-    if record is not None:
-        print(f"recording: {record}  (open it with: netsim view {record})")
-    return 0
+    elif not args.quiet:
+        print(summary(result, document))
+        if args.export:
+            print(
+                f"exported to {args.export}/ (re-run: netsim run --config {args.export}/run.toml)"
+            )
+        if record is not None:
+            how = " (replaced the earlier run of the same options)" if replaced else ""
+            print(f"recording: {record}{how}  (open it with: netsim view {record})")
+    return NOT_CONVERGED_EXIT if args.strict and not result.converged else 0
 
 
-def default_recording_path(result: RunResult) -> Path:
-    """``runs/<scenario>_<protocol>_seed<N>.rrd``, the scenario name made file-safe."""
-    stem = re.sub(r"[^A-Za-z0-9_.-]+", "-", result.scenario.name).strip("-")
-    return Path("runs") / f"{stem}_{result.config.protocol}_seed{result.config.seed}.rrd"
+def default_recording_path(config: RunConfig, scenario: Any) -> Path:
+    """``runs/<scenario>_<protocol>_seed<N>_<digest>.rrd``, the scenario name made file-safe."""
+    stem = re.sub(r"[^A-Za-z0-9_.-]+", "-", scenario.name).strip("-")
+    digest = run_digest(config, scenario)
+    return Path("runs") / f"{stem}_{config.protocol}_seed{config.seed}_{digest}.rrd"
+
+
+def _make_dirs(directory: Path, created: list[Path], option: str) -> None:
+    """``mkdir -p directory``, appending each directory it creates to ``created``."""
+    lineage = (directory, *directory.parents)
+    blocked = next((d for d in lineage if d.exists() and not d.is_dir()), None)
+    if blocked is not None:
+        raise UserError(f"{option} {directory}: {blocked} is a file, not a directory")
+    try:
+        for d in reversed([d for d in lineage if not d.exists()]):
+            d.mkdir()
+            created.append(d)
+    except OSError as err:
+        why = f"cannot create the directory ({err.strerror})"
+        raise UserError(f"{option} {directory}: {why}") from None
+
+
+def _prepare_file(path: Path, option: str, created: list[Path], *, force: bool) -> bool:
+    """Make sure ``path`` can be written before the run; True if it exists (and may go).
+
+    Directories it creates for it are appended to ``created``.
+    """
+    if path.is_dir():
+        raise UserError(f"{option} {path}: is a directory")
+    exists = path.exists()
+    if exists and not force:
+        raise UserError(f"{option} {path}: exists (--force to overwrite it)")
+    _make_dirs(path.parent, created, option)
+    try:
+        with open(path, "ab"):
+            pass
+    except OSError as err:
+        raise UserError(f"{option} {path}: cannot write it ({err.strerror})") from None
+    if not exists:
+        path.unlink()
+    return exists
+
+
+def _prepare_export(directory: Path, created: list[Path], *, force: bool) -> None:
+    """Make sure ``directory`` can take an export, and holds no earlier one unless forced."""
+    earlier = [name for name in EXPORT_FILES if (directory / name).exists()]
+    if earlier and not force:
+        raise UserError(
+            f"--export {directory}: holds an earlier run ({earlier[0]}); --force to overwrite"
+        )
+    _make_dirs(directory, created, "--export")
+    if not os.access(directory, os.W_OK):
+        raise UserError(f"--export {directory}: cannot write in it")
 
 
 def summary(result: RunResult, d: dict[str, Any]) -> str:
@@ -146,9 +293,11 @@ def summary(result: RunResult, d: dict[str, Any]) -> str:
         f"scenario {s.name}: {s.n_uavs} UAVs, {s.n_targets} targets; protocol {d['protocol']}",
         f"network {d['channel']['topology']}: {net['nodes']} nodes, {net['edges']} edges, "
         f"{comps} component{'s' * (comps != 1)}, {diameter}",
-        f"channel: latency {d['channel']['latency']}, loss {d['channel']['loss']}, "
-        f"seed {d['seed']}",
+        "settings: " + (", ".join(non_default_settings(d["config"])) or "all defaults"),
     ]
+    kills = d["config"]["kills"]
+    if kills:
+        lines.append("killed: " + ", ".join(f"UAV {u} at {t:g} s" for u, t in kills))
     decided = d["decision_time_s"]
     decided_text = "no UAV decided" if decided is None else f"decision time {decided:.3f} s"
     if d["converged"]:
@@ -159,9 +308,11 @@ def summary(result: RunResult, d: dict[str, Any]) -> str:
             f"{decided_text})"
         )
         lines += [f"  - {problem}" for problem in d["problems"]]
+    attempts = msg["receptions"] + msg["dropped"]
+    lost = f" ({msg['dropped'] / attempts:.0%} of receptions)" if attempts else ""
     lines.append(
         f"messages: {msg['originated']} originated, {msg['transmissions']} transmissions, "
-        f"{msg['receptions']} receptions, {msg['dropped']} dropped, {msg['bytes']} bytes "
+        f"{msg['receptions']} receptions, {msg['dropped']} dropped{lost}, {msg['bytes']} bytes "
         f"(largest frame {msg['max_frame_bytes']} B)"
     )
     lines.append("decision:")
@@ -203,16 +354,31 @@ def summary(result: RunResult, d: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+_UNITS = {"_s": " s", "_bps": " bit/s", "_bytes": " B"}
+
+
+def non_default_settings(config: dict[str, Any]) -> list[str]:
+    """``option value`` for every option of a run that differs from its default."""
+    defaults = RunConfig()
+    shown = []
+    for name, value in config.items():
+        if name in ("scenario", "kills", "fly", "protocol") or value == getattr(defaults, name):
+            continue
+        unit = next((u for suffix, u in _UNITS.items() if name.endswith(suffix)), "")
+        label = name.removesuffix("_s").removesuffix("_bps").removesuffix("_bytes")
+        shown.append(f"{label.replace('_', ' ')} {value if value is not None else 'none'}{unit}")
+    return shown
+
+
 def export(result: RunResult, document: dict[str, Any], directory: Path) -> None:
-    """Write scenario.json, engagement.csv, decision.json and metrics.json into ``directory``."""
-    try:
-        directory.mkdir(parents=True, exist_ok=True)
-    except OSError as err:
-        raise UserError(
-            f"--export {directory}: cannot create the directory ({err.strerror})"
-        ) from None
-    scenario = dataclasses.asdict(result.scenario)
-    _write_json(directory / "scenario.json", scenario)
+    """Write the run's files (:data:`EXPORT_FILES`) into ``directory``.
+
+    ``run.toml`` and ``scenario.toml`` repeat the run: ``netsim run --config
+    DIR/run.toml`` gives the same JSON (``command_line``, ``scenario_source`` and
+    ``config.scenario`` aside: they name the exported file).
+    """
+    (directory / "scenario.toml").write_text(dump_scenario(result.scenario))
+    (directory / "run.toml").write_text(dump_run(result.config, "scenario.toml"))
     _write_csv(directory / "engagement.csv", result.engagement.rows())
     p = result.problem
     decision = {

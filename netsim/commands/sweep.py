@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 
 from analysis.sweep import (
     CSV_FILE,
@@ -17,6 +18,7 @@ from analysis.sweep import (
     DEFAULT_LOSSES,
     PARQUET_FILE,
     SweepSpec,
+    default_out,
     open_executor,
     run_sweep,
 )
@@ -46,9 +48,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--topology",
         default="default",
-        help="topology specs, 'default' = the scenario's own (default %(default)s)",
+        help="topology specs; 'default' (the default) = each scenario's own",
     )
-    p.add_argument("--protocol", default="dcsdm", help=f"of {', '.join(PROTOCOLS)}")
+    p.add_argument(
+        "--protocol",
+        default="dcsdm",
+        help=f"protocols, of {', '.join(PROTOCOLS)} (default %(default)s)",
+    )
     p.add_argument(
         "--latency",
         default=",".join(DEFAULT_LATENCIES),
@@ -59,16 +65,29 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         default=",".join(f"{x:g}" for x in DEFAULT_LOSSES),
         help="loss probabilities per reception (default %(default)s)",
     )
-    p.add_argument("--bitrate", default="inf", help="transmitter bitrates, bit/s; inf = unlimited")
-    p.add_argument("--seeds", type=int, default=5, metavar="N", help="seeds 0..N-1 per point")
+    p.add_argument(
+        "--bitrate",
+        default="inf",
+        help="transmitter bitrates, bit/s; inf = unlimited (default %(default)s)",
+    )
+    p.add_argument(
+        "--seeds", type=int, default=5, metavar="N", help="seeds 0..N-1 per point (default 5)"
+    )
     add_fixed_options(p)
     p.add_argument(
         "--fly",
         action="store_true",
         help="also fly each decision (flight metrics in the rows; about 10x slower)",
     )
-    p.add_argument("--out", default="runs/sweep", metavar="DIR", help="output directory")
-    p.add_argument("--workers", type=int, help="worker processes (default: CPU count)")
+    p.add_argument(
+        "--out",
+        metavar="DIR",
+        help="output directory; give an earlier sweep's to resume or extend it (default: "
+        "runs/sweep-<digest of the grid and settings>, so a different sweep gets its own)",
+    )
+    p.add_argument(
+        "--workers", type=int, metavar="N", help="worker processes (default: the CPU count)"
+    )
     p.add_argument(
         "--dask",
         metavar="ADDRESS",
@@ -76,6 +95,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "(needs the optional dask extra)",
     )
     p.add_argument("--plot", action="store_true", help="draw the figures at the end")
+    p.add_argument(
+        "--quiet",
+        action="store_true",
+        help="no progress bar and no summary line (the bar is shown only on a terminal)",
+    )
     p.set_defaults(func=main)
 
 
@@ -126,17 +150,19 @@ def spec_from_args(args: argparse.Namespace) -> SweepSpec:
 def main(args: argparse.Namespace) -> int:
     """Run the sweep (and the plots with ``--plot``); returns the exit status."""
     spec = spec_from_args(args)
+    out = args.out or default_out(spec)
+    progress = not args.quiet and sys.stderr.isatty()
     with open_executor(args.workers, args.dask) as executor:
-        rows = run_sweep(spec, args.out, executor)
+        rows = run_sweep(spec, out, executor, progress=progress)
     converged = sum(bool(r["converged"]) for r in rows)
-    print(
-        f"{len(rows)} runs, {converged} converged -> "
-        f"{args.out}/{PARQUET_FILE}, {args.out}/{CSV_FILE}"
-    )
+    if not args.quiet:
+        print(f"{len(rows)} runs, {converged} converged -> {out}/{PARQUET_FILE}, {out}/{CSV_FILE}")
     if args.plot:
         # matplotlib is imported only when there is something to draw.
         from analysis.plots import plot_sweep
         from netsim.commands.plot import report
 
-        report(plot_sweep(args.out))
+        written = plot_sweep(out)
+        if not args.quiet:
+            report(written)
     return 0

@@ -6,15 +6,21 @@ The viewer is the ``rerun`` binary shipped inside the installed ``rerun-sdk`` (p
 under CI, the native viewer is started and ``netsim view`` returns when it is closed,
 with its exit status. Otherwise nothing is started: the command prints the two ways to
 open the file -- the native viewer on a machine with a display, and the web viewer
-served from this one, bound to 127.0.0.1 (the viewer binds every interface unless told
-otherwise) -- and exits 0.
+served from this one -- and exits 0.
+
+The viewer also runs a gRPC server, by default on every interface (0.0.0.0) at port
+9876; and if that port is taken, the viewer hands the recording to whatever holds it
+(possibly someone else's viewer). So every viewer this command starts or prints is
+bound to 127.0.0.1 and given ports that were free a moment before (:func:`free_ports`).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import shutil
+import socket
 import subprocess
 import sys
 from collections.abc import Mapping
@@ -22,11 +28,8 @@ from pathlib import Path
 
 from netsim.errors import UserError
 
-WEB_VIEWER_PORT = 9090
-"""HTTP port of the web viewer in the printed instructions (the viewer's own default)."""
-
-GRPC_PORT = 9876
-"""Port the web viewer's page fetches the recording from (the viewer's own default)."""
+LOOPBACK = "127.0.0.1"
+"""The only address a viewer started or suggested here listens on."""
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -70,7 +73,24 @@ def has_display(env: Mapping[str, str], platform: str | None = None) -> bool:
     return bool(env.get("DISPLAY") or env.get("WAYLAND_DISPLAY"))
 
 
-def instructions(path: Path, command: str, version: str) -> str:
+def free_ports(count: int, host: str = LOOPBACK) -> list[int]:
+    """``count`` distinct TCP ports on ``host`` that nothing listens on right now.
+
+    The OS picks them; every probe stays open until all are picked, so the ports differ.
+    """
+    with contextlib.ExitStack() as stack:
+        probes = [stack.enter_context(socket.socket()) for _ in range(count)]
+        for probe in probes:
+            probe.bind((host, 0))
+        return [probe.getsockname()[1] for probe in probes]
+
+
+def viewer_argv(binary: str, path: Path, grpc_port: int) -> list[str]:
+    """The native viewer's command line: ``path``, its server on 127.0.0.1:``grpc_port``."""
+    return [binary, str(path), "--bind", LOOPBACK, "--port", str(grpc_port)]
+
+
+def instructions(path: Path, command: str, version: str, web_port: int, grpc_port: int) -> str:
     """How to open ``path`` by hand (several lines).
 
     Parameters
@@ -78,6 +98,8 @@ def instructions(path: Path, command: str, version: str) -> str:
     path : the recording.
     command : how to start this environment's viewer from a shell here.
     version : the rerun-sdk version that wrote it (a viewer elsewhere should match).
+    web_port, grpc_port : the web viewer's HTTP port and the port its page fetches the
+        recording from (both on 127.0.0.1; free when this was printed).
     """
     quoted = str(path) if " " not in str(path) else f'"{path}"'
     return "\n".join(
@@ -85,13 +107,13 @@ def instructions(path: Path, command: str, version: str) -> str:
             "no display here (DISPLAY/WAYLAND_DISPLAY unset, or CI): not starting the viewer.",
             f"To open {quoted}:",
             f"  native viewer, on a machine with a display and rerun-sdk {version}:",
-            f"    rerun {quoted}",
-            "  web viewer served from this machine, on 127.0.0.1 only:",
-            f"    {command} {quoted} --web-viewer --bind 127.0.0.1 "
-            f"--web-viewer-port {WEB_VIEWER_PORT}",
+            f"    rerun {quoted} --bind {LOOPBACK} --port auto",
+            f"  web viewer served from this machine, on {LOOPBACK} only:",
+            f"    {command} {quoted} --web-viewer --bind {LOOPBACK} "
+            f"--web-viewer-port {web_port} --port {grpc_port}",
             "  then open the address it prints; from another machine, tunnel both ports first:",
-            f"    ssh -L {WEB_VIEWER_PORT}:127.0.0.1:{WEB_VIEWER_PORT} "
-            f"-L {GRPC_PORT}:127.0.0.1:{GRPC_PORT} THIS_HOST",
+            f"    ssh -L {web_port}:{LOOPBACK}:{web_port} "
+            f"-L {grpc_port}:{LOOPBACK}:{grpc_port} THIS_HOST",
         ]
     )
 
@@ -122,6 +144,7 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"no recording at {path}")
     binary = rerun_binary()
     if not has_display(os.environ):
-        print(instructions(path, _viewer_command(binary), _sdk_version()))
+        command = _viewer_command(binary)
+        print(instructions(path, command, _sdk_version(), *free_ports(2)))
         return 0
-    return subprocess.run([binary, str(path)], check=False).returncode
+    return subprocess.run(viewer_argv(binary, path, *free_ports(1)), check=False).returncode

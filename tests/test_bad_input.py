@@ -1,0 +1,215 @@
+"""Bad input, across every command: one ``netsim: error: ...`` line, exit 2, no work done.
+
+Each case names the command line and a phrase the error must contain. The commands'
+work functions are replaced by ones that fail the test, so a case passes only if the
+input is refused *before* any run starts (and before any output is prepared).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+import analysis.compare
+import analysis.sweep
+import netsim.commands.run
+from analysis.sweep import SweepSpec, run_sweep
+from netsim.cli import main
+from scenarios.builtin import get_scenario
+from scenarios.loader import dump_scenario
+
+# A small valid scenario whose fields the file cases break one at a time.
+SCENARIO = dump_scenario(get_scenario("swarmA"))
+
+
+def _edited(old: str, new: str) -> str:
+    assert old in SCENARIO
+    return SCENARIO.replace(old, new, 1)
+
+
+FILES = {
+    "afile": "just text\n",
+    "far.toml": _edited("[40.0, -50.0, 50.0]", "[1e308, -50.0, 50.0]"),
+    "huge_required.toml": _edited("required = 2", "required = 99999999999999999999"),
+    "huge_value.toml": _edited("value = 200.0", "value = 1e308"),
+    "nan.toml": _edited("speed_mps = 10.0", "speed_mps = nan"),
+    "malformed.toml": "[scenario\nname = 'x'\n",
+    "bad_run.toml": "[run\n",
+    "unknown_key.toml": "[run]\nspeed = 1\n",
+    "wrong_type.toml": "[run]\nloss = 'high'\n",
+    "bad_kill.toml": "[run]\nkills = [[3]]\n",
+    "existing.rrd": "an earlier recording\n",
+    "export/run.toml": "[run]\n",
+    "compared/compare.csv": "size,trial\n",
+    "corrupt/sweep.parquet": "not parquet\n",
+}
+
+
+@pytest.fixture(scope="module")
+def finished_sweep(tmp_path_factory) -> Path:
+    """A real (two-run) sweep, for the ``plot`` cases that need one."""
+    out = tmp_path_factory.mktemp("sweep")
+    spec = SweepSpec(scenario=("swarmA",), latency=("const:0.005",), loss=(0.0, 0.3), seed=(0,))
+    run_sweep(spec, out, progress=False)
+    return out
+
+
+@pytest.fixture
+def world(tmp_path, monkeypatch, finished_sweep):
+    """A working directory holding :data:`FILES`; running anything fails the test."""
+    monkeypatch.chdir(tmp_path)
+    for name, text in FILES.items():
+        path = tmp_path / name
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(text)
+    spec = SweepSpec(scenario=("swarmA",), loss=(0.0,), seed=(0,))
+    (tmp_path / "corrupt" / "spec.json").write_text(json.dumps(spec.to_json()))
+    (tmp_path / "adir").mkdir()
+
+    def no_work(*args, **kwargs):
+        raise AssertionError("bad input must be refused before any work starts")
+
+    monkeypatch.setattr(netsim.commands.run, "run", no_work)
+    monkeypatch.setattr(analysis.sweep, "run", no_work)
+    monkeypatch.setattr(analysis.compare, "run_task", no_work)
+    return {"sweep": str(finished_sweep)}
+
+
+CASES = [
+    # --- netsim run: channel and protocol options
+    ("run --loss 1.5", "loss must be a probability in [0, 1], got 1.5"),
+    ("run --loss nan", "loss"),
+    ("run --loss abc", "run: argument --loss: invalid float value: 'abc'"),
+    ("run --latency bogus:1", "bogus"),
+    ("run --latency const:-1", "latency"),
+    ("run --bitrate 0", "bitrate"),
+    ("run --bitrate fast", "expected bit/s or inf"),
+    ("run --burst ge:x", "burst"),
+    ("run --burst ''", "--burst is empty"),
+    ("run --processing -1", "--processing must be a finite number of seconds >= 0"),
+    ("run --mtu 10", "--mtu must be at least 64 bytes"),
+    ("run --ttl 3", "--ttl and --routing"),
+    ("run --protocol cbaa --routing shortest", "cbaa sends one-hop frames"),
+    ("run --protocol nosuch", "invalid choice: 'nosuch'"),
+    ("run --until -1", "--until"),
+    ("run --until nan", "--until"),
+    ("run --round-timeout 0", "--round-timeout must be a finite number of seconds >= 0.001"),
+    ("run --resend-interval inf", "--resend-interval"),
+    ("run --seed -1", "--seed must be an integer >= 0, got -1"),
+    ("run --seed one", "invalid int value: 'one'"),
+    # --- scenario and topology
+    ("run --topology nosuch", "nosuch"),
+    ("run --topology ''", "--topology is empty"),
+    ("run --topology disk:-3", "disk"),
+    ("run --topology swarmA --scenario paper", "swarmA"),
+    ("run --scenario nosuch", "unknown scenario 'nosuch'"),
+    ("run --scenario ''", "--scenario is empty"),
+    ("run --scenario /no/such/file.toml", "/no/such/file.toml"),
+    ("run --scenario random:100000x1", "has 100000 UAVs; at most 5000 are supported"),
+    ("run --scenario random:10x2000", "has 2000 targets; at most 1000 are supported"),
+    ("run --scenario random:0x3", "n_uavs: must be an integer >= 1"),
+    ("run --scenario far.toml", "position_m[x]: must be a coordinate within +-1e+06 m"),
+    ("run --scenario huge_required.toml", "required: must be an integer in [1, 5000]"),
+    ("run --scenario huge_value.toml", "value: must be a positive number <= 1e+09"),
+    ("run --scenario nan.toml", "speed_mps: must be a finite number, got nan"),
+    ("run --scenario malformed.toml", "invalid TOML"),
+    # --- kills
+    ("run --kill 99@1", "no UAV 99"),
+    ("run --kill 3", "UAV@SECONDS"),
+    ("run --kill 3@-1", "UAV@SECONDS"),
+    ("run --kill 3@1 --kill 3@2", "--kill names UAV 3 twice"),
+    # --- outputs, checked before the run
+    ("run --record afile/x.rrd", "afile is a file, not a directory"),
+    ("run --export afile/sub", "afile is a file, not a directory"),
+    ("run --record /proc/netsim/x.rrd", "cannot create the directory"),
+    ("run --record /proc/x.rrd", "cannot write it"),
+    ("run --record adir", "is a directory"),
+    ("run --record existing.rrd", "exists (--force to overwrite it)"),
+    ("run --export export", "holds an earlier run (run.toml)"),
+    ("run --export /proc/netsim", "cannot create the directory"),
+    ("run --export afile", "afile is a file, not a directory"),
+    # --- run files
+    ("run --config /no/such/run.toml", "cannot read it"),
+    ("run --config bad_run.toml", "not a TOML run file"),
+    ("run --config unknown_key.toml", "[run].speed is not an option"),
+    ("run --config wrong_type.toml", "[run].loss must be int or float, got 'high'"),
+    ("run --config bad_kill.toml", "kills items are [UAV id, seconds]"),
+    # --- netsim scenarios
+    ("scenarios show nosuch", "unknown scenario 'nosuch'"),
+    ("scenarios show nan.toml", "speed_mps: must be a finite number"),
+    ("scenarios show random:100000x1", "at most 5000"),
+    # --- netsim sweep: every value of every axis is checked before the first run
+    ("sweep --loss 0,1.5 --out s", "--loss values must be probabilities in [0, 1], got 1.5"),
+    ("sweep --latency const:0.005,bogus:1 --out s", "bogus:1"),
+    ("sweep --topology ring,nosuch --out s", "nosuch"),
+    ("sweep --scenario paper,random:100000x2 --out s", "at most 5000"),
+    ("sweep --scenario paper,nosuch --out s", "unknown scenario 'nosuch'"),
+    ("sweep --protocol dcsdm,nosuch --out s", "--protocol 'nosuch'"),
+    ("sweep --seeds 0 --out s", "--seeds must be >= 1"),
+    ("sweep --bitrate fast --out s", "--bitrate expects numbers"),
+    ("sweep --loss 0,,0.1 --out s", "--loss has an empty item"),
+    ("sweep --ttl 3 --out s", "--ttl and --routing"),
+    ("sweep --workers 0 --out s", "--workers must be an integer >= 1"),
+    ("sweep --out afile", "afile"),
+    # --- netsim plot
+    ("plot afile", "not a sweep output directory"),
+    ("plot /no/such/dir", "not a sweep output directory"),
+    ("plot corrupt", "not a readable Parquet file"),
+    ("plot {sweep} --format bmpx", "--format 'bmpx': not an image format"),
+    ("plot {sweep} --format ,", "--format names no image format"),
+    ("plot {sweep} --figures afile/figs", "afile"),
+    # --- netsim compare
+    ("compare --sizes 100000x1 --workers 1", "has 100000 UAVs; at most 5000"),
+    ("compare --sizes 3x --workers 1", "--sizes expects NUxNT"),
+    ("compare --sizes 4x2,4x2 --workers 1", "--sizes repeats a size"),
+    ("compare --trials 0 --workers 1", "--trials must be an integer >= 1"),
+    ("compare --out afile --workers 1", "is a file, not a directory"),
+    ("compare --out compared --workers 1", "holds an earlier comparison (compare.csv)"),
+    ("compare --workers 0 --out c", "--workers must be an integer >= 1"),
+    # --- netsim view, and the top level
+    ("view /no/such.rrd", "no recording at /no/such.rrd"),
+    ("view adir", "no recording at adir"),
+    ("view", "the following arguments are required: FILE.rrd"),
+    ("nosuch", "invalid choice: 'nosuch'"),
+    ("", "the following arguments are required: COMMAND"),
+]
+
+
+def _argv(line: str, world: dict[str, str]) -> list[str]:
+    """Split a case's command line as a shell would ('' is an empty argument)."""
+    import shlex
+
+    return shlex.split(line.format(**world))
+
+
+def test_the_matrix_covers_every_command():
+    commands = {line.split()[0] if line else "" for line, _ in CASES}
+    assert {"run", "scenarios", "sweep", "plot", "compare", "view"} <= commands
+    assert len(CASES) >= 40
+
+
+@pytest.mark.parametrize(("line", "needle"), CASES, ids=[line or "(none)" for line, _ in CASES])
+def test_bad_input_is_one_line_and_exit_2(line, needle, world, capsys):
+    before = sorted(p.relative_to(Path.cwd()) for p in Path.cwd().rglob("*"))
+    status = main(_argv(line, world))
+    out, err = capsys.readouterr()
+    assert status == 2, (out, err)
+    lines = err.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("netsim: error: "), err
+    assert needle in lines[0]
+    assert out == ""
+    after = sorted(p.relative_to(Path.cwd()) for p in Path.cwd().rglob("*"))
+    assert after == before, "a refused command must leave no files behind"
+
+
+def test_a_timer_above_the_old_hidden_maximum_runs(tmp_path, monkeypatch, capsys):
+    """``--round-timeout 11`` once hit a hidden 10 s cap with a traceback; it is a valid
+    (slow-to-give-up) timer, so the run goes ahead and converges."""
+    monkeypatch.chdir(tmp_path)
+    argv = ["run", "--round-timeout", "11", "--topology", "swarmA", "--no-record", "--json"]
+    assert main(argv) == 0
+    document = json.loads(capsys.readouterr().out)
+    assert document["config"]["round_timeout_s"] == 11.0
+    assert document["converged"] is True
