@@ -154,7 +154,7 @@ def main() -> None:
 
     print("4. netsim run on paper (decide, fly, record): command vs its own work")
     with tempfile.TemporaryDirectory() as tmp:
-        command = [sys.executable, "-m", "netsim.cli", "run", "--record", f"{tmp}/a.rrd"]
+        command = [sys.executable, "-m", "netsim.cli", "run", "--force", "--record", f"{tmp}/a.rrd"]
         total = float("inf")
         for _ in range(args.repeat):
             start = time.perf_counter()

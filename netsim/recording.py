@@ -1,64 +1,95 @@
 """One run as a Rerun recording: the world, the network at work, the decision, the flight.
 
 A recording is one ``.rrd`` file that ``rerun FILE.rrd`` (or ``netsim view FILE.rrd``)
-opens on a ready-made layout: the 3-D world on the left, the time series in the middle,
-the communication graph and the event log on the right. Everything lies on **one
-timeline**, ``sim_time`` (a duration, in simulated seconds), shared by the decision
-phase and the flight: the flight's t = 0 is the decision phase's t = 0, and a UAV
-starts its strike when it commits (:mod:`netsim.flight`), so a slow decision shows as a
-late strike. The viewer opens at the end of the run.
+opens on a ready-made layout (``docs/recording/README.md`` shows it).
+
+Two timelines
+-------------
+``sim_time`` (a duration, in simulated seconds) holds everything. The decision phase and
+the flight share it: the flight's t = 0 is the decision phase's t = 0, and a UAV starts
+its strike when it commits (:mod:`netsim.flight`), so a slow decision shows as a late
+strike. The decision phase is short next to the flight (0.1-1.2 s of 10-20 s), so
+``decision_time`` holds the same rows again, but only those up to the end of the decision
+phase: pick it in the time panel's timeline menu and the scrubber spans the decision
+alone. Values on both timelines are the same instants.
+
+The layout (fitted for a 16:10 window)
+--------------------------------------
+- **World** (left): the 3-D scene below, the camera placed so that the scenario's extent
+  fills the view.
+- **Decision phase** (middle), every plot zoomed to the decision phase: *commits* (one
+  marker per UAV at the instant it commits, at the height of its target's id, in its
+  target's colour), the UAVs holding each target, the share of UAVs decided and
+  assigned, the traffic, and the communication graph.
+- **Flight** (right), over the whole run, so the time cursor stays in view: the distance
+  of every striker to its target (the strikers of one target reach 0 together: that is
+  the synchronised arrival), the run's own log (verdict, problems, strikes; WARN rows
+  are what went wrong), and every protocol note.
 
 What is recorded (entity paths are the module constants below)
 ---------------------------------------------------------------
 ``/world`` (3-D, metres, east-north-up: ``ViewCoordinates.RIGHT_HAND_Z_UP``)
-    ``area``: the ground rectangle holding every start, target and flown point (10 %
-    margin). ``targets``: static spheres on the ground, labelled ``T1 A V=200 N=2``;
-    the radius grows with sqrt(V) (area ~ value); the colour family gives the type
-    (type A warm: magenta, red, orange, yellow; other types cool: green, cyan, blue) and
-    each target has its own hue, so that a UAV can wear its target's colour.
-    ``uavs/U07``: one entity per UAV (ids zero-padded so the tree sorts), its position
-    on every flight sample, coloured by its state: light grey while undecided, its
-    target's colour once it holds one (label ``U7>T2``), light blue as a reserve
-    (finished without a target), purple once killed (label ``U7 killed``). A striker
-    disappears when it hits. UAVs are labelled in swarms of up to ``LABEL_LIMIT``.
-    ``trails/U07``: the flown path, one segment per sample in the colour of the state at
-    that time (reserves thinner); the 3-D view shows every segment up to the time
-    cursor (a per-entity visible time range), so trails grow as time runs.
-    ``assignments``: an arrow from each UAV that holds a target to that target, until it
-    arrives. ``impacts``: a ring around each target once its last striker has arrived.
-    ``network/links``: the communication graph drawn between the UAVs while the network
-    is in use (the decision phase; without a flight, to the end); a killed UAV loses its
-    links. ``network/frames`` and ``network/senders``: every frame put on the air, as a
-    line from its sender to each receiver (cyan; red where the reception was lost) and a
-    ring around the sender.
+    ``area``: the ground rectangle holding every start, target and flown point (4 %
+    margin). ``targets``: static spheres on the ground; the radius grows with sqrt(V)
+    (area ~ value); each target has its own colour (:func:`target_colors`), which every
+    UAV on it wears. ``uavs/U07``: one entity per UAV (ids zero-padded so the tree
+    sorts), its position on every flight sample, its colour and size by its state: small
+    and light grey while undecided, large in its target's colour once it holds one,
+    smaller still, grey and translucent as a reserve (finished without a target), purple
+    once killed. A striker disappears when it hits. ``trails/U07``: the flown path, one
+    segment per sample in the colour of the state at that time (reserves thin and
+    translucent); the 3-D view shows every segment up to the time cursor (a per-entity
+    visible time range), so trails grow as time runs. ``labels/targets`` and
+    ``labels/uavs``: the drawn names, in dark text (the viewer draws a 3-D label in its
+    point's colour on a light box, where light colours cannot be read). A target's
+    (``T1 A V=200 N=2``, or ``T12`` beyond ``TARGET_NAME_LIMIT`` targets) sits just
+    south of its impact ring, not on it. A UAV's (``U7``, ``U7 killed``) sits just below
+    it while it holds a target (until it hits) or once it is killed; reserves are not
+    named, so they do not bury the strikers' names on the start line, and beyond
+    ``LABEL_LIMIT`` such UAVs nobody is. The full names (``U7>T2``) stay on the UAVs and
+    targets themselves, for hovering. ``assignments``: an arrow from each
+    UAV that holds a target to that target, until it arrives. ``impacts``: a ring around
+    each target once its last striker has arrived. ``network/links``: the communication
+    graph drawn between the UAVs while the network is in use (the decision phase;
+    without a flight, to the end); a killed UAV loses its links. ``network/frames`` and
+    ``network/senders``: every frame put on the air, as a line from its sender to each
+    receiver (cyan; red where the reception was lost) and a ring around the sender.
 ``/graph``
-    The same communication graph in a graph view, laid out by the view's force layout
-    (topology: hops, clusters, partitions; the 3-D view shows the geometry), nodes in
-    the UAVs' state colours, edges gone with a killed UAV.
+    The communication graph in a graph view, in a fixed layout (:func:`graph_layout`:
+    hops drawn as distances, oriented and placed like the UAVs' start positions; the
+    view's own force layout is switched off, so the picture is the same on every load),
+    nodes in the UAVs' state colours and sizes, edges gone with a killed UAV.
 ``/events``
     ``uavs/U07``: one text-log row per protocol note of that UAV (bid, spokesperson,
     invite, accept, decline, commit, release, timeout, done) and its kill; ``timeout``
-    and ``kill`` are WARN, every other kind INFO. ``run``: what the run was, how the
-    decision phase ended (WARN when it did not converge or broke a constraint), every
-    strike (WARN when short of N_j or below the impact speed) and every death in flight.
-``/metrics`` (time series, drawn as steps)
+    and ``kill`` are WARN, every other kind INFO. ``run``: what the run was; how the
+    decision phase ended (WARN when it did not converge or broke a constraint), then
+    one WARN row per problem (an over-filled target, disagreeing views ...); every
+    strike, one row per target, leading with its problem when it has one (WARN when
+    over- or under-struck, not struck at all, or below the impact speed); every death
+    in flight.
+``/metrics`` (time series)
     ``traffic/frames``: cumulative frames put on the air, receptions and lost
     receptions; ``traffic/kilobytes``: cumulative kilobytes sent; ``decision``: the
     share of UAVs that are finished ("decided": their agent's last finish time has
     passed) and that hold a target ("assigned"); ``targets``: the number of UAVs
-    holding each target, one series per target in its colour. The views open zoomed to
-    the decision phase, where all of this happens (it is short next to the flight).
+    holding each target, one series per target in its colour (these four in steps, to
+    the end of the run). ``commits/T01``: one point per UAV committed to target 1, at
+    its commit time (:func:`netsim.runner.commit_times_s`), of value 1 (the target's
+    id). ``range/U07``: the distance (m) from striker 7 to its target on every flown
+    sample, from t = 0 to its arrival (about 0 there) or death.
 
 Choices where nothing else decides
 ----------------------------------
-- **Batched logging.** Every temporal entity is written by one ``send_columns`` call
-  (a UAV's positions, a UAV's trail, all frames ...), never one ``log`` per sample:
-  a 50-UAV run with its flight records in about 0.25 s. Only static data goes through
-  ``log``. Every call is strict: a bad logging call raises instead of warning.
+- **Batched logging.** Every temporal entity is written by one ``send_columns`` call per
+  timeline set (a UAV's positions, a UAV's trail, all frames ...), never one ``log`` per
+  sample: a 50-UAV run with its flight records in well under a second. Only static data
+  goes through ``log``. Every call is strict: a bad logging call raises instead of
+  warning.
 - **Between samples.** Positions at other instants (a frame's sender at its time, an
-  arrow's tail) are linear interpolations of the flown samples; before its first sample
-  a UAV is at its first sample, after its last at its last. Without a flight, UAVs stay
-  at their start positions.
+  arrow's tail, a label) are linear interpolations of the flown samples; before its
+  first sample a UAV is at its first sample, after its last at its last. Without a
+  flight, UAVs stay at their start positions.
 - **Frames flash** from the instant they go on the air until the next frame does, at
   most ``FRAME_FLASH_S``: the transmission log has send times only (a reception
   completes one latency later), and instants are compared at the timeline's 1 ns.
@@ -74,29 +105,35 @@ import math
 import time
 import uuid
 from collections import Counter
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import MappingProxyType
 
+import networkx as nx
 import numpy as np
+import pyarrow as pa
 import rerun as rr
 import rerun.blueprint as rrb
+from scipy.spatial import ConvexHull
 
 from netsim.errors import UserError
 from netsim.flight import FlightResult
 from netsim.network import TransmissionRecord
-from netsim.runner import RunResult
+from netsim.runner import RunResult, commit_times_s
 from netsim.simulation import LogEntry
 
 APP_ID = "uav-netsim"
 TIMELINE = "sim_time"
+DECISION_TIMELINE = "decision_time"
 
 WORLD = "/world"
 AREA = "/world/area"
 TARGETS = "/world/targets"
 UAVS = "/world/uavs"
 TRAILS = "/world/trails"
+TARGET_LABELS = "/world/labels/targets"
+UAV_LABELS = "/world/labels/uavs"
 ASSIGNMENTS = "/world/assignments"
 IMPACTS = "/world/impacts"
 LINKS = "/world/network/links"
@@ -109,10 +146,21 @@ FRAMES_SERIES = "/metrics/traffic/frames"
 KILOBYTES_SERIES = "/metrics/traffic/kilobytes"
 DECISION_SERIES = "/metrics/decision"
 TARGET_SERIES = "/metrics/targets"
+COMMITS = "/metrics/commits"
+RANGES = "/metrics/range"
 
 LABEL_LIMIT = 20
-"""UAVs are labelled in the 3-D view only in swarms up to this size (beyond, labels hide
-the scene; hovering a UAV still names it)."""
+"""Most names drawn in a view: the graph view names its nodes in swarms up to this size,
+the 3-D view names the UAVs that hold a target or die if there are at most this many of
+them. Beyond, names cover each other and what they name; hovering still names it."""
+
+TARGET_NAME_LIMIT = 10
+"""Up to this many targets, the 3-D view draws a target's full name (``T1 A V=200 N=2``);
+beyond, its id only (``T12``): 20 long names cover each other, and the hover still
+shows the full name."""
+
+GRAPH_EDGE_UNITS = 60.0
+"""Mean edge length in the graph view's units: about three node names wide."""
 
 FRAME_FLASH_S = 0.01
 """Longest time (s) a frame stays drawn after it went on the air."""
@@ -120,18 +168,83 @@ FRAME_FLASH_S = 0.01
 WARN_KINDS = frozenset({"timeout", "kill"})
 """Note kinds logged at WARN level; every other kind is INFO."""
 
+VIEW_FOV_Y_DEG = 55.0
+"""Vertical field of view (degrees) of the viewer's 3-D camera: Rerun's default, which
+the camera fit must match (checked on a screenshot: a known box lands where a 55 degree
+pinhole puts it)."""
+
+CAMERA_ELEVATIONS_DEG = (45.0, 50.0, 55.0, 60.0, 65.0, 70.0, 75.0)
+"""Elevations (degrees below the horizontal) at which the 3-D camera may look north:
+:func:`fit_camera` takes the one whose picture of the area fills most of the view (a
+square area in a portrait view wants a steep look, a long one a shallower look). Below
+45 the far targets shrink; above 75 the dives flatten out."""
+
+CAMERA_MARGIN = 0.05
+"""Share of the 3-D view's half-width and half-height left free around the area."""
+
+LAYOUT_NODE_LIMIT = 300
+"""A connected component of the graph up to this many UAVs is laid out by Kamada-Kawai
+(O(n^2) memory and time per step: 0.7 s for 200 UAVs); a larger one is drawn at the
+UAVs' start positions."""
+
+_RING_SHARE = 1.7
+"""Impact ring radius, as a multiple of its target's sphere radius."""
+
 # State codes of a UAV besides a target index (>= 0).
 _UNDECIDED, _RESERVE, _DEAD = -1, -2, -3
 
-# Light tones: 3-D labels are drawn in the point's colour on a grey box, in either theme.
-_GREY = (205, 205, 205, 255)
-_RESERVE_COLOR = (150, 185, 255, 255)
+_UNDECIDED_COLOR = (200, 200, 200, 255)
+# Translucent: 170 reserves must recede behind 30 strikers.
+_RESERVE_COLOR = (140, 145, 155, 90)
 _DEAD_COLOR = (165, 95, 215, 255)
+# Size of a UAV in each state, as a share of a striker's.
+_UNDECIDED_SIZE, _RESERVE_SIZE, _DEAD_SIZE = 0.65, 0.45, 0.8
+_LABEL_TEXT_COLOR = (20, 20, 20, 255)
+_GROUND_COLOR = (44, 48, 56, 255)
+_BACKGROUND_COLOR = (24, 26, 30)
 _LINK_COLOR = (110, 160, 220, 110)
 _RECEIVED_COLOR = (40, 200, 235, 230)
 _LOST_COLOR = (255, 60, 60, 220)
 _SENDER_COLOR = (255, 255, 255, 255)
 _IMPACT_COLOR = (255, 250, 230, 255)
+
+_PALETTE = np.array(
+    [
+        (225, 45, 45),
+        (0, 225, 0),
+        (15, 90, 255),
+        (15, 210, 195),
+        (225, 195, 75),
+        (255, 0, 195),
+        (0, 165, 255),
+        (255, 150, 195),
+        (45, 135, 30),
+        (195, 0, 255),
+        (255, 135, 0),
+        (120, 90, 180),
+        (180, 105, 60),
+        (210, 0, 105),
+        (0, 225, 135),
+        (165, 210, 0),
+        (240, 135, 255),
+        (120, 120, 30),
+        (165, 210, 120),
+        (180, 60, 150),
+        (180, 75, 90),
+        (0, 135, 90),
+        (180, 30, 195),
+        (0, 120, 240),
+    ],
+    dtype=np.uint8,
+)
+"""Target colours, best separated first. Picked greedily from the sRGB grid of step 15:
+each the farthest (CIE76 distance in CIELAB) from all before it, among colours of
+lightness 45-80 (readable on the dark ground and on a plot's white background) and
+chroma >= 45 (never taken for the grey undecided and reserve UAVs), at least 18 from
+the other state colours. Any two of the first 20 are at least 31 apart, of all 24 at
+least 28 (2.3 is a just-noticeable difference)."""
+
+_GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
 
 
 @dataclass(frozen=True)
@@ -144,7 +257,8 @@ class RecordingStats:
     bytes : its size in bytes.
     wall_s : wall-clock time the recording took, seconds.
     entity_paths : every entity path that holds data, sorted.
-    rows : entity path -> number of temporal rows written to it (static data excluded).
+    rows : entity path -> number of temporal rows written to it (static data excluded;
+        a row on both timelines counts once).
     static_entities : entity paths holding static data, sorted.
     """
 
@@ -161,41 +275,168 @@ def uav_path(root: str, uav_id: int, width: int) -> str:
     return f"{root}/U{uav_id:0{width}d}"
 
 
-def target_colors(kinds: Sequence[str]) -> np.ndarray:
-    """One distinct colour per target, its family by type.
+def target_path(root: str, target_id: int, width: int) -> str:
+    """Entity path of target ``target_id`` under ``root``, zero-padded to ``width`` digits."""
+    return f"{root}/T{target_id:0{width}d}"
+
+
+def target_colors(count: int) -> np.ndarray:
+    """One colour per target, each far from the others and from the UAV state colours.
 
     Parameters
     ----------
-    kinds : the targets' types in index order ("A" is the high-value type).
+    count : number of targets.
 
     Returns
     -------
-    ``(len(kinds), 4)`` uint8 RGBA: type A targets get hues spread from magenta through
-    red and orange to yellow, other targets hues from green through cyan to blue;
-    neighbours in a family alternate in brightness so that close hues stay apart.
+    ``(count, 4)`` uint8 RGBA, opaque. The first 24 are :data:`_PALETTE` in order, so a
+    target keeps its colour whatever the number of targets; beyond, a golden-ratio walk
+    around the hue circle (each hue as far as possible from all before it), alternating
+    in brightness. The type of a target is in its name, not its colour: types are few,
+    and a family of hues per type cannot keep 20 targets apart.
     """
-    colors = np.zeros((len(kinds), 4), dtype=np.uint8)
-    for warm in (True, False):
-        members = [j for j, kind in enumerate(kinds) if (kind == "A") == warm]
-        start_deg, span_deg = (-30.0, 90.0) if warm else (120.0, 120.0)
-        for rank, j in enumerate(members):
-            share = rank / max(len(members) - 1, 1)
-            hue = ((start_deg + span_deg * share) % 360.0) / 360.0
-            value = 1.0 if rank % 2 == 0 else 0.78
-            r, g, b = colorsys.hsv_to_rgb(hue, 0.85, value)
-            colors[j] = (round(255 * r), round(255 * g), round(255 * b), 255)
+    colors = np.full((count, 4), 255, dtype=np.uint8)
+    fixed = min(count, len(_PALETTE))
+    colors[:fixed, :3] = _PALETTE[:fixed]
+    for j in range(fixed, count):
+        hue = ((j - fixed) * _GOLDEN) % 1.0
+        rgb = colorsys.hsv_to_rgb(hue, 0.8, 0.95 if j % 2 else 0.7)
+        colors[j, :3] = [round(255 * c) for c in rgb]
     return colors
 
 
-def _state_colors(states: np.ndarray, palette: np.ndarray) -> np.ndarray:
-    """RGBA (uint8) of an array of state codes."""
-    out = np.empty((*states.shape, 4), dtype=np.uint8)
-    out[...] = _GREY
-    out[states == _RESERVE] = _RESERVE_COLOR
-    out[states == _DEAD] = _DEAD_COLOR
+def _state_style(
+    states: np.ndarray, palette: np.ndarray, size: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """RGBA (uint8) and radius of each of an array of state codes, a striker's radius ``size``."""
+    colors = np.empty((*states.shape, 4), dtype=np.uint8)
+    radii = np.full(states.shape, size, dtype=np.float32)
+    for code, color, share in (
+        (_UNDECIDED, _UNDECIDED_COLOR, _UNDECIDED_SIZE),
+        (_RESERVE, _RESERVE_COLOR, _RESERVE_SIZE),
+        (_DEAD, _DEAD_COLOR, _DEAD_SIZE),
+    ):
+        colors[states == code] = color
+        radii[states == code] = share * size
     on_target = states >= 0
-    out[on_target] = palette[states[on_target]]
+    colors[on_target] = palette[states[on_target]]
+    return colors, radii
+
+
+def graph_layout(graph: nx.Graph, start_m: np.ndarray) -> np.ndarray:
+    """Fixed 2-D positions of the communication graph's nodes, shape ``(n, 2)``.
+
+    Each connected component is laid out by Kamada-Kawai (straight-line distances track
+    hop counts, which spreads the nodes evenly: a chain of UAVs on a line becomes a
+    readable curve), then rotated or mirrored onto its UAVs' start positions (least
+    squares), scaled so that its mean edge has its mean geometric length, and centred on
+    its UAVs. So the picture keeps the map's orientation, and the components of a
+    partitioned swarm sit where they are. A single UAV, and every UAV of a component
+    larger than :data:`LAYOUT_NODE_LIMIT`, sits at its start position. Deterministic:
+    the solver starts from a circle, never from a random draw.
+
+    Parameters
+    ----------
+    graph : nodes ``0 .. n-1``.
+    start_m : ``(n, 2)`` start positions, metres.
+    """
+    start_m = np.asarray(start_m, dtype=float)
+    out = start_m.copy()
+    for members in nx.connected_components(graph):
+        nodes = sorted(members)
+        if len(nodes) < 2 or len(nodes) > LAYOUT_NODE_LIMIT:
+            continue
+        component = graph.subgraph(nodes)
+        solved = nx.kamada_kawai_layout(component)
+        layout = np.array([solved[v] for v in nodes])
+        target = start_m[nodes]
+        index = {v: i for i, v in enumerate(nodes)}
+        ends = np.array([(index[a], index[b]) for a, b in component.edges])
+        centred = layout - layout.mean(axis=0)
+        # Orthogonal Procrustes: the rotation (or mirror) that best maps layout onto start.
+        u, _, vt = np.linalg.svd(centred.T @ (target - target.mean(axis=0)))
+        own = _mean_edge(layout, ends)
+        # Coincident UAVs have no geometric edge length: keep the layout's own.
+        scale = (_mean_edge(target, ends) or own) / own
+        out[nodes] = scale * centred @ (u @ vt) + target.mean(axis=0)
     return out
+
+
+def _mean_edge(points: np.ndarray, ends: np.ndarray) -> float:
+    """Mean length of the edges ``ends`` (index pairs) between ``points``."""
+    return float(np.linalg.norm(points[ends[:, 0]] - points[ends[:, 1]], axis=1).mean())
+
+
+@dataclass(frozen=True)
+class Camera:
+    """A 3-D eye (up is +z) and how much of its view the points it was fitted to fill.
+
+    Attributes
+    ----------
+    eye_m, look_m : eye position and look target, metres, shape ``(3,)``.
+    elevation_deg : how far below the horizontal it looks (north, from the south).
+    fill : share of the view covered by the rectangle around the points' picture.
+    """
+
+    eye_m: np.ndarray
+    look_m: np.ndarray
+    elevation_deg: float
+    fill: float
+
+
+def fit_camera(points_m: np.ndarray, aspect: float) -> Camera:
+    """The camera from which ``points_m`` (shape ``(n, 3)``) fill a view best.
+
+    For each of :data:`CAMERA_ELEVATIONS_DEG`, the eye looks north at that elevation with
+    the viewer's field of view (:data:`VIEW_FOV_Y_DEG`) on a view ``aspect`` (width /
+    height) wide, backs off until every point is inside the view less
+    :data:`CAMERA_MARGIN`, then moves sideways to centre the points' picture
+    (perspective makes the near side the widest, so the points' centre is not their
+    picture's), and again. The elevation whose picture fills most of the view wins.
+    """
+    points_m = np.asarray(points_m, dtype=float)
+    return max(
+        (_aim(points_m, elevation, aspect) for elevation in CAMERA_ELEVATIONS_DEG),
+        key=lambda camera: camera.fill,
+    )
+
+
+def _aim(points_m: np.ndarray, elevation_deg: float, aspect: float) -> Camera:
+    """The closest centred camera at ``elevation_deg`` that sees every point (fit_camera)."""
+    elevation = math.radians(elevation_deg)
+    forward = np.array([0.0, math.cos(elevation), -math.sin(elevation)])
+    right = np.array([1.0, 0.0, 0.0])
+    up = np.cross(right, forward)
+    tan_y = math.tan(math.radians(VIEW_FOV_Y_DEG) / 2.0) * (1.0 - CAMERA_MARGIN)
+    tan_x = tan_y * aspect
+    look = points_m.mean(axis=0)
+    size = float(np.ptp(points_m, axis=0).max()) or 1.0
+
+    def picture(distance: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Points in the view (tangents right and up of the view axis), and their depths."""
+        rel = points_m - (look - distance * forward)
+        depth = rel @ forward
+        return rel @ right / depth, rel @ up / depth, depth
+
+    def fits(distance: float) -> bool:
+        x, y, depth = picture(distance)
+        return bool(np.all(depth > 0) and np.all(np.abs(x) <= tan_x) and np.all(np.abs(y) <= tan_y))
+
+    distance = size
+    for _ in range(3):
+        near, far = 0.0, 20.0 * size
+        for _ in range(50):
+            mid = 0.5 * (near + far)
+            near, far = (near, mid) if fits(mid) else (mid, far)
+        distance = far
+        x, y, _ = picture(distance)
+        # Moving the eye by d sideways moves a point at depth ~distance by d / distance.
+        look = look + distance * (
+            0.5 * (x.max() + x.min()) * right + 0.5 * (y.max() + y.min()) * up
+        )
+    x, y, _ = picture(distance)
+    fill = float(np.ptp(x) * np.ptp(y) / (4.0 * tan_x * tan_y)) * (1.0 - CAMERA_MARGIN) ** 2
+    return Camera(look - distance * forward, look, elevation_deg, fill)
 
 
 # ---------------------------------------------------------------- what happened
@@ -237,6 +478,14 @@ class _Tracks:
             for axis in range(3):
                 out[:, k, axis] = np.interp(times_s, t, p[:, axis])
         return out
+
+    def ends_s(self) -> np.ndarray:
+        """Time (s) of every UAV's last position."""
+        return np.array([t[-1] for t in self.times])
+
+    def sample_times(self) -> np.ndarray:
+        """Every instant at which some UAV has a flown position, sorted."""
+        return np.unique(np.concatenate(self.times))
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Lowest and highest flown coordinate (m) over every UAV and sample."""
@@ -315,25 +564,53 @@ class _States:
 # ------------------------------------------------------------------ the writer
 
 
-class _Recorder:
-    """A strict recording stream that counts what it writes."""
+class _Rows:
+    """Some rows of a component column, in the two methods ``send_columns`` reads."""
 
-    def __init__(self, stream: rr.RecordingStream) -> None:
+    def __init__(self, column: rr.ComponentColumn, keep: pa.BooleanArray) -> None:
+        self._descriptor = column.component_descriptor()
+        self._array = column.as_arrow_array().filter(keep)
+
+    def component_descriptor(self) -> rr.ComponentDescriptor:
+        return self._descriptor
+
+    def as_arrow_array(self) -> pa.Array:
+        return self._array
+
+
+class _Recorder:
+    """A strict recording stream that counts what it writes and puts every row on its
+    timelines: ``sim_time`` always, ``decision_time`` too up to ``decision_end_s``."""
+
+    def __init__(self, stream: rr.RecordingStream, decision_end_s: float) -> None:
         self.stream = stream
+        # The timeline keeps whole nanoseconds: an instant equal to the end may round up.
+        self.decision_end_s = decision_end_s + 0.5e-9
         self.rows: Counter[str] = Counter()
         self.static: set[str] = set()
 
-    def temporal(self, path: str, times_s: np.ndarray, columns: object) -> None:
+    def temporal(
+        self, path: str, times_s: np.ndarray, columns: Iterable[rr.ComponentColumn]
+    ) -> None:
         """Send one batch of rows, one per entry of ``times_s`` (seconds)."""
         times_s = np.asarray(times_s, dtype=float)
         if not times_s.size:
             return
-        self.stream.send_columns(
-            path,
-            indexes=[rr.TimeColumn(TIMELINE, duration=times_s)],
-            columns=columns,  # type: ignore[arg-type]
-            strict=True,
-        )
+        columns = list(columns)
+        in_decision = times_s <= self.decision_end_s
+        for keep, timelines in (
+            (in_decision, (TIMELINE, DECISION_TIMELINE)),
+            (~in_decision, (TIMELINE,)),
+        ):
+            if not keep.any():
+                continue
+            rows = columns if keep.all() else [_Rows(c, pa.array(keep)) for c in columns]
+            self.stream.send_columns(
+                path,
+                indexes=[rr.TimeColumn(name, duration=times_s[keep]) for name in timelines],
+                columns=rows,  # type: ignore[arg-type]
+                strict=True,
+            )
         self.rows[path] += int(times_s.size)
 
     def static_log(self, path: str, *archetypes: rr.AsComponents) -> None:
@@ -344,7 +621,14 @@ class _Recorder:
 
 @dataclass(frozen=True)
 class _Scene:
-    """Sizes (m) and colours of the 3-D world, derived from its extent."""
+    """Colours, sizes (m) and extent of the 3-D world; node positions of the graph view.
+
+    ``graph_xy`` is :func:`graph_layout` in the graph view's frame: y down the screen (so
+    north is up), scaled so that the mean edge is :data:`GRAPH_EDGE_UNITS` long (the view
+    draws node names at a fixed size in its own units, so the spacing must be set against
+    them, whatever the swarm's size in metres). ``graph_node`` is a striker node's
+    radius in those units.
+    """
 
     palette: np.ndarray
     target_radius_m: np.ndarray
@@ -352,10 +636,9 @@ class _Scene:
     line_radius_m: float
     low_m: np.ndarray
     high_m: np.ndarray
-
-    @property
-    def span_m(self) -> float:
-        return float(max(self.high_m[0] - self.low_m[0], self.high_m[1] - self.low_m[1]))
+    graph_xy: np.ndarray
+    graph_node: float
+    camera: Camera
 
     @property
     def centre_m(self) -> np.ndarray:
@@ -368,19 +651,33 @@ def _scene(result: RunResult, tracks: _Tracks) -> _Scene:
     low, high = tracks.bounds()
     low = np.minimum(low, target_m.min(axis=0, initial=np.inf))
     high = np.maximum(high, target_m.max(axis=0, initial=-np.inf))
-    margin = 0.1 * max(float(np.max(high[:2] - low[:2])), 20.0)
+    margin = 0.04 * max(float(np.max(high[:2] - low[:2])), 20.0)
     low = np.array([low[0] - margin, low[1] - margin, 0.0])
     high = np.array([high[0] + margin, high[1] + margin, max(high[2], 1.0)])
     span = float(max(high[0] - low[0], high[1] - low[1]))
     value = np.array([t.value for t in targets], dtype=float)
     top = float(value.max(initial=1.0)) or 1.0
+    start = np.array([u.position_m[:2] for u in result.scenario.uavs], dtype=float)
+    # What the 3-D view must show: the ground and every flown point (not the empty air
+    # above the far targets, which a box around it all would add). A pinhole keeps a
+    # convex set convex, so the corners of their hull are enough to fit ("QJ": a flat
+    # swarm has a flat hull, which Qhull refuses unless it may jiggle the points).
+    ground = np.array([[x, y, 0.0] for x in (low[0], high[0]) for y in (low[1], high[1])])
+    seen = np.vstack((ground, *tracks.points))
+    seen = seen[ConvexHull(seen, qhull_options="QJ").vertices]
+    layout_m = graph_layout(result.graph, start)
+    ends = np.array(result.graph.edges, dtype=np.int64).reshape(-1, 2)
+    edge_m = (_mean_edge(layout_m, ends) if len(ends) else 0.0) or 1.0
     return _Scene(
-        palette=target_colors([t.kind for t in targets]),
+        palette=target_colors(len(targets)),
         target_radius_m=0.016 * span * np.sqrt(np.clip(value, 0.0, None) / top) + 0.003 * span,
-        uav_radius_m=0.008 * span,
+        uav_radius_m=0.009 * span,
         line_radius_m=0.0015 * span,
         low_m=low,
         high_m=high,
+        graph_xy=layout_m * (GRAPH_EDGE_UNITS / edge_m) * np.array([1.0, -1.0]),
+        graph_node=0.2 * GRAPH_EDGE_UNITS,
+        camera=fit_camera(seen, world_view_aspect()),
     )
 
 
@@ -435,16 +732,19 @@ def write_recording(
         stream.save(path, default_blueprint=_blueprint(result, scene))
     except RuntimeError as err:  # how the SDK reports a file it cannot create
         raise UserError(f"cannot write recording {path}: {err}") from None
-    rec = _Recorder(stream)
+    rec = _Recorder(stream, sim.end_s)
     _log_world(rec, result, scene)
     _log_uavs(rec, result, tracks, states, scene)
+    _log_uav_labels(rec, result, tracks, states, scene)
     clear_s = sim.end_s if flight is not None else None
     _log_network(rec, result, frames, tracks, scene, clear_s)
     _log_graph(rec, result, states, scene)
     _log_events(rec, result, flight)
     _log_metrics(rec, result, frames, states, scene, end_s)
+    _log_commits(rec, result, scene)
     if flight is not None:
         _log_flight(rec, result, flight, tracks, states, scene)
+        _log_ranges(rec, result, flight, tracks, scene)
     stream.flush()
     stream.disconnect()
 
@@ -463,7 +763,7 @@ def write_recording(
 
 
 def _log_world(rec: _Recorder, result: RunResult, scene: _Scene) -> None:
-    """Frame, ground area and targets (all static)."""
+    """Frame, ground area, targets and their names (all static)."""
     rec.static_log(WORLD, rr.ViewCoordinates.RIGHT_HAND_Z_UP)
     half = 0.5 * (scene.high_m - scene.low_m)
     centre = scene.centre_m
@@ -472,27 +772,43 @@ def _log_world(rec: _Recorder, result: RunResult, scene: _Scene) -> None:
         rr.Boxes3D(
             centers=[[centre[0], centre[1], 0.0]],
             half_sizes=[[half[0], half[1], 0.0]],
-            colors=[(52, 64, 52, 255)],
+            colors=[_GROUND_COLOR],
             fill_mode="solid",
         ),
     )
     targets = result.scenario.targets
     if not targets:
         return
+    target_m = np.array([t.position_m for t in targets], dtype=float)
+    names = [f"T{t.id} {t.kind} V={t.value:g} N={t.required}" for t in targets]
+    # Names stay on the spheres for hovering; the drawn ones are dark, below the rings.
     rec.static_log(
         TARGETS,
         rr.Points3D(
-            [t.position_m for t in targets],
+            target_m,
             radii=scene.target_radius_m,
             colors=scene.palette,
-            labels=[f"T{t.id} {t.kind} V={t.value:g} N={t.required}" for t in targets],
+            labels=names,
+            show_labels=False,
+        ),
+    )
+    south = np.zeros_like(target_m)
+    south[:, 1] = _RING_SHARE * scene.target_radius_m + scene.line_radius_m
+    rec.static_log(
+        TARGET_LABELS,
+        rr.Points3D(
+            target_m - south,
+            radii=0.0,
+            colors=[_LABEL_TEXT_COLOR],
+            labels=names if len(targets) <= TARGET_NAME_LIMIT else [f"T{t.id}" for t in targets],
             show_labels=True,
         ),
     )
 
 
-def _uav_label(uav_id: int, state: int, target_ids: Sequence[int]) -> str:
-    if state >= 0:
+def _uav_label(uav_id: int, state: int, target_ids: Sequence[int] | None) -> str:
+    """``U7>T2`` for UAV 7 holding target 2 (``U7`` without ``target_ids``), ``U7 killed``."""
+    if state >= 0 and target_ids is not None:
         return f"U{uav_id}>T{target_ids[state]}"
     return f"U{uav_id} killed" if state == _DEAD else f"U{uav_id}"
 
@@ -500,19 +816,15 @@ def _uav_label(uav_id: int, state: int, target_ids: Sequence[int]) -> str:
 def _log_uavs(
     rec: _Recorder, result: RunResult, tracks: _Tracks, states: _States, scene: _Scene
 ) -> None:
-    """Per UAV: positions on its samples, state colour and label, growing trail."""
+    """Per UAV: positions on its samples, state colour, size and name, growing trail."""
     ids = result.problem.uav_ids
     target_ids = result.problem.target_ids
     width = len(str(max(ids)))
     for k, uav_id in enumerate(ids):
         entity = uav_path(UAVS, uav_id, width)
         t, p = tracks.times[k], tracks.points[k]
-        rec.static_log(
-            entity,
-            rr.Points3D.from_fields(
-                radii=[scene.uav_radius_m], show_labels=len(ids) <= LABEL_LIMIT
-            ),
-        )
+        # The name is for hovering: the drawn names are UAV_LABELS'.
+        rec.static_log(entity, rr.Points3D.from_fields(show_labels=False))
         if tracks.arrived[k]:
             # A striker is gone once it hits: its trail ends on the target.
             rec.temporal(
@@ -524,11 +836,13 @@ def _log_uavs(
             rec.temporal(entity, t, rr.Points3D.columns(positions=p))
         change_t = np.array([c[0] for c in states.changes[k]])
         change_s = np.array([c[1] for c in states.changes[k]], dtype=np.int64)
+        colors, radii = _state_style(change_s, scene.palette, scene.uav_radius_m)
         rec.temporal(
             entity,
             change_t,
             rr.Points3D.columns(
-                colors=_state_colors(change_s, scene.palette),
+                colors=colors,
+                radii=radii,
                 labels=[_uav_label(uav_id, int(s), target_ids) for s in change_s],
             ),
         )
@@ -537,15 +851,47 @@ def _log_uavs(
         trail = uav_path(TRAILS, uav_id, width)
         segments = np.stack((p[:-1], p[1:]), axis=1)
         codes = states.at(k, t[1:])
-        # Strikers' paths are what matter; reserves' paths are drawn thinner.
-        radii = np.where(codes >= 0, scene.line_radius_m, 0.5 * scene.line_radius_m)
+        colors, radii = _state_style(codes, scene.palette, scene.line_radius_m)
         rec.temporal(
             trail,
             t[1:],
-            rr.LineStrips3D.columns(
-                strips=segments, colors=_state_colors(codes, scene.palette), radii=radii
-            ),
+            rr.LineStrips3D.columns(strips=segments, colors=colors, radii=radii),
         )
+
+
+def _log_uav_labels(
+    rec: _Recorder, result: RunResult, tracks: _Tracks, states: _States, scene: _Scene
+) -> None:
+    """Dark names below the UAVs that hold a target (until they hit) or were killed.
+
+    Nothing when more than :data:`LABEL_LIMIT` UAVs are ever named.
+    """
+    ids = result.problem.uav_ids
+    times = np.unique(np.concatenate((tracks.sample_times(), states.change_times())))
+    codes = states.all_at(times)
+    hit = np.array(tracks.arrived)[None, :] & (times[:, None] >= tracks.ends_s()[None, :])
+    named = ((codes >= 0) & ~hit) | (codes == _DEAD)
+    if not 0 < named.any(axis=0).sum() <= LABEL_LIMIT:
+        return
+    pos = tracks.at(times)
+    rows, cols = np.nonzero(named)
+    below = np.array([0.0, 0.0, 1.6 * scene.uav_radius_m])
+    rec.static_log(
+        UAV_LABELS,
+        rr.Points3D.from_fields(radii=[0.0], colors=[_LABEL_TEXT_COLOR], show_labels=True),
+    )
+    rec.temporal(
+        UAV_LABELS,
+        times,
+        rr.Points3D.columns(
+            positions=pos[rows, cols] - below,
+            # The sphere's colour and arrow tell the target; a short name fits between
+            # neighbours 10 m apart on a start line.
+            labels=[
+                _uav_label(ids[k], int(codes[r, k]), None) for r, k in zip(rows, cols, strict=True)
+            ],
+        ).partition(lengths=named.sum(axis=1)),
+    )
 
 
 def _circle(radius_m: float, points: int = 33) -> np.ndarray:
@@ -673,17 +1019,25 @@ def _log_graph(rec: _Recorder, result: RunResult, states: _States, scene: _Scene
     """The communication graph as a 2-D graph view: nodes by state, edges until kills."""
     ids = result.problem.uav_ids
     node_ids = [f"U{u}" for u in ids]
-    # No positions: the view's force layout shows the topology (hops, clusters,
-    # partitions) better than the geometry, which the 3-D view already shows.
-    rec.static_log(GRAPH, rr.GraphNodes(node_ids=node_ids, labels=node_ids))
+    rec.static_log(
+        GRAPH,
+        rr.GraphNodes(
+            node_ids=node_ids,
+            positions=scene.graph_xy,
+            labels=node_ids,
+            show_labels=len(ids) <= LABEL_LIMIT,
+        ),
+    )
     change_t = states.change_times()
     codes = states.all_at(change_t)
+    colors, radii = _state_style(codes, scene.palette, scene.graph_node)
     rec.temporal(
         GRAPH,
         change_t,
         rr.GraphNodes.columns(
             node_ids=np.tile(node_ids, len(change_t)),
-            colors=_state_colors(codes, scene.palette).reshape(-1, 4),
+            colors=colors.reshape(-1, 4),
+            radii=radii.ravel(),
         ).partition(lengths=[len(ids)] * len(change_t)),
     )
     dead_at = _kill_times(result.sim.log, len(ids))
@@ -707,8 +1061,12 @@ def _log_graph(rec: _Recorder, result: RunResult, states: _States, scene: _Scene
     )
 
 
+_Event = tuple[float, str, str]
+"""A run-log row: time (s), text, level."""
+
+
 def _log_events(rec: _Recorder, result: RunResult, flight: FlightResult | None) -> None:
-    """Protocol notes per UAV, and what the run was and how its decision ended."""
+    """Protocol notes per UAV; what the run was, how its decision ended, and its strikes."""
     sim = result.sim
     ids = result.problem.uav_ids
     width = len(str(max(ids)))
@@ -727,21 +1085,19 @@ def _log_events(rec: _Recorder, result: RunResult, flight: FlightResult | None) 
                 level=["WARN" if e.kind in WARN_KINDS else "INFO" for e in entries],
             ),
         )
-    times, texts, levels = _run_summary(result)
+    events = _run_summary(result)
     if flight is not None:
-        more = _flight_events(result, flight)
-        times += more[0]
-        texts += more[1]
-        levels += more[2]
-    order = np.argsort(times, kind="stable")
+        events += _flight_events(result, flight)
+    events.sort(key=lambda e: e[0])  # stable: same-instant rows keep their order
     rec.temporal(
         RUN_EVENTS,
-        np.array(times)[order],
-        rr.TextLog.columns(text=[texts[i] for i in order], level=[levels[i] for i in order]),
+        np.array([e[0] for e in events]),
+        rr.TextLog.columns(text=[e[1] for e in events], level=[e[2] for e in events]),
     )
 
 
-def _run_summary(result: RunResult) -> tuple[list[float], list[str], list[str]]:
+def _run_summary(result: RunResult) -> list[_Event]:
+    """What the run was (at 0); how the decision ended, then each problem (at its end)."""
     sim, config, scenario = result.sim, result.config, result.scenario
     net = sim.network
     diameter = "disconnected" if net.diameter is None else f"diameter {net.diameter}"
@@ -757,48 +1113,53 @@ def _run_summary(result: RunResult) -> tuple[list[float], list[str], list[str]]:
     # The run's verdict, not the simulator's: "converged" is a claim about the decision.
     how = "converged" if result.converged else f"DID NOT CONVERGE ({result.end_reason})"
     closing = (
-        f"decision phase {how} at {sim.end_s:.3f} s: {assigned} of {len(result.assignment)} "
+        f"decision {how} at {sim.end_s:.3f} s: {assigned} of {len(result.assignment)} "
         f"UAVs assigned, G/G* = {ratio}, {sim.counters.transmissions} frames"
     )
-    problems = [*result.verdict.problems, *ev.violations]
-    if problems:
-        closing += "; " + "; ".join(problems)
-    level = "INFO" if result.converged and not ev.violations else "WARN"
-    return [0.0, sim.end_s], [opening, closing], ["INFO", level]
+    # One row per problem: joined into the closing row they would be cut off.
+    problems = list(dict.fromkeys([*result.verdict.problems, *ev.violations]))
+    level = "INFO" if result.converged and not problems else "WARN"
+    return [
+        (0.0, opening, "INFO"),
+        (sim.end_s, closing, level),
+        *((sim.end_s, problem, "WARN") for problem in problems),
+    ]
 
 
-def _flight_events(
-    result: RunResult, flight: FlightResult
-) -> tuple[list[float], list[str], list[str]]:
+def _flight_events(result: RunResult, flight: FlightResult) -> list[_Event]:
+    """Deaths in flight, and one row per target: how it was struck, its problem first."""
     ids, target_ids = result.problem.uav_ids, result.problem.target_ids
-    times, texts, levels = [], [], []
+    events: list[_Event] = []
     decision_kills = {e.uav for e in result.sim.log if e.kind == "kill"}
     for k, outcome in enumerate(flight.outcome):
         if outcome == "killed" and k not in decision_kills:
-            times.append(float(flight.end_time_s[k]))
-            texts.append(f"UAV {ids[k]} killed in flight")
-            levels.append("WARN")
+            events.append((float(flight.end_time_s[k]), f"UAV {ids[k]} killed in flight", "WARN"))
     for j, tf in sorted(flight.targets.items()):
         arrived = [k for k in tf.members if flight.outcome[k] == "arrived"]
-        who = ", ".join(f"U{ids[k]}" for k in arrived) or "nobody"
         need = int(result.scenario.targets[j].required)
-        when = (
-            float(max(flight.arrival_time_s[k] for k in arrived)) if arrived else tf.arrival_time_s
+        name = f"T{target_ids[j]}"
+        if not arrived:
+            text = f"{name} NOT STRUCK: 0 of N={need} arrived (planned {tf.arrival_time_s:.2f} s)"
+            events.append((tf.arrival_time_s, text, "WARN"))
+            continue
+        when = float(max(flight.arrival_time_s[k] for k in arrived))
+        who = ", ".join(f"U{ids[k]}" for k in arrived)
+        problem = (
+            "OVER-STRUCK: "
+            if len(arrived) > need
+            else "UNDER-STRUCK: "
+            if len(arrived) < need
+            else "TOO SLOW: "
+            if tf.min_impact_speed_mps < tf.required_impact_speed_mps
+            else ""
         )
         text = (
-            f"T{target_ids[j]} struck by {who} ({len(arrived)} of N={need}) at {when:.2f} s, "
-            f"planned {tf.arrival_time_s:.2f} s"
+            f"{name} {problem}hit by {len(arrived)} of N={need} ({who}) at {when:.2f} s, "
+            f"spread {1000 * tf.arrival_spread_s:.0f} ms, impact >= "
+            f"{tf.min_impact_speed_mps:.1f} m/s (needs {tf.required_impact_speed_mps:.1f})"
         )
-        if arrived:
-            text += (
-                f"; spread {tf.arrival_spread_s:.3f} s, impact >= {tf.min_impact_speed_mps:.1f} "
-                f"m/s (needs {tf.required_impact_speed_mps:.1f})"
-            )
-        ok = len(arrived) >= need and tf.min_impact_speed_mps >= tf.required_impact_speed_mps
-        times.append(when)
-        texts.append(text)
-        levels.append("INFO" if ok else "WARN")
-    return times, texts, levels
+        events.append((when, text, "WARN" if problem else "INFO"))
+    return events
 
 
 def _step_lines(**fields: object) -> rr.SeriesLines:
@@ -883,6 +1244,54 @@ def _log_metrics(
     )
 
 
+def _log_commits(rec: _Recorder, result: RunResult, scene: _Scene) -> None:
+    """One marker per committed UAV, at its commit time, at the height of its target's id."""
+    commit_s = commit_times_s(result.sim)
+    by_target: dict[int, list[float]] = {}
+    for j, t_s in zip(result.sim.decisions, commit_s, strict=True):
+        if j is not None and t_s is not None:
+            by_target.setdefault(j, []).append(t_s)
+    target_ids = result.problem.target_ids
+    width = len(str(max(target_ids, default=0)))
+    for j, times in sorted(by_target.items()):
+        path = target_path(COMMITS, target_ids[j], width)
+        rec.static_log(
+            path,
+            rr.SeriesPoints(
+                colors=[scene.palette[j, :3]],
+                names=[f"T{target_ids[j]} commits"],
+                markers=["diamond"],
+                marker_sizes=[5.0],
+            ),
+        )
+        rec.temporal(
+            path,
+            np.sort(times),
+            rr.Scalars.columns(scalars=np.full(len(times), float(target_ids[j]))),
+        )
+
+
+def _log_ranges(
+    rec: _Recorder, result: RunResult, flight: FlightResult, tracks: _Tracks, scene: _Scene
+) -> None:
+    """Per striker, its distance (m) to its target on every flown sample, to its end."""
+    ids, target_ids = result.problem.uav_ids, result.problem.target_ids
+    width = len(str(max(ids)))
+    targets_m = np.array([t.position_m for t in result.scenario.targets], dtype=float)
+    for k, j in enumerate(flight.assignment):
+        if j is None:
+            continue
+        path = uav_path(RANGES, ids[k], width)
+        rec.static_log(
+            path,
+            rr.SeriesLines(
+                colors=[scene.palette[j, :3]], names=[f"U{ids[k]}>T{target_ids[j]}"], widths=[2.0]
+            ),
+        )
+        distance_m = np.linalg.norm(tracks.points[k] - targets_m[j], axis=1)
+        rec.temporal(path, tracks.times[k], rr.Scalars.columns(scalars=distance_m))
+
+
 def _log_flight(
     rec: _Recorder,
     result: RunResult,
@@ -894,7 +1303,7 @@ def _log_flight(
     """Assignment arrows while the strikers fly, and a ring on each struck target."""
     targets_m = np.array([t.position_m for t in result.scenario.targets], dtype=float)
     grid = flight.t_s[:: max(1, math.ceil(len(flight.t_s) / 200))]
-    end = np.array([t[-1] for t in tracks.times])
+    end = tracks.ends_s()
     times = np.unique(np.concatenate((grid, states.change_times(), end)))
     pos = tracks.at(times)
     codes = states.all_at(times)
@@ -929,7 +1338,7 @@ def _log_flight(
     for when, j, arrived in struck:
         rows_t.append(when)
         lift = np.array([0.0, 0.0, scene.line_radius_m])
-        rings.append(targets_m[j] + lift + _circle(1.7 * scene.target_radius_m[j]))
+        rings.append(targets_m[j] + lift + _circle(_RING_SHARE * scene.target_radius_m[j]))
         labels.append(
             f"T{result.problem.target_ids[j]} hit by "
             + ",".join(f"U{ids[k]}" for k in arrived)
@@ -955,66 +1364,144 @@ def _log_flight(
 
 # ------------------------------------------------------------------ blueprint
 
+COLUMN_SHARES = (0.44, 0.28, 0.28)
+"""Widths of the world view, the decision column and the flight column."""
+
+DECISION_ROWS = (0.17, 0.21, 0.13, 0.14, 0.35)
+"""Heights in the decision column: commits, UAVs holding each target, decided / assigned,
+traffic (frames and kB side by side), communication graph."""
+
+FLIGHT_ROWS = (0.42, 0.24, 0.34)
+"""Heights in the flight column: distance to target, run log, protocol notes."""
+
+WINDOW_PX = (1600.0, 1000.0)
+"""The window the layout is fitted for (the camera fit and the legends depend on it)."""
+
+# The viewer's top bar, time panel and a view's title bar take this much height.
+_CHROME_PX = 90.0
+# One legend entry, and a plot's time axis and padding, in a 1600 x 1000 window.
+_LEGEND_ROW_PX, _PLOT_FRAME_PX = 23.0, 64.0
+
+
+def world_view_aspect() -> float:
+    """Width / height of the 3-D view in a :data:`WINDOW_PX` window."""
+    return COLUMN_SHARES[0] * WINDOW_PX[0] / (WINDOW_PX[1] - _CHROME_PX)
+
+
+def _legend(series: int, row_share: float, corner: str) -> rrb.PlotLegend:
+    """A legend in ``corner`` of a plot ``row_share`` of a column tall, if all ``series``
+    entries fit in it; else none (a legend too long for its plot is cut off, and the
+    series it cuts off cannot be told apart; hovering a line still names it)."""
+    height_px = row_share * (WINDOW_PX[1] - _CHROME_PX)
+    fits = 0 < series <= (height_px - _PLOT_FRAME_PX) / _LEGEND_ROW_PX
+    return rrb.PlotLegend(corner=corner, visible=fits)
+
 
 def _blueprint(result: RunResult, scene: _Scene) -> rrb.Blueprint:
-    """3-D world | time series | graph and event log, on the ``sim_time`` timeline."""
+    """World | decision phase | flight (module docstring), on the ``sim_time`` timeline."""
     ids = result.problem.uav_ids
     width = len(str(max(ids)))
+    n_targets = result.scenario.n_targets
     # Trails accumulate: show every segment from the start up to the time cursor.
     history = rrb.VisibleTimeRanges(
-        rrb.VisibleTimeRange(
-            TIMELINE,
-            start=rrb.TimeRangeBoundary.infinite(),
-            end=rrb.TimeRangeBoundary.cursor_relative(),
-        )
+        [
+            rrb.VisibleTimeRange(
+                timeline,
+                start=rrb.TimeRangeBoundary.infinite(),
+                end=rrb.TimeRangeBoundary.cursor_relative(),
+            )
+            for timeline in (TIMELINE, DECISION_TIMELINE)
+        ]
     )
-    centre = scene.centre_m
-    span = scene.span_m
-    eye = rrb.EyeControls3D(
-        position=(centre[0] - 0.05 * span, centre[1] - 1.1 * span, 1.0 * span),
-        look_target=(centre[0], centre[1] + 0.05 * span, 0.0),
-        eye_up=(0.0, 0.0, 1.0),
+    camera = scene.camera
+    world = rrb.Spatial3DView(
+        origin=WORLD,
+        name="World (m)",
+        eye_controls=rrb.EyeControls3D(
+            position=tuple(camera.eye_m), look_target=tuple(camera.look_m), eye_up=(0.0, 0.0, 1.0)
+        ),
+        background=rrb.Background(kind="SolidColor", color=_BACKGROUND_COLOR),
+        line_grid=rrb.LineGrid3D(visible=False),
+        overrides={uav_path(TRAILS, u, width): history for u in ids},
     )
-    decision_end = max(result.sim.end_s, 1e-3) * 1.05
+    decision_end_s = max(result.sim.end_s, 1e-3)
     zoom = rrb.TimeAxis(
         view_range=rr.TimeRange(
             start=rrb.TimeRangeBoundary.absolute(seconds=0.0),
-            end=rrb.TimeRangeBoundary.absolute(seconds=decision_end),
+            end=rrb.TimeRangeBoundary.absolute(seconds=1.05 * decision_end_s),
         )
     )
+    commits, holding, shares, traffic, _ = DECISION_ROWS
 
-    def series(origin: str, name: str) -> rrb.TimeSeriesView:
-        return rrb.TimeSeriesView(origin=origin, name=name, axis_x=zoom)
+    def decision_plot(
+        origin: str, name: str, row_share: float, series: int, **fields: object
+    ) -> rrb.TimeSeriesView:
+        # Counts rise from 0 late in the phase: the top left is where no line runs.
+        return rrb.TimeSeriesView(
+            origin=origin,
+            name=name,
+            axis_x=zoom,
+            plot_legend=_legend(series, row_share, "LeftTop"),
+            **fields,  # type: ignore[arg-type]
+        )
 
-    world = rrb.Spatial3DView(
-        origin=WORLD,
-        name="World (m): targets, UAVs, trails, network",
-        eye_controls=eye,
-        overrides={uav_path(TRAILS, u, width): history for u in ids},
+    decision = rrb.Vertical(
+        decision_plot(
+            COMMITS,
+            "Commits: one per UAV, at its target's id",
+            commits,
+            # The heights name the targets: no legend needed.
+            series=0,
+            axis_y=rrb.ScalarAxis(range=(0.5, n_targets + 0.5)),
+        ),
+        decision_plot(TARGET_SERIES, "UAVs holding each target", holding, n_targets),
+        decision_plot(DECISION_SERIES, "Share of UAVs decided / assigned", shares, 2),
+        rrb.Horizontal(
+            decision_plot(FRAMES_SERIES, "Frames (cumulative)", traffic, 3),
+            decision_plot(KILOBYTES_SERIES, "kB sent", traffic, 1),
+        ),
+        rrb.GraphView(
+            origin=GRAPH,
+            name="Communication graph",
+            visual_bounds=_graph_bounds(scene),
+            # The layout is the recording's (graph_layout): no force may move it.
+            force_link=rrb.archetypes.ForceLink(enabled=False),
+            force_many_body=rrb.archetypes.ForceManyBody(enabled=False),
+            force_position=rrb.archetypes.ForcePosition(enabled=False),
+            force_collision_radius=rrb.archetypes.ForceCollisionRadius(enabled=False),
+            force_center=rrb.archetypes.ForceCenter(enabled=False),
+        ),
+        row_shares=list(DECISION_ROWS),
+        name=f"Decision phase (0-{decision_end_s:.2f} s)",
+    )
+    strikers = sum(j is not None for j in result.assignment)
+    # Every text names its UAV, so the entity-path column would only take room.
+    log_columns = rrb.TextLogColumns(text_log_columns=["LogLevel", "Body"])
+    flight = rrb.Vertical(
+        rrb.TimeSeriesView(
+            origin=RANGES,
+            name="Distance to target per striker (m)",
+            # Distances fall from the top left to 0: the top right stays clear.
+            plot_legend=_legend(strikers, FLIGHT_ROWS[0], "RightTop"),
+        ),
+        rrb.TextLogView(
+            origin=RUN_EVENTS, name="Run: verdict, problems, strikes", columns=log_columns
+        ),
+        rrb.TextLogView(origin=UAV_EVENTS, name="Protocol notes", columns=log_columns),
+        row_shares=list(FLIGHT_ROWS),
+        name="Flight",
     )
     return rrb.Blueprint(
-        rrb.Horizontal(
-            world,
-            rrb.Vertical(
-                series(FRAMES_SERIES, "Frames on the air (cumulative)"),
-                series(KILOBYTES_SERIES, "Kilobytes sent (cumulative)"),
-                series(DECISION_SERIES, "Share of UAVs decided / assigned"),
-                series(TARGET_SERIES, "UAVs holding each target"),
-                name="Metrics",
-            ),
-            rrb.Vertical(
-                rrb.GraphView(origin=GRAPH, name="Communication graph"),
-                # Every text names its UAV, so the entity-path column would only take room.
-                rrb.TextLogView(
-                    origin="/events",
-                    name="Protocol events",
-                    columns=rrb.TextLogColumns(text_log_columns=["LogLevel", "Body"]),
-                ),
-                name="Network and events",
-            ),
-            column_shares=[3.0, 1.4, 1.6],
-        ),
+        rrb.Horizontal(world, decision, flight, column_shares=list(COLUMN_SHARES)),
         rrb.TimePanel(timeline=TIMELINE, state="collapsed"),
         rrb.SelectionPanel(state="collapsed"),
         rrb.BlueprintPanel(state="collapsed"),
     )
+
+
+def _graph_bounds(scene: _Scene) -> rrb.VisualBounds2D:
+    """The graph view's visible range: the layout's box with room for the nodes' names."""
+    margin = 0.6 * GRAPH_EDGE_UNITS
+    low = scene.graph_xy.min(axis=0) - margin
+    high = scene.graph_xy.max(axis=0) + margin
+    return rrb.VisualBounds2D(x_range=(low[0], high[0]), y_range=(low[1], high[1]))

@@ -1,8 +1,10 @@
 """Built-in scenarios: the paper's section 5.1 world, the six-UAV swarms of Eq. 19, random trials.
 
 Every built-in is named by a string, so a run, a sweep row or a recording can say
-which world it used and anyone can rebuild it: ``paper``, ``swarmA``, ``swarmB``,
-``random:NUxNT`` and ``random:NUxNT:SEED``. :func:`get_scenario` also accepts the path
+which world it used and anyone can rebuild it: ``paper``, ``swarmA``, ``swarmB``, and
+the seeded families ``random:NUxNT[:SEED]`` (section 5.2's trials),
+``scarce:NUxNT[:SEED]`` and ``constrained:NUxNT[:SEED]`` (worlds where Eq. 7 or the
+attack constraints bind). :func:`get_scenario` also accepts the path
 of a scenario file (see :mod:`scenarios.loader`).
 
 Common to all built-ins: UAVs fly at ``ALTITUDE_M`` = 50 m (the paper says only "the
@@ -64,6 +66,42 @@ defaults.
     200 (R = 41-46 m), with a mean diameter of 2, 3, 4, 5 and 10 hops. A plain Penrose
     threshold (ln NU + c with small c) under-connects these small swarms because of
     boundary effects; the constant 11 is fitted, and is the one knob to tune.
+
+``scarce:NUxNT[:SEED]`` (UAVs too few: Eq. 7 binds)
+    The layout of ``random`` (same field, same block, same radius rule), but the
+    targets ask for more UAVs than there are: sum N_j = max(NT, ceil(``SCARCE_DEMAND``
+    * NU)) = 1.5 NU, so every draw has sum N_j > NU and a third of the demand at
+    least goes unserved, and which targets to serve (Eq. 7) decides the benefit.
+    Targets are drawn, not typed, so no two are alike in the benefit they pay per UAV:
+    see "Drawn targets" below.
+
+``constrained:NUxNT[:SEED]`` (the attack constraints bind)
+    The swarm is already over the target area: the field of ``random`` (same side) is
+    centred on the UAV block instead of north of it, so targets lie ahead of, among
+    and behind the UAVs, and the attack constraints A_ij (Eq. 16-17: turning circle,
+    Eq. 13 leg, and the dive from 50 m) rule out every pair whose target is within
+    about 60 m. Measured with ``netsim.engagement`` over seeds 0-39: 34 % of pairs
+    infeasible at 20x10 (per seed 21-53 %), 36 % at 30x10 (20-51 %), 24 % at 50x15
+    (17-35 %), 14 % at 200x20 (the block outgrows the ~60 m zone); 95 % of them fail
+    the dive (Eq. 17), the rest the turning circle, and about 2 % of the targets at
+    20x10 are out of every UAV's reach. Demand is sum N_j = max(NT, ceil(
+    ``CONSTRAINED_DEMAND`` * NU)) = 0.75 NU (not scarce, so only the constraints
+    bind), with drawn targets.
+
+    Why not a low altitude, as one might expect: at Table 2's 10 m/s the Eq. 13
+    acceleration distance is only 15 m, and lowering the UAVs relaxes the dive (Eq. 17)
+    much faster than it lets Eq. 13 bind. The same layout at ``altitude_m = 5`` (where
+    Eq. 13, not the dive, is the binding leg) leaves only 3-5 % of the pairs
+    infeasible, two thirds of them by Eq. 13 (:func:`constrained_scenario` takes the
+    altitude, so this can be checked).
+
+Drawn targets (``scarce``, ``constrained``)
+    In draw order: the demands N_j = 1 + a multinomial split of the remaining
+    sum N_j - NT over the targets (equal odds), then a per-UAV share ``s_j`` uniform in
+    ``SHARE_RANGE`` = [50, 150] (Table 1's 100 in the middle) and ``V_j = round(N_j
+    s_j)``; so V_j / N_j differs from target to target (in Table 1 it is 100 for every
+    target, and then which team to form is only a matter of path length). Then the
+    target positions and the UAV positions, as for ``random``. ``kind`` is ``"drawn"``.
 """
 
 from __future__ import annotations
@@ -84,15 +122,21 @@ ALTITUDE_M = 50.0
 TARGET_SPACING_M = 60.0
 UAV_AREA_M2 = 400.0
 _DISK_DEGREE_OFFSET = 11.0
+SCARCE_DEMAND = 1.5
+"""sum N_j / N_u aimed at by ``scarce`` (any value above 1 makes Eq. 7 bind)."""
+CONSTRAINED_DEMAND = 0.75
+"""sum N_j / N_u aimed at by ``constrained``: enough UAVs, so only A_ij binds."""
+SHARE_RANGE = (50.0, 150.0)
+"""Range of the drawn per-UAV share V_j / N_j (Table 1: 100 for every target)."""
 
 # Table 1's target types as (kind, damage income V_j, required N_j).
 TYPE_A = ("A", 200.0, 2)
 TYPE_B = ("B", 100.0, 1)
 
 
-def _uav(uav_id: int, x_m: float, y_m: float) -> UAVState:
+def _uav(uav_id: int, x_m: float, y_m: float, altitude_m: float = ALTITUDE_M) -> UAVState:
     """A UAV at the common altitude with Table 2's speed, yaw and pitch (model defaults)."""
-    return UAVState(id=uav_id, position_m=(float(x_m), float(y_m), ALTITUDE_M))
+    return UAVState(id=uav_id, position_m=(float(x_m), float(y_m), altitude_m))
 
 
 def _target(target_id: int, x_m: float, y_m: float, kind: tuple[str, float, int]) -> Target:
@@ -181,6 +225,65 @@ def disk_radius_m(n_uavs: int) -> float:
     )
 
 
+def _check_family_args(family: str, n_uavs: int, n_targets: int, seed: int) -> None:
+    """Refuse a non-integer or too small size or seed, and sizes beyond the model's bounds."""
+    for field, value, low in (
+        ("n_uavs", n_uavs, 1),
+        ("n_targets", n_targets, 1),
+        ("seed", seed, 0),
+    ):
+        if not isinstance(value, int | np.integer) or isinstance(value, bool) or value < low:
+            raise ScenarioError(
+                f"{family} scenario {field}: must be an integer >= {low}, got {value!r}"
+            )
+    check_size(n_uavs, n_targets, f"{family}:{n_uavs}x{n_targets}")
+
+
+def _positions(
+    rng: np.random.Generator, n_uavs: int, n_targets: int, *, field_on_swarm: bool
+) -> tuple[np.ndarray, np.ndarray]:
+    """Target and UAV positions (x, y) in metres, rounded to 0.1 m, in that draw order.
+
+    Parameters
+    ----------
+    rng : the scenario's generator.
+    n_uavs, n_targets : N_u and N_t.
+    field_on_swarm : False: the target field lies north of the UAV block (``random``,
+        ``scarce``); True: it is centred on the block (``constrained``).
+
+    Returns
+    -------
+    ``(t_xy, u_xy)``, shapes ``(N_t, 2)`` and ``(N_u, 2)``.
+    """
+    side_m = TARGET_SPACING_M * math.sqrt(n_targets)
+    block_m = math.sqrt(n_uavs * UAV_AREA_M2)
+    # The block is centred on the field's x range and its north edge is y = 0, so its
+    # centre is at y = -block / 2; the centred field is shifted down onto it.
+    south_m = -(block_m + side_m) / 2 if field_on_swarm else 0.0
+    t_xy = rng.uniform((0.0, south_m), (side_m, south_m + side_m), size=(n_targets, 2))
+    west_m = (side_m - block_m) / 2
+    u_xy = rng.uniform((west_m, -block_m), (west_m + block_m, 0.0), size=(n_uavs, 2))
+    return np.round(t_xy, 1), np.round(u_xy, 1)
+
+
+def _build(
+    name: str,
+    description: str,
+    targets: tuple[Target, ...],
+    u_xy: np.ndarray,
+    altitude_m: float = ALTITUDE_M,
+) -> Scenario:
+    """A seeded family member: UAVs at ``u_xy`` (Table 2's state), the disk:R topology."""
+    uavs = tuple(_uav(i, x, y, altitude_m) for i, (x, y) in enumerate(u_xy, start=1))
+    return Scenario(
+        name=name,
+        uavs=uavs,
+        targets=targets,
+        topology=f"disk:{disk_radius_m(len(uavs)):g}",
+        description=description,
+    )
+
+
 def random_scenario(n_uavs: int, n_targets: int, seed: int = 0) -> Scenario:
     """A section 5.2-style random trial, drawn with ``numpy.random.default_rng(seed)``.
 
@@ -194,34 +297,132 @@ def random_scenario(n_uavs: int, n_targets: int, seed: int = 0) -> Scenario:
     -------
     The scenario ``random:{n_uavs}x{n_targets}:{seed}`` (model in the module docstring).
     """
-    for field, value, low in (
-        ("n_uavs", n_uavs, 1),
-        ("n_targets", n_targets, 1),
-        ("seed", seed, 0),
-    ):
-        if not isinstance(value, int | np.integer) or isinstance(value, bool) or value < low:
-            raise ScenarioError(
-                f"random scenario {field}: must be an integer >= {low}, got {value!r}"
-            )
-    check_size(n_uavs, n_targets, f"random:{n_uavs}x{n_targets}")
+    _check_family_args("random", n_uavs, n_targets, seed)
     rng = np.random.default_rng(seed)
     is_type_a = rng.permutation(n_targets) < math.ceil(n_targets / 2)
-    side_m = TARGET_SPACING_M * math.sqrt(n_targets)
-    t_xy = rng.uniform(0.0, side_m, size=(n_targets, 2))
-    block_m = math.sqrt(n_uavs * UAV_AREA_M2)
-    west_m = (side_m - block_m) / 2
-    u_xy = rng.uniform((west_m, -block_m), (west_m + block_m, 0.0), size=(n_uavs, 2))
-    t_xy, u_xy = np.round(t_xy, 1), np.round(u_xy, 1)
+    t_xy, u_xy = _positions(rng, n_uavs, n_targets, field_on_swarm=False)
     targets = tuple(
         _target(j, x, y, TYPE_A if a else TYPE_B)
         for j, ((x, y), a) in enumerate(zip(t_xy, is_type_a, strict=True), start=1)
     )
-    return Scenario(
-        name=f"random:{n_uavs}x{n_targets}:{seed}",
-        uavs=tuple(_uav(i, x, y) for i, (x, y) in enumerate(u_xy, start=1)),
-        targets=targets,
-        topology=f"disk:{disk_radius_m(n_uavs):g}",
-        description=f"random {n_uavs}x{n_targets} trial (paper 5.2), seed {seed}",
+    return _build(
+        f"random:{n_uavs}x{n_targets}:{seed}",
+        f"random {n_uavs}x{n_targets} trial (paper 5.2), seed {seed}",
+        targets,
+        u_xy,
+    )
+
+
+def drawn_demands(
+    rng: np.random.Generator, n_uavs: int, n_targets: int, demand_ratio: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Draw the targets' N_j and V_j with unequal V_j / N_j ("Drawn targets" above).
+
+    Parameters
+    ----------
+    rng : the scenario's generator (two draws: the split of N_j, then the shares).
+    n_uavs, n_targets : N_u and N_t.
+    demand_ratio : sum N_j / N_u to aim at; the sum is
+        ``max(N_t, ceil(demand_ratio * N_u))`` (every target needs at least one UAV).
+
+    Returns
+    -------
+    ``(required, value)``: int N_j >= 1 and whole-number V_j >= 1, one per target.
+    """
+    total = max(n_targets, math.ceil(demand_ratio * n_uavs))
+    required = 1 + rng.multinomial(total - n_targets, np.full(n_targets, 1.0 / n_targets))
+    share = rng.uniform(*SHARE_RANGE, size=n_targets)
+    value = np.maximum(1.0, np.round(required * share))
+    return required, value
+
+
+def _drawn_family(
+    family: str,
+    n_uavs: int,
+    n_targets: int,
+    seed: int,
+    *,
+    demand_ratio: float,
+    field_on_swarm: bool,
+    altitude_m: float,
+    what: str,
+) -> Scenario:
+    """A ``scarce`` or ``constrained`` world: drawn targets, then the layout."""
+    _check_family_args(family, n_uavs, n_targets, seed)
+    rng = np.random.default_rng(seed)
+    required, value = drawn_demands(rng, n_uavs, n_targets, demand_ratio)
+    t_xy, u_xy = _positions(rng, n_uavs, n_targets, field_on_swarm=field_on_swarm)
+    targets = tuple(
+        Target(
+            id=j,
+            position_m=(float(x), float(y), 0.0),
+            kind="drawn",
+            value=float(v),
+            required=int(n),
+        )
+        for j, ((x, y), v, n) in enumerate(zip(t_xy, value, required, strict=True), start=1)
+    )
+    return _build(
+        f"{family}:{n_uavs}x{n_targets}:{seed}",
+        f"{family} {n_uavs}x{n_targets} world ({what}), seed {seed}",
+        targets,
+        u_xy,
+        altitude_m,
+    )
+
+
+def scarce_scenario(n_uavs: int, n_targets: int, seed: int = 0) -> Scenario:
+    """A world with too few UAVs (sum N_j > N_u, Eq. 7 binds) and unequal V_j / N_j.
+
+    Parameters
+    ----------
+    n_uavs, n_targets : N_u >= 1 and N_t >= 1.
+    seed : non-negative integer seed of ``numpy.random.default_rng``.
+
+    Returns
+    -------
+    The scenario ``scarce:{n_uavs}x{n_targets}:{seed}`` (module docstring); its sum N_j
+    is ``max(N_t, ceil(1.5 N_u)) > N_u`` for every size and seed.
+    """
+    return _drawn_family(
+        "scarce",
+        n_uavs,
+        n_targets,
+        seed,
+        demand_ratio=SCARCE_DEMAND,
+        field_on_swarm=False,
+        altitude_m=ALTITUDE_M,
+        what="sum N_j > N_u",
+    )
+
+
+def constrained_scenario(
+    n_uavs: int, n_targets: int, seed: int = 0, altitude_m: float = ALTITUDE_M
+) -> Scenario:
+    """A world where the attack constraints rule out a sizeable share of the pairs.
+
+    Parameters
+    ----------
+    n_uavs, n_targets : N_u >= 1 and N_t >= 1.
+    seed : non-negative integer seed of ``numpy.random.default_rng``.
+    altitude_m : the UAVs' common altitude, m (the built-in name always uses
+        ``ALTITUDE_M``; other values exist to measure why a low altitude does not
+        make a constrained world, see the module docstring).
+
+    Returns
+    -------
+    The scenario ``constrained:{n_uavs}x{n_targets}:{seed}``: the target field centred on
+    the swarm, sum N_j = ``max(N_t, ceil(0.75 N_u))``, drawn targets.
+    """
+    return _drawn_family(
+        "constrained",
+        n_uavs,
+        n_targets,
+        seed,
+        demand_ratio=CONSTRAINED_DEMAND,
+        field_on_swarm=True,
+        altitude_m=altitude_m,
+        what="targets among and behind the UAVs",
     )
 
 
@@ -261,18 +462,34 @@ def _fixed(factory: Callable[[], Scenario]) -> BuiltinScenario:
     )
 
 
-_RANDOM_PARAMS = re.compile(r"(\d+)x(\d+)(?::(\d+))?")
+_FAMILY_PARAMS = re.compile(r"(\d+)x(\d+)(?::(\d+))?")
 
 
-def _build_random(params: str | None) -> Scenario:
-    match = _RANDOM_PARAMS.fullmatch(params or "")
-    if match is None:
-        raise ScenarioError(
-            f"scenario 'random:{params or ''}': expected random:NUxNT or random:NUxNT:SEED "
-            "(e.g. random:20x10:3)"
-        )
-    n_uavs, n_targets, seed = match.groups()
-    return random_scenario(int(n_uavs), int(n_targets), int(seed or 0))
+def _family(
+    family: str,
+    factory: Callable[[int, int, int], Scenario],
+    description: str,
+    sizes: tuple[str, ...] = ("20x10", "30x10", "50x15"),
+) -> BuiltinScenario:
+    """A seeded family ``FAMILY:NUxNT[:SEED]``; ``netsim scenarios`` lists ``sizes``."""
+
+    def build(params: str | None) -> Scenario:
+        match = _FAMILY_PARAMS.fullmatch(params or "")
+        if match is None:
+            raise ScenarioError(
+                f"scenario '{family}:{params or ''}': expected {family}:NUxNT or "
+                f"{family}:NUxNT:SEED (e.g. {family}:20x10:3)"
+            )
+        n_uavs, n_targets, seed = match.groups()
+        return factory(int(n_uavs), int(n_targets), int(seed or 0))
+
+    return BuiltinScenario(
+        family,
+        f"{family}:NUxNT[:SEED]",
+        description,
+        tuple(f"{family}:{size}" for size in sizes),
+        build,
+    )
 
 
 def _registry() -> Mapping[str, BuiltinScenario]:
@@ -280,12 +497,17 @@ def _registry() -> Mapping[str, BuiltinScenario]:
         _fixed(paper_scenario),
         _fixed(lambda: swarm_scenario("A")),
         _fixed(lambda: swarm_scenario("B")),
-        BuiltinScenario(
+        _family(
             "random",
-            "random:NUxNT[:SEED]",
+            random_scenario,
             "seeded trial like paper 5.2 (any NUxNT; SEED defaults to 0)",
-            ("random:20x10", "random:30x10", "random:50x15", "random:200x20"),
-            _build_random,
+            ("20x10", "30x10", "50x15", "200x20"),
+        ),
+        _family("scarce", scarce_scenario, "random's layout, sum N_j = 1.5 N_u, unequal V_j/N_j"),
+        _family(
+            "constrained",
+            constrained_scenario,
+            "targets among/behind the UAVs: ~25-35 % of pairs infeasible",
         ),
     ]
     return MappingProxyType({e.name: e for e in entries})
@@ -299,7 +521,8 @@ def list_builtin() -> list[BuiltinScenario]:
 
     Returns
     -------
-    One :class:`BuiltinScenario` per name (``paper``, ``swarmA``, ``swarmB``, ``random``).
+    One :class:`BuiltinScenario` per name (``paper``, ``swarmA``, ``swarmB``, ``random``,
+    ``scarce``, ``constrained``).
     """
     return list(BUILTINS.values())
 
@@ -309,7 +532,8 @@ def get_scenario(name: str) -> Scenario:
 
     Parameters
     ----------
-    name : ``paper``, ``swarmA``, ``swarmB``, ``random:NUxNT[:SEED]``, or a path. A
+    name : ``paper``, ``swarmA``, ``swarmB``, ``random:NUxNT[:SEED]``,
+        ``scarce:NUxNT[:SEED]``, ``constrained:NUxNT[:SEED]``, or a path. A
         built-in name wins over a file of the same name in the working directory;
         write ``./paper`` to load such a file.
 

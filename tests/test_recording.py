@@ -1,4 +1,4 @@
-"""The Rerun recording, read back from disk; and ``netsim view``.
+"""The Rerun recording, read back from disk (``netsim view`` is tests/test_view.py).
 
 Every expectation is derived from the run and its flight (the SimResult log, the flight's
 samples, the transmission log), never copied from the recording itself.
@@ -6,25 +6,33 @@ samples, the transmission log), never copied from the recording itself.
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import itertools
-import os
+import math
 import subprocess
 from collections import Counter
 from pathlib import Path
 
+import networkx as nx
 import numpy as np
 import pyarrow as pa
 import pytest
 import rerun as rr
 from rerun.chunk import RrdReader
+from scipy.spatial.distance import cdist, pdist
 
 import netsim.commands.view as view
 import netsim.recording as recording
 from netsim.errors import UserError
 from netsim.flight import FlightResult
-from netsim.recording import RecordingStats, target_colors, uav_path, write_recording
+from netsim.recording import (
+    RecordingStats,
+    graph_layout,
+    target_colors,
+    target_path,
+    uav_path,
+    write_recording,
+)
 from netsim.runner import RunConfig, RunResult, commit_times_s, run
 
 RERUN = view.rerun_binary()
@@ -54,6 +62,10 @@ class Recorded:
     def uav(self, root: str, k: int) -> str:
         return uav_path(root, self.ids[k], len(str(max(self.ids))))
 
+    def target(self, root: str, j: int) -> str:
+        tids = self.result.problem.target_ids
+        return target_path(root, tids[j], len(str(max(tids))))
+
     def column(self, path: str, name: str) -> tuple[np.ndarray, list]:
         """Times (s) and values of the rows of ``path`` that hold component ``name``."""
         times, values = [], []
@@ -77,6 +89,8 @@ CASES = {
     "swarmA-kill": RunConfig(
         scenario="swarmA", log_transmissions=True, kills=((3, 0.01),), loss=0.1
     ),
+    # A partitioned swarm: three views, and target 5 struck by two UAVs where N = 1.
+    "swarmB": RunConfig(scenario="swarmB", log_transmissions=True),
 }
 
 
@@ -102,8 +116,49 @@ def recorded(tmp_path_factory) -> dict[str, Recorded]:
     return out
 
 
-ALL = ["swarmA", "paper", "swarmA-kill", "paper-decision"]
-FLOWN = ["swarmA", "paper", "swarmA-kill"]
+ALL = ["swarmA", "paper", "swarmA-kill", "swarmB", "paper-decision"]
+FLOWN = ["swarmA", "paper", "swarmA-kill", "swarmB"]
+
+
+def packed(rgba) -> int:
+    """A colour as the recording stores it (one uint32)."""
+    return rr.components.ColorBatch([tuple(int(c) for c in rgba)]).as_arrow_array()[0].as_py()
+
+
+def rgba(color: int) -> tuple[int, int, int, int]:
+    """A stored colour as RGBA."""
+    return tuple((color >> shift) & 0xFF for shift in (24, 16, 8, 0))
+
+
+def static_value(rec: Recorded, path: str, name: str) -> list:
+    """The static value of component ``name`` at ``path`` (its one row)."""
+    (value,) = [
+        b.column(name)[0].as_py() for b in rec.static.get(path, []) if name in b.schema.names
+    ]
+    return value
+
+
+def blueprint_values(path: Path) -> dict[str, list]:
+    """Every blueprint component of a recording: name -> the values of its rows."""
+    reader = RrdReader(path)
+    (blueprint,) = reader.blueprints()
+    values: dict[str, list] = {}
+    for chunk in reader.stream(store=blueprint):
+        batch = chunk.to_record_batch()
+        for name in batch.schema.names:
+            if ":" in name:
+                values.setdefault(name, []).extend(batch.column(name).to_pylist())
+    return values
+
+
+def named_uavs(rec: Recorded) -> set[int]:
+    """Indices of the UAVs that ever hold a target or die (the drawn names' candidates)."""
+    sim = rec.result.sim
+    held = {c.uav for c in sim.decision_changes if c.decision is not None}
+    dead = {e.uav for e in sim.log if e.kind == "kill"}
+    if rec.flight is not None:
+        dead |= {k for k, outcome in enumerate(rec.flight.outcome) if outcome == "killed"}
+    return held | dead
 
 
 @pytest.mark.parametrize("name", ALL)
@@ -127,12 +182,25 @@ def test_entity_paths_are_the_expected_ones(recorded, name):
     expected = {recording.WORLD, recording.AREA, recording.TARGETS, recording.GRAPH}
     expected |= {recording.LINKS, recording.FRAMES, recording.SENDERS, recording.RUN_EVENTS}
     expected |= {recording.FRAMES_SERIES, recording.KILOBYTES_SERIES}
-    expected |= {recording.DECISION_SERIES, recording.TARGET_SERIES}
+    expected |= {recording.DECISION_SERIES, recording.TARGET_SERIES, recording.TARGET_LABELS}
     expected |= {rec.uav(recording.UAVS, k) for k in range(n)}
     expected |= {rec.uav(recording.UAV_EVENTS, e.uav) for e in rec.result.sim.log}
+    sim = rec.result.sim
+    expected |= {
+        rec.target(recording.COMMITS, j)
+        for j, t in zip(sim.decisions, commit_times_s(sim), strict=True)
+        if j is not None and t is not None
+    }
+    if 0 < len(named_uavs(rec)) <= recording.LABEL_LIMIT:
+        expected.add(recording.UAV_LABELS)
     if rec.flight is not None:
         expected |= {rec.uav(recording.TRAILS, k) for k in range(n)}
         expected |= {recording.ASSIGNMENTS, recording.IMPACTS}
+        expected |= {
+            rec.uav(recording.RANGES, k)
+            for k, j in enumerate(rec.flight.assignment)
+            if j is not None
+        }
     assert schema_paths == expected
     assert set(rec.stats.entity_paths) == expected
     # What the writer says it wrote is what the file holds.
@@ -207,12 +275,23 @@ def test_targets_are_one_static_row(recorded, name):
     positions = batch.column("Points3D:positions")[0].as_py()
     labels = batch.column("Points3D:labels")[0].as_py()
     np.testing.assert_allclose(positions, [t.position_m for t in targets])
-    assert labels == [f"T{t.id} {t.kind} V={t.value:g} N={t.required}" for t in targets]
+    names = [f"T{t.id} {t.kind} V={t.value:g} N={t.required}" for t in targets]
+    assert labels == names
     radii = batch.column("Points3D:radii")[0].as_py()
     values = [t.value for t in targets]
     # Larger value, larger sphere.
     for a, b in itertools.pairwise(np.argsort(values)):
         assert radii[a] <= radii[b] + 1e-6
+    # The drawn names are dark (the viewer puts a 3-D label on a light box, in its point's
+    # colour) and anchored south of the impact ring (1.7 radii), so they leave it free.
+    assert batch.column("Points3D:show_labels")[0].as_py() == [False]
+    assert static_value(rec, recording.TARGET_LABELS, "Points3D:labels") == names
+    (dark,) = static_value(rec, recording.TARGET_LABELS, "Points3D:colors")
+    assert sum(rgba(dark)[:3]) < 100
+    anchors = np.array(static_value(rec, recording.TARGET_LABELS, "Points3D:positions"))
+    offset = np.array(positions) - anchors
+    np.testing.assert_allclose(offset[:, [0, 2]], 0.0, atol=1e-6)
+    assert np.all(offset[:, 1] > 1.7 * np.array(radii))
 
 
 @pytest.mark.parametrize("name", ALL)
@@ -268,16 +347,12 @@ def test_final_metrics_match_the_run(recorded, name):
 def test_uavs_end_in_the_colour_of_their_decision(recorded, name):
     rec = recorded[name]
     sim = rec.result.sim
-    palette = target_colors([t.kind for t in rec.result.scenario.targets])
-
-    def packed(rgba) -> int:
-        return rr.components.ColorBatch([tuple(int(c) for c in rgba)]).as_arrow_array()[0].as_py()
-
+    palette = target_colors(len(rec.result.scenario.targets))
     killed = {e.uav for e in sim.log if e.kind == "kill"}
     for k in range(len(rec.ids)):
         times, colors = rec.column(rec.uav(recording.UAVS, k), "Points3D:colors")
         _, labels = rec.column(rec.uav(recording.UAVS, k), "Points3D:labels")
-        assert times[0] == 0.0 and colors[0] == [packed(recording._GREY)]
+        assert times[0] == 0.0 and colors[0] == [packed(recording._UNDECIDED_COLOR)]
         if k in killed:
             want, label = recording._DEAD_COLOR, f"U{rec.ids[k]} killed"
         elif sim.decisions[k] is not None:
@@ -286,8 +361,9 @@ def test_uavs_end_in_the_colour_of_their_decision(recorded, name):
         elif sim.finish_times_s[k] is not None:
             want, label = recording._RESERVE_COLOR, f"U{rec.ids[k]}"
         else:
-            want, label = recording._GREY, f"U{rec.ids[k]}"
+            want, label = recording._UNDECIDED_COLOR, f"U{rec.ids[k]}"
         assert colors[-1] == [packed(want)]
+        # The full name is for hovering; UAV_LABELS draws the legible ones.
         assert labels[-1] == [label]
 
 
@@ -338,7 +414,9 @@ def test_strikes_and_arrows_follow_the_flight(recorded, name):
         want = target_m[[flight.assignment[k] for k in flying]].reshape(-1, 3)
         np.testing.assert_allclose(heads, want, atol=1e-3)
     _, run_text = rec.column(recording.RUN_EVENTS, "TextLog:text")
-    assert sum(" struck by " in text for (text,) in run_text) == len(flight.targets)
+    tids = rec.result.problem.target_ids
+    for j in flight.targets:
+        assert sum(text.startswith(f"T{tids[j]} ") for (text,) in run_text) == 1
 
 
 def test_recording_identity_and_blueprint(recorded, tmp_path):
@@ -362,7 +440,13 @@ def test_recording_identity_and_blueprint(recorded, tmp_path):
                 for row in batch.column("ViewBlueprint:class_identifier").to_pylist()
                 for v in row or []
             )
-    assert kinds == {"3D": 1, "TimeSeries": 4, "Graph": 1, "TextLog": 1}
+    assert kinds == {"3D": 1, "TimeSeries": 6, "Graph": 1, "TextLog": 2}
+    values = blueprint_values(rec.stats.path)
+    assert values["TimePanelBlueprint:timeline"] == [[recording.TIMELINE]]
+    # The graph keeps the recorded layout: every force of the view's own layout is off.
+    for force in ("ForceLink", "ForceManyBody", "ForcePosition", "ForceCollisionRadius"):
+        assert values[f"{force}:enabled"] == [[False]], force
+    assert values["ForceCenter:enabled"] == [[False]]
 
 
 def test_bad_input_is_named(recorded, tmp_path):
@@ -380,16 +464,276 @@ def test_bad_input_is_named(recorded, tmp_path):
         write_recording(rec.result, other, tmp_path / "x.rrd")
 
 
-def test_target_colours_are_distinct_and_warm_for_type_a():
-    kinds = ["A", "B"] * 8 + ["A"]
-    colors = target_colors(kinds)
-    assert len({tuple(c) for c in colors}) == len(kinds)
-    for kind, (r, g, b, a) in zip(kinds, colors.astype(int), strict=True):
-        assert a == 255
-        if kind == "A":
-            assert r == max(r, g, b)
-        else:
-            assert r == min(r, g, b) and r < max(g, b)
+def cielab(rgb) -> np.ndarray:
+    """sRGB (0-255, shape (..., 3)) to CIELAB (D65): distances there track what eyes see."""
+    c = np.asarray(rgb, dtype=float) / 255.0
+    linear = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+    to_xyz = np.array(
+        [[0.4124, 0.3576, 0.1805], [0.2126, 0.7152, 0.0722], [0.0193, 0.1192, 0.9505]]
+    )
+    xyz = linear @ to_xyz.T / np.array([0.95047, 1.0, 1.08883])
+    f = np.where(xyz > 216 / 24389, np.cbrt(xyz), (24389 / 27 * xyz + 16) / 116)
+    return np.stack(
+        (116 * f[..., 1] - 16, 500 * (f[..., 0] - f[..., 1]), 200 * (f[..., 1] - f[..., 2])),
+        axis=-1,
+    )
+
+
+def test_palette_keeps_24_targets_apart():
+    colors = target_colors(24)
+    assert np.all(colors[:, 3] == 255)
+    lab = cielab(colors[:, :3])
+    # CIE76 distance: 2.3 is just noticeable; 25 is another colour at a glance.
+    assert pdist(lab).min() > 25.0
+    # ... and none is taken for a UAV's state colour (undecided, reserve, dead).
+    states = [recording._UNDECIDED_COLOR, recording._RESERVE_COLOR, recording._DEAD_COLOR]
+    assert cdist(lab, cielab([c[:3] for c in states])).min() > 15.0
+    # A target keeps its colour whatever the number of targets, and more stay distinct.
+    many = target_colors(40)
+    assert np.array_equal(many[:24], colors)
+    assert pdist(cielab(many[:, :3])).min() > 5.0
+
+
+@pytest.mark.parametrize("name", ALL)
+def test_decision_timeline_holds_the_decision_phase_alone(recorded, name):
+    rec = recorded[name]
+    end_ns = round(rec.result.sim.end_s * 1e9)
+    latest = 0
+    for path, batches in rec.chunks.items():
+        for batch in batches:
+            sim_ns = batch.column(recording.TIMELINE).cast(pa.int64()).to_numpy()
+            if recording.DECISION_TIMELINE not in batch.schema.names:
+                # The flight after the decision is on sim_time only.
+                assert np.all(sim_ns > end_ns), path
+                continue
+            decision_ns = batch.column(recording.DECISION_TIMELINE).cast(pa.int64()).to_numpy()
+            # The same instants, up to the end of the decision phase (1 ns of rounding).
+            np.testing.assert_array_equal(decision_ns, sim_ns)
+            assert np.all(decision_ns <= end_ns + 1), path
+            latest = max(latest, int(decision_ns.max()))
+    # The verdict row sits at the end, so the decision timeline spans the whole phase.
+    assert abs(latest - end_ns) <= 1
+
+
+@pytest.mark.parametrize("name", ALL)
+def test_one_commit_marker_per_committed_uav_at_its_commit_time(recorded, name):
+    rec = recorded[name]
+    sim = rec.result.sim
+    tids = rec.result.problem.target_ids
+    palette = target_colors(len(tids))
+    commits: dict[int, list[float]] = {}
+    for j, t_s in zip(sim.decisions, commit_times_s(sim), strict=True):
+        if j is not None and t_s is not None:
+            commits.setdefault(j, []).append(t_s)
+    assert commits
+    markers = [p for p in rec.chunks if p.startswith(recording.COMMITS + "/")]
+    assert len(markers) == len(commits)
+    for j, times in commits.items():
+        path = rec.target(recording.COMMITS, j)
+        got_t, values = rec.column(path, "Scalars:scalars")
+        np.testing.assert_allclose(got_t, sorted(times), atol=1e-9)
+        # The height names the target; the marker wears its colour.
+        assert {v[0] for v in values} == {float(tids[j])}
+        (color,) = static_value(rec, path, "SeriesPoints:colors")
+        assert rgba(color)[:3] == tuple(palette[j, :3])
+
+
+@pytest.mark.parametrize("name", FLOWN)
+def test_striker_distances_run_through_the_flight_and_meet_zero_together(recorded, name):
+    rec = recorded[name]
+    flight = rec.flight
+    targets_m = np.array([t.position_m for t in rec.result.scenario.targets])
+    hits: dict[int, list[float]] = {}
+    for k, j in enumerate(flight.assignment):
+        path = rec.uav(recording.RANGES, k)
+        if j is None:
+            assert path not in rec.chunks
+            continue
+        times, values = rec.column(path, "Scalars:scalars")
+        distance_m = np.array([v[0] for v in values])
+        # From the start, past the decision, to the UAV's end (arrival or death).
+        assert times[0] == 0.0 and times[-1] > rec.result.sim.end_s
+        assert times[-1] == pytest.approx(flight.end_time_s[k], abs=1e-9)
+        on_grid = ~np.isnan(flight.x_m[k])
+        flown = np.column_stack([c[k, on_grid] for c in (flight.x_m, flight.y_m, flight.z_m)])
+        np.testing.assert_allclose(
+            distance_m[: on_grid.sum()], np.linalg.norm(flown - targets_m[j], axis=1), rtol=1e-6
+        )
+        if flight.outcome[k] == "arrived":
+            # Read back: when the line first reaches (about) 0.
+            hits.setdefault(j, []).append(float(times[np.argmax(distance_m < 0.5)]))
+    assert hits
+    for j, when in hits.items():
+        # Synchronised arrival, seen in the data: every striker of a target hits together.
+        assert max(when) - min(when) < 0.05, j
+        assert min(when) == pytest.approx(flight.targets[j].arrival_time_s, abs=0.05)
+
+
+@pytest.mark.parametrize("name", FLOWN)
+def test_each_strike_is_one_row_warning_when_over_or_under_struck(recorded, name):
+    rec = recorded[name]
+    flight = rec.flight
+    tids = rec.result.problem.target_ids
+    _, texts = rec.column(recording.RUN_EVENTS, "TextLog:text")
+    _, levels = rec.column(recording.RUN_EVENTS, "TextLog:level")
+    rows = dict(zip([t for (t,) in texts], [lv for (lv,) in levels], strict=True))
+    for j, tf in flight.targets.items():
+        (row,) = [t for t in rows if t.startswith(f"T{tids[j]} ")]
+        arrived = sum(flight.outcome[k] == "arrived" for k in tf.members)
+        need = rec.result.scenario.targets[j].required
+        slow = arrived and tf.min_impact_speed_mps < tf.required_impact_speed_mps
+        assert rows[row] == ("WARN" if arrived != need or slow else "INFO"), row
+        if arrived > need:
+            assert "OVER-STRUCK" in row
+        elif 0 < arrived < need:
+            assert "UNDER-STRUCK" in row
+
+
+def test_an_over_struck_partitioned_run_warns(recorded):
+    rec = recorded["swarmB"]
+    result = rec.result
+    assert result.partition.over_struck and not result.converged
+    times, texts = rec.column(recording.RUN_EVENTS, "TextLog:text")
+    _, levels = rec.column(recording.RUN_EVENTS, "TextLog:level")
+    warnings = {t for (t,), (lv,) in zip(texts, levels, strict=True) if lv == "WARN"}
+    tids = result.problem.target_ids
+    for j in result.partition.over_struck:
+        assert any(t.startswith(f"T{tids[j]} OVER-STRUCK") for t in warnings)
+    (closing,) = [t for (t,) in texts if t.startswith("decision ")]
+    assert "DID NOT CONVERGE (disagreement)" in closing and closing in warnings
+    # Every problem is a row of its own (joined into one, they were cut off).
+    for problem in (*result.verdict.problems, *result.evaluation.violations):
+        assert problem in warnings
+    problem_t = [t for t, (text,) in zip(times, texts, strict=True) if text in warnings]
+    assert min(problem_t) == pytest.approx(result.sim.end_s, abs=1e-9)
+
+
+@pytest.mark.parametrize("name", ALL)
+def test_graph_nodes_have_fixed_spread_positions(recorded, name):
+    rec = recorded[name]
+    graph = rec.result.graph
+    positions = np.array(static_value(rec, recording.GRAPH, "GraphNodes:positions"))
+    assert positions.shape == (len(rec.ids), 2) and np.all(np.isfinite(positions))
+    # Spread for their names: no two nodes closer than half a mean edge.
+    assert pdist(positions).min() > 0.5 * recording.GRAPH_EDGE_UNITS
+    edges = np.array(graph.edges)
+    linked = np.linalg.norm(positions[edges[:, 0]] - positions[edges[:, 1]], axis=1)
+    assert linked.mean() == pytest.approx(recording.GRAPH_EDGE_UNITS)
+    # Hops read as distances: linked nodes sit closer than the average pair.
+    assert linked.mean() < pdist(positions).mean()
+    # The view's visible range holds every node.
+    (bounds,) = blueprint_values(rec.stats.path)["VisualBounds2D:range"]
+    (box,) = bounds
+    assert box["x_range"][0] < positions[:, 0].min() and positions[:, 0].max() < box["x_range"][1]
+    assert box["y_range"][0] < positions[:, 1].min() and positions[:, 1].max() < box["y_range"][1]
+
+
+def test_graph_layout_is_the_same_in_every_recording_of_a_run(recorded):
+    flown = static_value(recorded["paper"], recording.GRAPH, "GraphNodes:positions")
+    alone = static_value(recorded["paper-decision"], recording.GRAPH, "GraphNodes:positions")
+    assert flown == alone
+
+
+def test_graph_layout_follows_the_map_and_spreads_a_line(recorded):
+    # swarmB: three components; each stays centred on its UAVs.
+    result = recorded["swarmB"].result
+    start = np.array([u.position_m[:2] for u in result.scenario.uavs])
+    layout = graph_layout(result.graph, start)
+    for members in nx.connected_components(result.graph):
+        nodes = sorted(members)
+        np.testing.assert_allclose(layout[nodes].mean(axis=0), start[nodes].mean(axis=0))
+    # Twenty UAVs on one line, 10 m apart, linked to their neighbours within 25 m: drawn
+    # at their starts the graph is a line with every node on its neighbours' edges.
+    line = nx.Graph((a, b) for a in range(20) for b in range(a + 1, min(a + 3, 20)))
+    start_m = np.column_stack((10.0 * np.arange(20), np.zeros(20)))
+    spread = graph_layout(line, start_m)
+    assert np.ptp(spread[:, 1]) > 0.1 * np.ptp(spread[:, 0])
+    assert pdist(spread).min() > 4.0
+    # Kept along the line, as on the map, and the same on every call (no random draw).
+    assert np.ptp(spread[:, 0]) > np.ptp(spread[:, 1])
+    np.testing.assert_array_equal(spread, graph_layout(line, start_m))
+
+
+@pytest.mark.parametrize("name", ALL)
+def test_camera_sees_every_flown_point_and_fills_the_view(recorded, name):
+    rec = recorded[name]
+    values = blueprint_values(rec.stats.path)
+    (eye,) = values["EyeControls3D:position"][0]
+    (look,) = values["EyeControls3D:look_target"][0]
+    points = [
+        p[0]
+        for k in range(len(rec.ids))
+        for p in rec.column(rec.uav(recording.UAVS, k), "Points3D:positions")[1]
+        if p
+    ]
+    (centre,) = static_value(rec, recording.AREA, "Boxes3D:centers")
+    (half,) = static_value(rec, recording.AREA, "Boxes3D:half_sizes")
+    points += [
+        [centre[0] + sx * half[0], centre[1] + sy * half[1], 0.0]
+        for sx in (-1, 1)
+        for sy in (-1, 1)
+    ]
+    # The viewer's camera: a pinhole looking from eye to look, up +z.
+    forward = np.subtract(look, eye) / np.linalg.norm(np.subtract(look, eye))
+    right = np.cross(forward, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
+    rel = np.array(points) - eye
+    depth = rel @ forward
+    tan_y = math.tan(math.radians(recording.VIEW_FOV_Y_DEG) / 2.0)
+    x = rel @ right / depth / (tan_y * recording.world_view_aspect())
+    y = rel @ up / depth / tan_y
+    assert np.all(depth > 0)
+    assert np.abs(x).max() <= 1.0 and np.abs(y).max() <= 1.0
+    # One side spans the view (less its margin); the other as far as the area's shape lets.
+    assert max(np.ptp(x), np.ptp(y)) / 2.0 > 0.85
+    assert np.ptp(x) * np.ptp(y) / 4.0 > 0.5
+
+
+@pytest.mark.parametrize("name", ["paper", "paper-decision"])
+def test_strikers_stand_out_from_reserves(recorded, name):
+    rec = recorded[name]
+    sim = rec.result.sim
+    strikers = [k for k, j in enumerate(sim.decisions) if j is not None and sim.alive[k]]
+    reserves = [
+        k
+        for k, j in enumerate(sim.decisions)
+        if j is None and sim.alive[k] and sim.finish_times_s[k] is not None
+    ]
+    assert strikers and reserves
+
+    def last(k: int, component: str):
+        return rec.column(rec.uav(recording.UAVS, k), f"Points3D:{component}")[1][-1][0]
+
+    assert min(last(k, "radii") for k in strikers) >= 2.0 * max(last(k, "radii") for k in reserves)
+    for k in reserves:
+        r, g, b, a = rgba(last(k, "colors"))
+        # Grey (no hue to take for a target's) and see-through.
+        assert max(r, g, b) - min(r, g, b) < 30 and a < 128
+    assert all(rgba(last(k, "colors"))[3] == 255 for k in strikers)
+
+
+@pytest.mark.parametrize("name", ALL)
+def test_drawn_uav_names_are_dark_and_only_for_strikers_and_the_dead(recorded, name):
+    rec = recorded[name]
+    named = named_uavs(rec)
+    if not 0 < len(named) <= recording.LABEL_LIMIT:
+        assert recording.UAV_LABELS not in rec.chunks
+        return
+    (dark,) = static_value(rec, recording.UAV_LABELS, "Points3D:colors")
+    assert sum(rgba(dark)[:3]) < 100
+    times, rows = rec.column(recording.UAV_LABELS, "Points3D:labels")
+    drawn = {label.split()[0] for row in rows for label in row}
+    assert drawn == {f"U{rec.ids[k]}" for k in named}
+    # Each committed UAV is named from its commit on, until it hits.
+    sim = rec.result.sim
+    for k, (j, t_s) in enumerate(zip(sim.decisions, commit_times_s(sim), strict=True)):
+        if j is None or t_s is None or not sim.alive[k]:
+            continue
+        after = [row for t, row in zip(times, rows, strict=True) if t >= t_s - 1e-9]
+        assert f"U{rec.ids[k]}" in after[0]
+    killed = {e.uav for e in sim.log if e.kind == "kill"}
+    assert {f"U{rec.ids[k]} killed" for k in killed} <= set(rows[-1])
 
 
 def test_recording_is_fast_enough_to_batch(recorded):
@@ -397,69 +741,3 @@ def test_recording_is_fast_enough_to_batch(recorded):
     # a second (one rr.log per sample would take several).
     assert recorded["paper"].stats.wall_s < 2.0
     assert sum(recorded["paper"].stats.rows.values()) > 5000
-
-
-# ----------------------------------------------------------------- netsim view
-
-
-def _view_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="netsim")
-    view.add_parser(parser.add_subparsers(dest="command", required=True))
-    return parser
-
-
-def test_view_missing_file_is_a_user_error(tmp_path):
-    args = _view_parser().parse_args(["view", str(tmp_path / "nope.rrd")])
-    with pytest.raises(UserError, match="no recording at"):
-        args.func(args)
-
-
-@pytest.mark.parametrize(
-    ("env", "platform", "expected"),
-    [
-        ({}, "linux", False),
-        ({"DISPLAY": ":0"}, "linux", True),
-        ({"WAYLAND_DISPLAY": "wayland-0"}, "linux", True),
-        ({"DISPLAY": ":0", "CI": "true"}, "linux", False),
-        ({"DISPLAY": ":0", "CI": "false"}, "linux", True),
-        ({}, "darwin", True),
-        ({"CI": "1"}, "win32", False),
-    ],
-)
-def test_has_display(env, platform, expected):
-    assert view.has_display(env, platform) is expected
-
-
-def test_view_without_display_prints_how_to_open(recorded, monkeypatch, capsys):
-    for name in ("DISPLAY", "WAYLAND_DISPLAY", "CI"):
-        monkeypatch.delenv(name, raising=False)
-    monkeypatch.setattr(view.sys, "platform", "linux")
-
-    def refuse(*args, **kwargs):
-        raise AssertionError("must not start a viewer without a display")
-
-    monkeypatch.setattr(view.subprocess, "run", refuse)
-    path = recorded["swarmA"].stats.path
-    args = _view_parser().parse_args(["view", str(path)])
-    assert args.func(args) == 0
-    out = capsys.readouterr().out
-    assert f"    rerun {path}\n" in out
-    assert f"{path} --web-viewer --bind 127.0.0.1 --web-viewer-port" in out
-    assert rr.__version__ in out
-
-
-def test_view_with_display_starts_the_installed_viewer(recorded, monkeypatch):
-    monkeypatch.setenv("DISPLAY", ":0")
-    monkeypatch.delenv("CI", raising=False)
-    started = []
-
-    def fake_run(command, check):
-        started.append(command)
-        return subprocess.CompletedProcess(command, 3)
-
-    monkeypatch.setattr(view.subprocess, "run", fake_run)
-    path = recorded["swarmA"].stats.path
-    args = _view_parser().parse_args(["view", str(path)])
-    assert args.func(args) == 3
-    assert started == [[RERUN, str(path)]]
-    assert os.access(RERUN, os.X_OK)
