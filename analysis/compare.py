@@ -1,34 +1,72 @@
-"""The paper's algorithm comparison (section 5.2, Figs. 10-12), with the exact optimum beside it.
+"""The paper's algorithm comparison (section 5.2, Figs. 10-12), on worlds that discriminate.
 
-For each swarm size ``NUxNT`` (the paper's 20x10, 30x10 and 50x15) and each trial
-``k = 0 .. N-1`` the world is the built-in ``random:NUxNT:k``, and six methods decide
-on it:
+For each world family, each swarm size ``NUxNT`` (the paper's 20x10, 30x10 and 50x15)
+and each trial ``k = 0 .. N-1`` the world is the built-in ``WORLD:NUxNT:k`` (see
+:mod:`scenarios.builtin`):
+
+- ``random``: section 5.2's trials (Table 1's two target types, sum N_j < N_u, ~97 % of
+  the pairs feasible). Every method strikes every target there, so G / G* is mostly
+  the constant sum of values and methods differ only in path cost;
+- ``scarce``: the same layout with sum N_j = 1.5 N_u and drawn targets of unequal
+  V_j / N_j, so Eq. 7 binds and the choice of targets matters;
+- ``constrained``: targets among and behind the UAVs, so the attack constraints
+  (Eq. 16-17) rule out a sizeable share of the pairs (measured per trial and reported).
+
+On each world eight methods decide:
 
 - ``dcsdm`` (the paper's exchange), ``dcsdm-vector`` (this project's full-information
   variant, see ``protocol.dcsdm``) and ``cbaa``: the distributed methods, simulated on
   the network with the default channel of :class:`~netsim.runner.RunConfig` (run seed
   ``k``; the decision only, not flown);
-- ``pso`` and ``vpso``: the centralised baselines with the defaults of Tables 4 and 5
-  (500 particles, 1000 iterations), each seeded with ``numpy.random.default_rng(k)``;
+- ``pso`` and ``vpso``: the paper's baselines as it describes them, Tables 4 and 5
+  (500 particles, 1000 iterations), constraints handled by a penalty in the fitness and
+  nothing else (:mod:`analysis.pso`, ``repair=False``): their decisions may break
+  constraints;
+- ``pso-repaired`` and ``vpso-repaired``: the same swarms with this project's
+  problem-specific repair (``repair=True``): every decision valid, a stronger baseline
+  than the paper's;
 - ``optimum``: the exact maximum ``G*`` of the global benefit (MILP).
 
+Scores (every method, the same arithmetic)
+    ``G`` (the global benefit), ``ratio`` = G / G*, ``eq18`` (the paper's own score,
+    Eq. 18), ``excess_cost`` = (G* - G) / (c sum L*), the shortfall in units of the
+    optimum's path cost ``c sum L*`` (on ``random`` every method strikes every target
+    and this is the extra path cost in per cent of the optimum's), ``struck_share``
+    (targets struck / N_t), ``violations`` (the number of broken constraints listed by
+    :func:`~analysis.objective.violations`, Eq. 7 included), and for the distributed
+    methods ``converged``, ``decision_time_s`` (simulated), ``transmissions`` and
+    ``bytes``. Every row also carries the world's ``infeasible_share`` (pairs with
+    A_ij = 0) and ``demand_ratio`` (sum N_j / N_u).
+
 Choices where the paper is silent
-    - PSO and VPSO of one trial get the *same* seed: they start from the same swarm and
-      differ only by VPSO's damped inertia (common random numbers), so their
-      difference on a trial is the effect of the damping and not of the draw.
-    - Every method is scored by the same :func:`~analysis.objective.evaluate` against
-      the same ``G*``. ``eq18`` (the paper's own score, Eq. 18) is kept beside ``G``.
+    - A decision that puts a UAV on a target it cannot strike (only the penalised PSO
+      ever does) has no G in :mod:`analysis.objective` (NaN). Here that UAV is scored as
+      not striking: its target is one UAV short and its path costs nothing. So every
+      trial has a number, and the breach still counts among the violations.
+    - All four PSO variants of one trial get the *same* seed ``k``: they start from the
+      same swarm (common random numbers), so their differences on a trial are the
+      effect of damping and repair and not of the draw.
+    - Summaries: the mean over trials with a two-sided 95 % Student-t interval,
+      ``mean +- t(0.975, n - 1) s / sqrt(n)`` (``s`` the sample standard deviation),
+      on the trials that have the metric.
+    - Paired tests: per (world, size) and rival, the per-trial differences
+      ``d_k = G_dcsdm - G_rival`` (and the same for Eq. 18) go to the Wilcoxon
+      signed-rank test (``scipy.stats.wilcoxon``, two-sided). Differences within a
+      relative ``1e-9`` are ties and are dropped first (``zero_method="wilcox"``); with
+      no difference left the test says nothing (p = 1). The direction is that of the
+      signed-rank sums (DCSDM ahead when ``W+ > W-``). p-values are Holm-adjusted over
+      every test of the study, and a verdict ("DCSDM better"/"DCSDM worse") is only
+      given when the adjusted p is below 0.05.
     - "Best" counts, per trial, the methods whose ``G`` equals the highest ``G`` among
-      the *non-optimal* methods run (the optimum is best by construction); ties, within
-      a relative ``1e-9``, count for every tied method. "= G*" counts the trials where a
-      method reached the optimum.
+      the *non-optimal* methods run (ties, within a relative ``1e-9``, count for every
+      tied method). "= G*" counts the trials where a method reached the optimum.
     - Time: for the distributed methods the decision time is *simulated* seconds (the
       last decision change) and ``wall_s`` is what the simulation cost on this machine;
       for the centralised ones ``wall_s`` is the solver's wall-clock time, the only
       time they have. Neither is comparable with the paper's MATLAB timings.
 
-Each (size, trial, method) is one task, a pure function of its three values (except
-``wall_s``), so tasks can run on any number of processes and the rows, sorted by
+Each (world, size, trial, method) is one task, a pure function of its values (except
+``wall_s``), so tasks can run on any number of processes and the rows, sorted by world,
 size, trial and method, are the same.
 """
 
@@ -39,11 +77,12 @@ import math
 import re
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from concurrent.futures import Executor
-from contextlib import closing
-from dataclasses import dataclass
+from contextlib import ExitStack, closing
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
+from types import MappingProxyType
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
@@ -52,41 +91,102 @@ if TYPE_CHECKING:
 
 import numpy as np
 
-from analysis.objective import evaluate
-from analysis.optimum import optimal_assignment
+from analysis.objective import eq18_value, global_benefit, violations
+from analysis.optimum import Optimum, optimal_assignment
 from analysis.pso import pso, vpso
-from analysis.sweep import map_unordered
+from analysis.sweep import append_row, map_unordered, read_journal
 from netsim.engagement import compute_engagement
 from netsim.errors import UserError
 from netsim.runner import RunConfig, run
+from protocol.problem import AllocationProblem, Assignment
 from scenarios.builtin import get_scenario
+
+WORLDS = ("random", "scarce", "constrained")
+"""The world families (built-in scenario names), in table order."""
 
 SIZES = ("20x10", "30x10", "50x15")
 """Section 5.2's swarm sizes, UAVs x targets."""
 
-METHODS = ("dcsdm", "dcsdm-vector", "cbaa", "pso", "vpso", "optimum")
+METHODS = (
+    "dcsdm",
+    "dcsdm-vector",
+    "cbaa",
+    "pso",
+    "vpso",
+    "pso-repaired",
+    "vpso-repaired",
+    "optimum",
+)
 DISTRIBUTED = ("dcsdm", "dcsdm-vector", "cbaa")
-SLOW = ("pso", "vpso")
+SLOW = ("pso", "vpso", "pso-repaired", "vpso-repaired")
 """The methods ``--no-pso`` skips."""
 
+REFERENCE = "dcsdm"
+"""The method the paired tests set against every other (the paper's claim is about it)."""
+
 COLUMNS = (
+    "world",
     "size",
     "trial",
+    "infeasible_share",
+    "demand_ratio",
     "method",
     "G",
     "G_opt",
     "ratio",
     "eq18",
+    "excess_cost",
+    "struck_share",
     "violations",
     "converged",
     "decision_time_s",
     "transmissions",
+    "bytes",
     "wall_s",
 )
-"""The per-trial table; ``converged``, ``decision_time_s``, ``transmissions``: distributed only."""
+"""The per-trial table; ``converged``, ``decision_time_s``, ``transmissions``, ``bytes``:
+distributed only."""
+
+METRICS = (
+    "G",
+    "ratio",
+    "eq18",
+    "excess_cost",
+    "struck_share",
+    "violations",
+    "decision_time_s",
+    "transmissions",
+    "bytes",
+    "wall_s",
+)
+"""The per-trial columns summarised as mean and 95 % interval."""
+
+TESTED = ("G", "eq18")
+"""The scores the paired tests compare."""
+
+ALPHA = 0.05
+"""Significance level of the verdicts (on Holm-adjusted p-values)."""
 
 _TIE = 1e-9
 _SIZE = re.compile(r"^(\d+)x(\d+)$")
+
+
+@dataclass(frozen=True)
+class PSOSettings:
+    """Swarm size and iterations of the four PSO variants (defaults: Tables 4-5).
+
+    Attributes
+    ----------
+    particles : swarm size (Table 4: 500).
+    iterations : velocity/position updates (Table 4: 1000).
+    """
+
+    particles: int = 500
+    iterations: int = 1000
+
+
+FAST_PSO = PSOSettings(particles=40, iterations=60)
+"""``--fast``: a small swarm for smoke tests, not the paper's parameters."""
 
 
 def parse_sizes(text: str) -> tuple[str, ...]:
@@ -107,22 +207,117 @@ def parse_sizes(text: str) -> tuple[str, ...]:
     return tuple(sizes)
 
 
+def parse_worlds(text: str) -> tuple[str, ...]:
+    """Parse ``--worlds`` (``random,scarce``) into world family names, in the given order.
+
+    Raises
+    ------
+    UserError : a name is not one of :data:`WORLDS`, or is repeated.
+    """
+    worlds = tuple(part.strip() for part in text.split(","))
+    for world in worlds:
+        if world not in WORLDS:
+            raise UserError(f"--worlds expects names among {', '.join(WORLDS)}, got {world!r}")
+    if len(set(worlds)) != len(worlds):
+        raise UserError(f"--worlds repeats a world: {text}")
+    return worlds
+
+
 @dataclass(frozen=True)
 class Task:
-    """One method on one trial: the unit of work (and of parallelism)."""
+    """One method on one trial of one world: the unit of work (and of parallelism).
 
+    Attributes
+    ----------
+    world : a family of :data:`WORLDS`.
+    size : ``NUxNT``.
+    trial : the scenario's seed, the run seed of the distributed methods and the seed
+        of the PSO variants.
+    method : one of :data:`METHODS`.
+    pso : swarm settings of the PSO variants.
+    """
+
+    world: str
     size: str
     trial: int
     method: str
+    pso: PSOSettings = field(default_factory=PSOSettings)
 
     @property
     def scenario(self) -> str:
-        """The trial's world, ``random:NUxNT:TRIAL``."""
-        return f"random:{self.size}:{self.trial}"
+        """The trial's world, ``WORLD:NUxNT:TRIAL``."""
+        return f"{self.world}:{self.size}:{self.trial}"
 
 
-def _ratio(g: float, g_opt: float) -> float | None:
-    return g / g_opt if g_opt > 0 and math.isfinite(g) else None
+@dataclass(frozen=True)
+class Score:
+    """What one decision is worth, by every score of the comparison (module docstring).
+
+    Attributes
+    ----------
+    G : global benefit, a UAV on a target it cannot strike counted as not striking.
+    eq18 : the paper's Eq. 18 value.
+    excess_cost : (G* - G) / (c sum L*); None when the optimum flies no path.
+    struck_share : targets struck (by feasible members) / N_t.
+    violations : number of broken constraints, Eq. 7 included.
+    """
+
+    G: float
+    eq18: float
+    excess_cost: float | None
+    struck_share: float
+    violations: int
+
+
+def _strikable(problem: AllocationProblem, assignment: Assignment) -> Assignment:
+    """The assignment with every UAV on a target it cannot strike sent to reserve."""
+    return tuple(
+        j if j is not None and problem.feasible[i, j] else None for i, j in enumerate(assignment)
+    )
+
+
+def score(problem: AllocationProblem, assignment: Assignment, optimum: Optimum) -> Score:
+    """Score one decision against the exact optimum of the same problem.
+
+    Parameters
+    ----------
+    problem : the allocation problem.
+    assignment : the decision (target index or ``None`` per UAV), valid or not.
+    optimum : :func:`~analysis.optimum.optimal_assignment` of ``problem``.
+
+    Returns
+    -------
+    The :class:`Score`; its violations are those of ``assignment`` as decided.
+    """
+    flown = _strikable(problem, assignment)
+    g = global_benefit(problem, flown)
+    chosen = [(i, j) for i, j in enumerate(optimum.assignment) if j is not None]
+    path_cost = problem.cost_per_m * sum(float(problem.path_length_m[i, j]) for i, j in chosen)
+    counts = np.bincount([j for j in flown if j is not None], minlength=problem.n_targets)
+    return Score(
+        G=g,
+        eq18=eq18_value(problem, assignment),
+        excess_cost=(optimum.G - g) / path_cost if path_cost > 0 else None,
+        struck_share=float(np.mean(counts >= problem.required)),
+        violations=len(violations(problem, assignment)),
+    )
+
+
+def _solve(task: Task, problem: AllocationProblem, optimum: Optimum) -> tuple[Assignment, float]:
+    """A centralised method's decision and its wall time in s."""
+    if task.method == "optimum":
+        return optimum.assignment, optimum.wall_s
+    if task.method not in SLOW:
+        raise UserError(f"unknown method {task.method!r} (choose from {', '.join(METHODS)})")
+    solver = vpso if task.method.startswith("vpso") else pso
+    found = solver(
+        problem,
+        np.random.default_rng(task.trial),
+        particles=task.pso.particles,
+        iterations=task.pso.iterations,
+        repair=task.method.endswith("-repaired"),
+    )
+    return found.assignment, found.wall_s
 
 
 def run_task(task: Task) -> dict[str, Any]:
@@ -130,78 +325,56 @@ def run_task(task: Task) -> dict[str, Any]:
 
     Parameters
     ----------
-    task : size, trial number (scenario and run seed) and method.
+    task : world, size, trial number (scenario, run and PSO seed) and method.
 
     Returns
     -------
-    One row with the :data:`COLUMNS`; ``converged``, ``decision_time_s`` (simulated s)
-    and ``transmissions`` are None for the centralised methods; ``wall_s`` in s.
+    One row with the :data:`COLUMNS`; ``converged``, ``decision_time_s`` (simulated s),
+    ``transmissions`` and ``bytes`` are None for the centralised methods; ``wall_s`` in s.
     """
+    network: dict[str, Any] = dict.fromkeys(
+        ("converged", "decision_time_s", "transmissions", "bytes")
+    )
     if task.method in DISTRIBUTED:
         start = time.perf_counter()
         config = RunConfig(scenario=task.scenario, protocol=task.method, seed=task.trial, fly=False)
         result = run(config)
         wall_s = time.perf_counter() - start
+        problem, optimum, assignment = result.problem, result.optimum, result.assignment
         doc = result.to_json()
-        g, g_opt = doc["benefit"]["G"], doc["benefit"]["G_opt"]
-        return _row(
-            task,
-            g=math.nan if g is None else g,
-            g_opt=g_opt,
-            eq18=doc["benefit"]["eq18"],
-            violations=len(doc["violations"]),
-            wall_s=wall_s,
-            converged=doc["converged"],
-            decision_time_s=doc["decision_time_s"],
-            transmissions=doc["messages"]["transmissions"],
-        )
-    problem = compute_engagement(get_scenario(task.scenario)).problem
-    optimum = optimal_assignment(problem)
-    if task.method == "optimum":
-        assignment, wall_s = optimum.assignment, optimum.wall_s
-    elif task.method in SLOW:
-        solver = pso if task.method == "pso" else vpso
-        found = solver(problem, np.random.default_rng(task.trial))
-        assignment, wall_s = found.assignment, found.wall_s
+        network = {
+            "converged": doc["converged"],
+            "decision_time_s": doc["decision_time_s"],
+            "transmissions": doc["messages"]["transmissions"],
+            "bytes": doc["messages"]["bytes"],
+        }
     else:
-        raise UserError(f"unknown method {task.method!r} (choose from {', '.join(METHODS)})")
-    scored = evaluate(problem, assignment, optimum.G)
-    return _row(
-        task,
-        g=scored.G,
-        g_opt=optimum.G,
-        eq18=scored.eq18,
-        violations=len(scored.violations),
-        wall_s=wall_s,
-    )
-
-
-def _row(
-    task: Task,
-    *,
-    g: float,
-    g_opt: float,
-    eq18: float,
-    violations: int,
-    wall_s: float,
-    converged: bool | None = None,
-    decision_time_s: float | None = None,
-    transmissions: int | None = None,
-) -> dict[str, Any]:
+        problem = compute_engagement(get_scenario(task.scenario)).problem
+        optimum = optimal_assignment(problem)
+        assignment, wall_s = _solve(task, problem, optimum)
+    scored = score(problem, assignment, optimum)
     return {
+        "world": task.world,
         "size": task.size,
         "trial": task.trial,
+        "infeasible_share": float(1.0 - problem.feasible.mean()),
+        "demand_ratio": int(problem.required.sum()) / problem.n_uavs,
         "method": task.method,
-        "G": g,
-        "G_opt": g_opt,
-        "ratio": _ratio(g, g_opt),
-        "eq18": eq18,
-        "violations": violations,
-        "converged": converged,
-        "decision_time_s": decision_time_s,
-        "transmissions": transmissions,
+        "G": scored.G,
+        "G_opt": optimum.G,
+        "ratio": scored.G / optimum.G if optimum.G > 0 else None,
+        "eq18": scored.eq18,
+        "excess_cost": scored.excess_cost,
+        "struck_share": scored.struck_share,
+        "violations": scored.violations,
+        **network,
         "wall_s": wall_s,
     }
+
+
+def task_key(row: Mapping[str, Any]) -> str:
+    """A task's identity in the journal: ``WORLD:NUxNT:TRIAL:METHOD``."""
+    return f"{row['world']}:{row['size']}:{row['trial']}:{row['method']}"
 
 
 def run_compare(
@@ -210,41 +383,72 @@ def run_compare(
     methods: Sequence[str] = METHODS,
     executor: Executor | None = None,
     progress: bool = True,
+    *,
+    worlds: Sequence[str] = WORLDS,
+    pso_settings: PSOSettings = PSOSettings(),
+    journal: Path | None = None,
 ) -> list[dict[str, Any]]:
-    """Run every method on every trial of every size.
+    """Run every method on every trial of every size of every world.
 
     Parameters
     ----------
     sizes : ``NUxNT`` names (see :func:`parse_sizes`).
-    trials : trials per size (seeds ``0 .. trials - 1``).
+    trials : trials per world and size (seeds ``0 .. trials - 1``).
     methods : a subset of :data:`METHODS`.
     executor : where tasks go (see :func:`analysis.sweep.open_executor`); None = here.
     progress : show a progress bar on stderr.
+    worlds : a subset of :data:`WORLDS`.
+    pso_settings : swarm size and iterations of the PSO variants.
+    journal : a JSON-lines file (see :func:`analysis.sweep.read_journal`): the tasks it
+        already holds are not run again, and every new row is appended and synced as
+        its task ends, so an interrupted study loses nothing. The caller makes sure
+        that the rows in it are of the same settings. None = keep nothing.
 
     Returns
     -------
-    One row per (size, trial, method), sorted in that order (methods in
-    :data:`METHODS` order).
+    One row per (world, size, trial, method), sorted in that order (worlds and sizes
+    as given, methods in :data:`METHODS` order).
     """
     if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
         raise UserError(f"--trials must be an integer >= 1, got {trials!r}")
     unknown = [m for m in methods if m not in METHODS]
     if unknown or not methods:
         raise UserError(f"methods must be among {', '.join(METHODS)}, got {list(methods)}")
-    tasks = [Task(s, k, m) for s in sizes for k in range(trials) for m in methods]
+    if not worlds or any(w not in WORLDS for w in worlds):
+        raise UserError(f"worlds must be among {', '.join(WORLDS)}, got {list(worlds)}")
+    ordered_methods = [m for m in METHODS if m in methods]
+    tasks = [
+        Task(w, s, k, m, pso_settings)
+        for w in worlds
+        for s in sizes
+        for k in range(trials)
+        for m in ordered_methods
+    ]
+    order = {task_key(asdict(t)): k for k, t in enumerate(tasks)}
+    stored = read_journal(journal, task_key, "comparison row") if journal else {}
+    rows = [row for key, row in stored.items() if key in order]
+    todo = [t for t in tasks if task_key(asdict(t)) not in stored]
     # The slow, large tasks first, so the pool does not end waiting on one straggler.
-    ordered = sorted(tasks, key=lambda t: (t.method not in SLOW, -int(t.size.split("x")[0])))
-    rows = []
-    runs = map_unordered(run_task, ordered, executor)
+    todo.sort(key=lambda t: (t.method not in SLOW, -int(t.size.split("x")[0])))
+    runs = map_unordered(run_task, todo, executor)
     from tqdm import tqdm  # only where used: `netsim --help` stays fast
 
-    bar = tqdm(total=len(tasks), disable=not progress, unit="task", desc="compare", file=sys.stderr)
-    with bar, closing(runs):
+    bar = tqdm(
+        total=len(tasks),
+        initial=len(rows),
+        disable=not progress,
+        unit="task",
+        desc="compare",
+        file=sys.stderr,
+    )
+    with bar, ExitStack() as files, closing(runs):
+        handle = files.enter_context(open(journal, "a")) if journal else None
         for _, row in runs:
+            if handle is not None:
+                append_row(handle, row)
             rows.append(row)
             bar.update()
-    order = {(t.size, t.trial, t.method): k for k, t in enumerate(tasks)}
-    return sorted(rows, key=lambda r: order[(r["size"], r["trial"], r["method"])])
+    return sorted(rows, key=lambda r: order[task_key(r)])
 
 
 def _same(a: float, b: float) -> bool:
@@ -252,43 +456,90 @@ def _same(a: float, b: float) -> bool:
 
 
 @dataclass(frozen=True)
-class Summary:
-    """One method on one size, over its trials.
+class Interval:
+    """Mean of one metric over trials, with its two-sided 95 % Student-t interval.
 
     Attributes
     ----------
-    size, method : which.
+    n : trials with a value.
+    mean : their mean (None when ``n = 0``).
+    low, high : ``mean -+ t(0.975, n - 1) s / sqrt(n)``; None when ``n < 2``.
+    """
+
+    n: int
+    mean: float | None
+    low: float | None
+    high: float | None
+
+    @property
+    def half_width(self) -> float | None:
+        """``(high - low) / 2``, the "+-" of the tables; None without an interval."""
+        return None if self.low is None or self.high is None else (self.high - self.low) / 2
+
+
+def mean_interval(values: Sequence[float | None], confidence: float = 0.95) -> Interval:
+    """Mean and Student-t confidence interval of the values that are present.
+
+    Parameters
+    ----------
+    values : one value per trial; None and NaN entries are left out.
+    confidence : two-sided coverage of the interval.
+
+    Returns
+    -------
+    The :class:`Interval` (a zero-width one when every value is the same).
+    """
+    present = np.array([v for v in values if v is not None and math.isfinite(v)], dtype=float)
+    n = len(present)
+    if n == 0:
+        return Interval(0, None, None, None)
+    mean = float(present.mean())
+    if n < 2:
+        return Interval(1, mean, None, None)
+    from scipy.stats import t  # only where used: `netsim --help` stays fast
+
+    half = float(t.ppf((1 + confidence) / 2, n - 1)) * float(present.std(ddof=1)) / math.sqrt(n)
+    return Interval(n, mean, mean - half, mean + half)
+
+
+@dataclass(frozen=True)
+class Summary:
+    """One method on one size of one world, over its trials.
+
+    Attributes
+    ----------
+    world, size, method : which.
     trials : number of trials.
-    mean_ratio : mean G / G* (trials with G* > 0).
+    metrics : mean and 95 % interval of every :data:`METRICS` column (intervals with
+        ``n = 0`` where the method has no such column).
     best_share : fraction of trials on which it had the best G among the non-optimal
         methods (ties count for all tied).
     optimal_share : fraction of trials on which it reached G*.
     violation_trials : trials whose decision broke a constraint.
-    converged_share, mean_decision_time_s, mean_transmissions : distributed methods
-        only (None otherwise); the mean decision time is over trials with one.
-    mean_wall_s : mean wall-clock time per trial, s.
+    converged_share : distributed methods only (None otherwise).
     """
 
+    world: str
     size: str
     method: str
     trials: int
-    mean_ratio: float | None
+    metrics: Mapping[str, Interval]
     best_share: float
     optimal_share: float
     violation_trials: int
     converged_share: float | None
-    mean_decision_time_s: float | None
-    mean_transmissions: float | None
-    mean_wall_s: float
 
 
-def _mean(values: Sequence[float | None]) -> float | None:
-    present = [v for v in values if v is not None]
-    return float(np.mean(present)) if present else None
+def _trials(rows: Sequence[dict[str, Any]]) -> dict[tuple[str, str, int], list[dict[str, Any]]]:
+    """The rows grouped by trial: (world, size, trial) -> that trial's rows."""
+    grouped: dict[tuple[str, str, int], list[dict[str, Any]]] = {}
+    for row in rows:
+        grouped.setdefault((row["world"], row["size"], row["trial"]), []).append(row)
+    return grouped
 
 
 def summarise(rows: Sequence[dict[str, Any]]) -> list[Summary]:
-    """Aggregate per-trial rows into one :class:`Summary` per (size, method).
+    """Aggregate per-trial rows into one :class:`Summary` per (world, size, method).
 
     Parameters
     ----------
@@ -296,68 +547,242 @@ def summarise(rows: Sequence[dict[str, Any]]) -> list[Summary]:
 
     Returns
     -------
-    Summaries in the rows' order of sizes and methods.
+    Summaries in the rows' order of worlds, sizes and methods.
     """
-    trials: dict[tuple[str, int], list[dict[str, Any]]] = {}
-    for row in rows:
-        trials.setdefault((row["size"], row["trial"]), []).append(row)
-    best: dict[tuple[str, int, str], bool] = {}
-    for (size, trial), members in trials.items():
-        rivals = [r for r in members if r["method"] != "optimum" and math.isfinite(r["G"])]
+    best: dict[tuple[str, str, int, str], bool] = {}
+    for (world, size, trial), members in _trials(rows).items():
+        rivals = [r for r in members if r["method"] != "optimum"]
         top = max((r["G"] for r in rivals), default=math.nan)
         for r in members:
-            best[(size, trial, r["method"])] = r in rivals and _same(r["G"], top)
-    groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
+            best[(world, size, trial, r["method"])] = r in rivals and _same(r["G"], top)
+    groups: dict[tuple[str, str, str], list[dict[str, Any]]] = {}
     for row in rows:
-        groups.setdefault((row["size"], row["method"]), []).append(row)
+        groups.setdefault((row["world"], row["size"], row["method"]), []).append(row)
     result = []
-    for (size, method), members in groups.items():
+    for (world, size, method), members in groups.items():
         n = len(members)
-        distributed = method in DISTRIBUTED
         result.append(
             Summary(
+                world=world,
                 size=size,
                 method=method,
                 trials=n,
-                mean_ratio=_mean([r["ratio"] for r in members]),
-                best_share=sum(best[(size, r["trial"], method)] for r in members) / n,
+                metrics=MappingProxyType(
+                    {m: mean_interval([r[m] for r in members]) for m in METRICS}
+                ),
+                best_share=sum(best[(world, size, r["trial"], method)] for r in members) / n,
                 optimal_share=sum(_same(r["G"], r["G_opt"]) for r in members) / n,
                 violation_trials=sum(r["violations"] > 0 for r in members),
                 converged_share=(
-                    sum(bool(r["converged"]) for r in members) / n if distributed else None
+                    sum(bool(r["converged"]) for r in members) / n
+                    if method in DISTRIBUTED
+                    else None
                 ),
-                mean_decision_time_s=_mean([r["decision_time_s"] for r in members]),
-                mean_transmissions=_mean([r["transmissions"] for r in members]),
-                mean_wall_s=float(np.mean([r["wall_s"] for r in members])),
             )
         )
     return result
 
 
-def format_table(summaries: Sequence[Summary]) -> str:
-    """The printed comparison table, one line per (size, method).
+@dataclass(frozen=True)
+class PairedTest:
+    """The Wilcoxon signed-rank test of :data:`REFERENCE` against one rival on one score.
 
-    Columns: mean G/G*, best share, share at G*, trials with violations, share
-    converged, mean decision time (simulated ms), mean transmissions, mean wall time
-    (ms); "-" where a column does not apply.
+    Attributes
+    ----------
+    world, size : which trials.
+    metric : the score compared (``G`` or ``eq18``).
+    rival : the other method.
+    n : trials both methods have.
+    wins, losses, ties : trials where DCSDM scored higher, lower, the same (relative 1e-9).
+    median_difference : median over trials of ``DCSDM - rival``.
+    statistic : scipy's W (the smaller signed-rank sum); None when every trial is a tie.
+    p_value : two-sided p (1 when every trial is a tie).
+    p_holm : Holm-adjusted over every test of the same call of :func:`paired_tests`.
+    verdict : "DCSDM better" or "DCSDM worse" when ``p_holm < ALPHA`` (direction: the
+        larger signed-rank sum), else "no difference shown".
     """
 
-    def cell(value: float | None, fmt: str) -> str:
-        return "-" if value is None else format(value, fmt)
+    world: str
+    size: str
+    metric: str
+    rival: str
+    n: int
+    wins: int
+    losses: int
+    ties: int
+    median_difference: float | None
+    statistic: float | None
+    p_value: float
+    p_holm: float
+    verdict: str
 
+
+def _signed_rank(differences: np.ndarray) -> tuple[float | None, float, int]:
+    """(W, p, sign of W+ - W-) of the Wilcoxon test on the nonzero differences."""
+    nonzero = differences[differences != 0]
+    if nonzero.size == 0:
+        return None, 1.0, 0
+    from scipy.stats import rankdata, wilcoxon
+
+    ranks = rankdata(np.abs(nonzero))
+    lead = float(ranks[nonzero > 0].sum() - ranks[nonzero < 0].sum())
+    result = wilcoxon(nonzero)
+    return float(result.statistic), float(result.pvalue), int(np.sign(lead))
+
+
+def holm(p_values: Sequence[float]) -> list[float]:
+    """Holm-Bonferroni adjusted p-values, in the order given.
+
+    Parameters
+    ----------
+    p_values : the raw p-values of a family of tests.
+
+    Returns
+    -------
+    ``max_{k <= rank} min(1, (m - k) p_(k))`` for each test (``p_(k)`` sorted ascending).
+    """
+    m = len(p_values)
+    order = np.argsort(p_values, kind="stable")
+    adjusted = np.empty(m)
+    running = 0.0
+    for k, index in enumerate(order):
+        running = max(running, min(1.0, (m - k) * p_values[index]))
+        adjusted[index] = running
+    return adjusted.tolist()
+
+
+def paired_tests(
+    rows: Sequence[dict[str, Any]], metrics: Sequence[str] = TESTED
+) -> list[PairedTest]:
+    """Wilcoxon signed-rank tests of DCSDM against every other method, per world and size.
+
+    Parameters
+    ----------
+    rows : rows of :func:`run_compare`; trials without a :data:`REFERENCE` row are skipped.
+    metrics : the per-trial scores to compare.
+
+    Returns
+    -------
+    One :class:`PairedTest` per (world, size, metric, rival), in the rows' order of
+    worlds, sizes and methods; p-values Holm-adjusted over all of them.
+    """
+    by_trial = {key: {r["method"]: r for r in members} for key, members in _trials(rows).items()}
+    cells = list(dict.fromkeys((w, s) for w, s, _ in by_trial))
+    methods = list(dict.fromkeys(r["method"] for r in rows if r["method"] != REFERENCE))
+    raw = []
+    for world, size in cells:
+        trials = [t for (w, s, _), t in by_trial.items() if (w, s) == (world, size)]
+        for metric in metrics:
+            for rival in methods:
+                pairs = [
+                    (t[REFERENCE][metric], t[rival][metric])
+                    for t in trials
+                    if REFERENCE in t and rival in t
+                ]
+                pairs = [(a, b) for a, b in pairs if math.isfinite(a) and math.isfinite(b)]
+                if not pairs:
+                    continue
+                d = np.array([0.0 if _same(a, b) else a - b for a, b in pairs])
+                statistic, p, lead = _signed_rank(d)
+                raw.append((world, size, metric, rival, d, statistic, p, lead))
+    adjusted = holm([entry[6] for entry in raw])
+    tests = []
+    for (world, size, metric, rival, d, statistic, p, lead), p_holm in zip(
+        raw, adjusted, strict=True
+    ):
+        verdict = "no difference shown"
+        if p_holm < ALPHA and lead != 0:
+            verdict = "DCSDM better" if lead > 0 else "DCSDM worse"
+        tests.append(
+            PairedTest(
+                world=world,
+                size=size,
+                metric=metric,
+                rival=rival,
+                n=len(d),
+                wins=int((d > 0).sum()),
+                losses=int((d < 0).sum()),
+                ties=int((d == 0).sum()),
+                median_difference=float(np.median(d)),
+                statistic=statistic,
+                p_value=p,
+                p_holm=p_holm,
+                verdict=verdict,
+            )
+        )
+    return tests
+
+
+def _cell(interval: Interval, fmt: str, scale: float = 1.0, spread: bool = True) -> str:
+    """``mean+-half`` (or the mean alone) of an interval, scaled; "-" when it does not apply."""
+    if interval.mean is None:
+        return "-"
+    text = format(scale * interval.mean, fmt)
+    half = interval.half_width
+    return text if half is None or not spread else f"{text}+-{format(scale * half, fmt)}"
+
+
+def format_table(summaries: Sequence[Summary]) -> str:
+    """The printed comparison table, one line per (world, size, method).
+
+    Columns: mean +- 95 % half-width of G/G*, of the excess cost (per cent of the
+    optimum's path cost), of the struck share (per cent) and of the violations; best
+    share, share at G*, share converged, mean decision time (simulated ms), mean
+    transmissions, mean kilobytes sent, mean wall time (ms); "-" where a column does
+    not apply.
+    """
     header = (
-        f"{'size':<7}{'method':<9}{'G/G*':>7}{'best':>7}{'=G*':>7}{'viol':>6}"
-        f"{'conv':>7}{'dec_ms':>9}{'msgs':>8}{'wall_ms':>10}"
+        f"{'world':<12}{'size':<7}{'method':<14}{'G/G*':>16}{'excess%':>14}{'struck%':>10}"
+        f"{'viol':>11}{'best':>6}{'=G*':>6}{'conv':>6}{'dec_ms':>8}{'msgs':>8}{'kB':>8}"
+        f"{'wall_ms':>9}"
     )
     lines = [header, "-" * len(header)]
     for s in summaries:
-        decision_ms = None if s.mean_decision_time_s is None else 1e3 * s.mean_decision_time_s
+        m = s.metrics
+        conv = "-" if s.converged_share is None else format(s.converged_share, ".0%")
         lines.append(
-            f"{s.size:<7}{s.method:<9}{cell(s.mean_ratio, '.4f'):>7}"
-            f"{cell(s.best_share, '.0%'):>7}{cell(s.optimal_share, '.0%'):>7}"
-            f"{s.violation_trials:>6}{cell(s.converged_share, '.0%'):>7}"
-            f"{cell(decision_ms, '.1f'):>9}{cell(s.mean_transmissions, '.0f'):>8}"
-            f"{1e3 * s.mean_wall_s:>10.1f}"
+            f"{s.world:<12}{s.size:<7}{s.method:<14}{_cell(m['ratio'], '.4f'):>16}"
+            f"{_cell(m['excess_cost'], '.1f', 100):>14}{_cell(m['struck_share'], '.0f', 100):>10}"
+            f"{_cell(m['violations'], '.1f'):>11}{s.best_share:>6.0%}{s.optimal_share:>6.0%}"
+            f"{conv:>6}{_cell(m['decision_time_s'], '.0f', 1e3, spread=False):>8}"
+            f"{_cell(m['transmissions'], '.0f', spread=False):>8}"
+            f"{_cell(m['bytes'], '.1f', 1e-3, spread=False):>8}"
+            f"{_cell(m['wall_s'], '.0f', 1e3, spread=False):>9}"
+        )
+    return "\n".join(lines)
+
+
+def format_worlds(rows: Sequence[dict[str, Any]]) -> str:
+    """The worlds' own numbers, one line per (world, size): what makes them discriminate.
+
+    Columns: trials, sum N_j / N_u (mean), infeasible share of the pairs (mean and the
+    range over trials, per cent).
+    """
+    lines = [f"{'world':<12}{'size':<7}{'trials':>7}{'sumN/NU':>9}{'infeasible % (min-max)':>24}"]
+    cells: dict[tuple[str, str], dict[int, dict[str, Any]]] = {}
+    for row in rows:
+        cells.setdefault((row["world"], row["size"]), {})[row["trial"]] = row
+    for (world, size), trials in cells.items():
+        share = [100 * r["infeasible_share"] for r in trials.values()]
+        demand = np.mean([r["demand_ratio"] for r in trials.values()])
+        spread = f"{np.mean(share):.1f} ({min(share):.1f}-{max(share):.1f})"
+        lines.append(f"{world:<12}{size:<7}{len(trials):>7}{demand:>9.2f}{spread:>24}")
+    return "\n".join(lines)
+
+
+def format_tests(tests: Sequence[PairedTest]) -> str:
+    """The paired tests, one line per (world, size, metric, rival): wins/losses/ties of
+    DCSDM, median difference, p, Holm-adjusted p and the verdict."""
+    header = (
+        f"{'world':<12}{'size':<7}{'metric':<7}{'rival':<14}{'n':>4}{'W/L/T':>10}"
+        f"{'median d':>11}{'p':>10}{'p_holm':>10}  verdict"
+    )
+    lines = [header, "-" * len(header)]
+    for t in tests:
+        wlt = f"{t.wins}/{t.losses}/{t.ties}"
+        lines.append(
+            f"{t.world:<12}{t.size:<7}{t.metric:<7}{t.rival:<14}{t.n:>4}{wlt:>10}"
+            f"{t.median_difference:>11.2f}{t.p_value:>10.2g}{t.p_holm:>10.2g}  {t.verdict}"
         )
     return "\n".join(lines)
 
@@ -368,8 +793,11 @@ _COLOUR = {
     "cbaa": "tab:green",
     "pso": "tab:blue",
     "vpso": "tab:purple",
+    "pso-repaired": "tab:cyan",
+    "vpso-repaired": "tab:pink",
 }
-"""One colour per method, the same in every panel; the optimum is the reference line."""
+"""One colour per method, the same in every panel; the optimum is the reference line.
+A repaired swarm takes the lighter sibling of its paper-faithful colour."""
 
 
 @dataclass(frozen=True)
@@ -378,20 +806,26 @@ class _Panel:
 
     Attributes
     ----------
-    column : the CSV column (it leads the panel title).
+    column : the CSV column (it leads the panel title, after the world).
     meaning : what the column is, for the title.
     label : y-axis label, with the unit.
     methods : the methods that have the column.
+    reference : the optimum's value, drawn as a dashed line (None: no line).
     """
 
     column: str
     meaning: str
     label: str
     methods: tuple[str, ...]
+    reference: float | None = None
 
 
+_DECIDERS = tuple(m for m in METHODS if m != "optimum")
 _PANELS = (
-    _Panel("ratio", "G / G*", "G / G* (1 = optimum)", tuple(m for m in METHODS if m != "optimum")),
+    _Panel("ratio", "G / G*", "G / G* (1 = optimum)", _DECIDERS, 1.0),
+    _Panel(
+        "excess_cost", "(G* - G) / c sum L*", "excess cost (optimum's path = 1)", _DECIDERS, 0.0
+    ),
     _Panel(
         "decision_time_s", "the last decision change", "decision time (s, simulated)", DISTRIBUTED
     ),
@@ -399,8 +833,8 @@ _PANELS = (
         "transmissions", "frames on the air", "transmissions (frames, relays included)", DISTRIBUTED
     ),
 )
-"""The panels of :func:`compare_figure`: the optimum's ratio is 1 by construction, and
-only the simulated methods have a decision time and messages."""
+"""The panels of :func:`compare_figure`: the optimum is the dashed reference line of the
+scores, and only the simulated methods have a decision time and messages."""
 
 _GROUP_WIDTH = 0.8
 _GOLDEN = (math.sqrt(5) - 1) / 2
@@ -416,7 +850,7 @@ def _jitter(trials: Sequence[int], width: float) -> np.ndarray:
 
 
 def _distributions(
-    ax: Axes, rows: Sequence[dict[str, Any]], panel: _Panel, sizes: list[str]
+    ax: Axes, rows: Sequence[dict[str, Any]], world: str, panel: _Panel, sizes: list[str]
 ) -> None:
     """Draw one panel: per size, a box and the trials' points for each method."""
     from analysis.plots import label_log_axis
@@ -429,7 +863,8 @@ def _distributions(
             own = [
                 r
                 for r in rows
-                if r["size"] == size and r["method"] == method and r[panel.column] is not None
+                if (r["world"], r["size"], r["method"]) == (world, size, method)
+                and r[panel.column] is not None
             ]
             if not own:
                 continue
@@ -457,41 +892,47 @@ def _distributions(
             )
             spread = x + _jitter([r["trial"] for r in own], 0.6 * slot)
             ax.scatter(spread, values, s=9, color=colour, alpha=0.8, lw=0, zorder=3).set_gid(
-                f"{panel.column}/{size}/{method}"
+                f"{world}/{panel.column}/{size}/{method}"
             )
             failed = np.array([r["converged"] is False for r in own])
             if failed.any():
                 ax.scatter(
                     spread[failed], values[failed], marker="x", s=22, color="black", lw=1, zorder=4
-                ).set_gid(f"{panel.column}/{size}/{method}/not-converged")
+                ).set_gid(f"{world}/{panel.column}/{size}/{method}/not-converged")
     shown = np.concatenate(values_shown) if values_shown else np.array([])
     # Times and counts grow with the swarm: a log axis keeps the small sizes readable.
-    if panel.column != "ratio" and shown.size and (shown > 0).all():
+    if panel.reference is None and shown.size and (shown > 0).all():
         ax.set_yscale("log")
         label_log_axis(ax.yaxis)
-    if panel.column == "ratio":
-        ax.axhline(1.0, color="black", linestyle="--", linewidth=1)
+    if panel.reference is not None:
+        ax.axhline(panel.reference, color="black", linestyle="--", linewidth=1)
     ax.set_xticks(range(len(sizes)), sizes)
     ax.set_xlim(-0.5, len(sizes) - 0.5)
-    ax.set_title(f"{panel.column}: {panel.meaning}, per trial", fontsize=11)
+    ax.set_title(f"{world}: {panel.column}\n{panel.meaning}", fontsize=10)
     ax.set_ylabel(panel.label, fontsize=10)
     ax.grid(alpha=0.3, axis="y", which="both")
 
 
-def _failures(rows: Sequence[dict[str, Any]], sizes: Sequence[str]) -> str:
-    """The CSV trial numbers whose simulated runs did not converge, per size (at most
-    five each, then their count), so the crossed points can be looked up."""
+def _failures(rows: Sequence[dict[str, Any]], cells: Sequence[tuple[str, str]]) -> str:
+    """The CSV trial numbers whose simulated runs did not converge, per world and size (at
+    most five each, then their count), so the crossed points can be looked up."""
     parts = []
-    for size in sizes:
-        trials = sorted({r["trial"] for r in rows if r["size"] == size and r["converged"] is False})
+    for world, size in cells:
+        trials = sorted(
+            {
+                r["trial"]
+                for r in rows
+                if (r["world"], r["size"]) == (world, size) and r["converged"] is False
+            }
+        )
         if trials:
             more = f", ... ({len(trials)} in all)" if len(trials) > 5 else ""
-            parts.append(f"{size}: trial {', '.join(map(str, trials[:5]))}{more}")
+            parts.append(f"{world} {size}: trial {', '.join(map(str, trials[:5]))}{more}")
     return "; ".join(parts)
 
 
 def compare_figure(rows: Sequence[dict[str, Any]]) -> Figure:
-    """Each method's results over the trials of each size, as distributions.
+    """Each method's results over the trials of each size, one panel row per world.
 
     Trials are independent random worlds, so they are drawn as a distribution per
     method and size (a box and the trials' points), never as a line from one trial to
@@ -503,14 +944,15 @@ def compare_figure(rows: Sequence[dict[str, Any]]) -> Figure:
 
     Returns
     -------
-    A figure with one panel per column of ``_PANELS`` that some row has (the ratio
-    always), stacked, the sizes on x in row order: ``ratio`` (G / G*, every method
-    but the optimum, which is the dashed line at 1), then ``decision_time_s`` and
-    ``transmissions`` (the distributed methods; a log axis when every value is
-    positive). Per size and method: a box (quartiles, median in black, white diamond
-    = mean, whiskers to the furthest trial within 1.5 interquartile ranges) over
-    every trial with a value, converged or not (as the summary table's means), and
-    one point per trial (gid ``COLUMN/SIZE/METHOD``), crossed (gid
+    A figure with one row of panels per world (in row order) and one column per entry
+    of ``_PANELS`` that some row has (the scores always), the sizes on x in row order:
+    ``ratio`` (G / G*) and ``excess_cost`` (every method but the optimum, which is the
+    dashed line at 1 and at 0), then ``decision_time_s`` and ``transmissions`` (the
+    distributed methods; a log axis when every value is positive), each column as wide
+    as the methods it shows. Per size and method: a box (quartiles, median in black,
+    white diamond = mean, whiskers to the furthest trial within 1.5 interquartile
+    ranges) over every trial with a value, converged or not (as the summary's means),
+    and one point per trial (gid ``WORLD/COLUMN/SIZE/METHOD``), crossed (gid
     ``.../not-converged``) where the run did not converge; the legend names those
     trials by their CSV ``trial`` number.
     """
@@ -518,45 +960,107 @@ def compare_figure(rows: Sequence[dict[str, Any]]) -> Figure:
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
+    worlds = list(dict.fromkeys(r["world"] for r in rows))
     sizes = list(dict.fromkeys(r["size"] for r in rows))
-    # The ratio panel always stands: it holds the optimum, even alone.
+    present = [m for m in _COLOUR if any(r["method"] == m for r in rows)]
+    # The score panels always stand: they hold the optimum, even alone.
     panels = [
         p
         for p in _PANELS
-        if p.column == "ratio"
+        if p.reference is not None
         or any(r["method"] in p.methods and r[p.column] is not None for r in rows)
     ]
+    widths = [max(1, sum(m in p.methods for m in present)) for p in panels]
     figure = Figure(
-        figsize=(max(7.0, 1.0 + 2.6 * len(sizes)), 1.5 + 3.2 * len(panels)), layout="constrained"
+        figsize=(2.0 + 0.55 * len(sizes) * sum(widths), 1.8 + 3.4 * len(worlds)),
+        layout="constrained",
     )
-    axes = figure.subplots(len(panels), 1, squeeze=False, sharex=True)[:, 0]
-    for ax, panel in zip(axes, panels, strict=True):
-        _distributions(ax, rows, panel, sizes)
-    axes[-1].set_xlabel("size (UAVs x targets)", fontsize=10)
-    present = [m for m in _COLOUR if any(r["method"] == m for r in rows)]
+    axes = figure.subplots(
+        len(worlds), len(panels), squeeze=False, gridspec_kw={"width_ratios": widths}
+    )
+    for row_axes, world in zip(axes, worlds, strict=True):
+        for ax, panel in zip(row_axes, panels, strict=True):
+            _distributions(ax, rows, world, panel, sizes)
+    for ax in axes[-1]:
+        ax.set_xlabel("size (UAVs x targets)", fontsize=10)
     handles = [Patch(facecolor=_COLOUR[m], alpha=0.6, label=m) for m in present] + [
-        Line2D([], [], color="black", linestyle="--", label="optimum G* (ratio 1)"),
+        Line2D([], [], color="black", linestyle="--", label="optimum (G/G* 1, excess 0)"),
         Line2D([], [], color="k", marker="D", markerfacecolor="w", ls="", label="mean"),
     ]
-    failures = _failures(rows, sizes)
+    cells = list(dict.fromkeys((r["world"], r["size"]) for r in rows))
+    failures = _failures(rows, cells)
     if failures:
         label = f"run did not converge ({failures})"
         handles.append(Line2D([], [], color="black", marker="x", linestyle="", label=label))
-    figure.legend(handles=handles, loc="outside lower center", ncols=4, fontsize=9)
-    trials = sorted({len({r["trial"] for r in rows if r["size"] == s}) for s in sizes})
+    figure.legend(handles=handles, loc="outside lower center", ncols=5, fontsize=9)
+    trials = sorted(
+        {len({r["trial"] for r in rows if (r["world"], r["size"]) == c}) for c in cells}
+    )
     count = "/".join(map(str, trials))
     figure.suptitle(
-        f"compare.csv: {count} random trials per size, one point each\n"
+        f"compare.csv: {count} trials per world and size, one point each\n"
         "box: quartiles and median (black), whiskers: furthest trial within 1.5 IQR",
         fontsize=12,
     )
     return figure
 
 
-def write_csv(rows: Sequence[dict[str, Any]], path: Path) -> None:
-    """Write the per-trial rows as CSV (:data:`COLUMNS`; empty cell = not applicable)."""
+def _write(path: Path, columns: Sequence[str], rows: Sequence[Mapping[str, Any]]) -> None:
+    """One CSV table; None becomes an empty cell (not applicable)."""
     with open(path, "w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=COLUMNS)
+        writer = csv.DictWriter(handle, fieldnames=columns)
         writer.writeheader()
         for row in rows:
-            writer.writerow({k: "" if row[k] is None else row[k] for k in COLUMNS})
+            writer.writerow({k: "" if row[k] is None else row[k] for k in columns})
+
+
+def write_csv(rows: Sequence[dict[str, Any]], path: Path) -> None:
+    """Write the per-trial rows as CSV (:data:`COLUMNS`; empty cell = not applicable)."""
+    _write(path, COLUMNS, rows)
+
+
+SUMMARY_COLUMNS = (
+    "world",
+    "size",
+    "method",
+    "trials",
+    *(f"{m}_{part}" for m in METRICS for part in ("n", "mean", "ci_low", "ci_high")),
+    "best_share",
+    "optimal_share",
+    "violation_trials",
+    "converged_share",
+)
+"""``summary.csv``: one row per (world, size, method); for every metric its trial count,
+mean and 95 % t-interval."""
+
+
+def write_summary_csv(summaries: Sequence[Summary], path: Path) -> None:
+    """Write the summaries as CSV (:data:`SUMMARY_COLUMNS`)."""
+    rows = []
+    for s in summaries:
+        row: dict[str, Any] = {"world": s.world, "size": s.size, "method": s.method}
+        row["trials"] = s.trials
+        for name, interval in s.metrics.items():
+            row |= {
+                f"{name}_n": interval.n,
+                f"{name}_mean": interval.mean,
+                f"{name}_ci_low": interval.low,
+                f"{name}_ci_high": interval.high,
+            }
+        row |= {
+            "best_share": s.best_share,
+            "optimal_share": s.optimal_share,
+            "violation_trials": s.violation_trials,
+            "converged_share": s.converged_share,
+        }
+        rows.append(row)
+    _write(path, SUMMARY_COLUMNS, rows)
+
+
+TEST_COLUMNS = tuple(f.name for f in fields(PairedTest))
+"""``tests.csv``: one row per paired test, the fields of :class:`PairedTest`."""
+
+
+def write_tests_csv(tests: Sequence[PairedTest], path: Path) -> None:
+    """Write the paired tests as CSV (:data:`TEST_COLUMNS`)."""
+    _write(path, TEST_COLUMNS, [asdict(t) for t in tests])

@@ -71,7 +71,7 @@ from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from functools import partial
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, TypeVar
+from typing import IO, TYPE_CHECKING, Any, TypeVar
 
 if TYPE_CHECKING:
     import pyarrow as pa
@@ -463,22 +463,29 @@ def check_extension(
             )
 
 
-def load_rows(out: Path) -> dict[str, dict[str, Any]]:
-    """The rows already in ``OUT/rows.jsonl``, by key; a torn last line is cut off.
+def read_journal(
+    path: Path, key: Callable[[dict[str, Any]], str], what: str
+) -> dict[str, dict[str, Any]]:
+    """The rows already in a JSON-lines journal, by key; a torn last line is cut off.
+
+    A journal is how a long study survives an interruption: one JSON row per finished
+    run, appended and synced as each run ends (:func:`append_row`), so a re-run skips
+    what is already there.
 
     Parameters
     ----------
-    out : the sweep's output directory.
+    path : the journal (absent = nothing done yet).
+    key : the row's identity (a run written twice keeps its first row).
+    what : what a row is, for the error message ("sweep row").
 
     Returns
     -------
-    key -> row (the first row of a key, if a key was written twice).
+    key -> row.
 
     Raises
     ------
-    UserError : a line other than the last is not a JSON row.
+    UserError : a line other than the last is not a JSON row with a key.
     """
-    path = out / ROWS_FILE
     if not path.exists():
         return {}
     data = path.read_bytes()
@@ -491,11 +498,22 @@ def load_rows(out: Path) -> dict[str, dict[str, Any]]:
     for number, line in enumerate(data[:complete].splitlines(), start=1):
         try:
             row = json.loads(line)
-            key = row_key(row)
+            rows.setdefault(key(row), row)
         except (ValueError, KeyError, TypeError):
-            raise UserError(f"{path}:{number}: not a sweep row; the file is damaged") from None
-        rows.setdefault(key, row)
+            raise UserError(f"{path}:{number}: not a {what}; the file is damaged") from None
     return rows
+
+
+def append_row(handle: IO[str], row: dict[str, Any]) -> None:
+    """Append one row to an open journal and sync it to disk before going on."""
+    handle.write(json.dumps(row, allow_nan=False) + "\n")
+    handle.flush()
+    os.fsync(handle.fileno())
+
+
+def load_rows(out: Path) -> dict[str, dict[str, Any]]:
+    """The rows already in ``OUT/rows.jsonl``, by key (see :func:`read_journal`)."""
+    return read_journal(out / ROWS_FILE, row_key, "sweep row")
 
 
 def _open_out(out: Path, spec: SweepSpec) -> dict[str, dict[str, Any]]:
@@ -707,9 +725,7 @@ def run_sweep(
     runs = map_unordered(partial(run_point, base=spec.base), todo, executor)
     with bar, open(out / ROWS_FILE, "a") as handle, contextlib.closing(runs):
         for point, row in runs:
-            handle.write(json.dumps(row, allow_nan=False) + "\n")
-            handle.flush()
-            os.fsync(handle.fileno())
+            append_row(handle, row)
             done[point.key()] = row
             bar.update()
             if on_row is not None:

@@ -72,27 +72,29 @@ defaults.
     targets ask for more UAVs than there are: sum N_j = max(NT, ceil(``SCARCE_DEMAND``
     * NU)) = 1.5 NU, so every draw has sum N_j > NU and a third of the demand at
     least goes unserved, and which targets to serve (Eq. 7) decides the benefit.
-    Targets are drawn, not typed, so no two are alike in the benefit they pay per UAV:
-    see "Drawn targets" below.
+    Targets are drawn, not typed, so the benefit they pay per UAV differs from target
+    to target: see "Drawn targets" below.
 
 ``constrained:NUxNT[:SEED]`` (the attack constraints bind)
     The swarm is already over the target area: the field of ``random`` (same side) is
     centred on the UAV block instead of north of it, so targets lie ahead of, among
     and behind the UAVs, and the attack constraints A_ij (Eq. 16-17: turning circle,
     Eq. 13 leg, and the dive from 50 m) rule out every pair whose target is within
-    about 60 m. Measured with ``netsim.engagement`` over seeds 0-39: 34 % of pairs
-    infeasible at 20x10 (per seed 21-53 %), 36 % at 30x10 (20-51 %), 24 % at 50x15
-    (17-35 %), 14 % at 200x20 (the block outgrows the ~60 m zone); 95 % of them fail
-    the dive (Eq. 17), the rest the turning circle, and about 2 % of the targets at
-    20x10 are out of every UAV's reach. Demand is sum N_j = max(NT, ceil(
-    ``CONSTRAINED_DEMAND`` * NU)) = 0.75 NU (not scarce, so only the constraints
-    bind), with drawn targets.
+    about 60 m. Measured with ``netsim.engagement`` over seeds 0-39: 35 % of the pairs
+    infeasible at 20x10 (per seed 17-51 %), 34 % at 30x10 (20-51 %), 23 % at 50x15
+    (13-33 %), and 14 % at 200x20, where the block outgrows the ~60 m zone; the
+    stated band at the study's sizes is a mean of 20-40 % and 10-55 % for every seed
+    (tested). 96 % of the infeasible pairs fail the dive (Eq. 17), the rest the
+    turning circle; 2 % of the targets at 20x10 are out of every UAV's reach (none at
+    the larger sizes). Demand is sum N_j = max(NT, ceil(``CONSTRAINED_DEMAND`` * NU))
+    = 0.75 NU (not scarce, so only the constraints bind), with drawn targets.
 
     Why not a low altitude, as one might expect: at Table 2's 10 m/s the Eq. 13
     acceleration distance is only 15 m, and lowering the UAVs relaxes the dive (Eq. 17)
     much faster than it lets Eq. 13 bind. The same layout at ``altitude_m = 5`` (where
-    Eq. 13, not the dive, is the binding leg) leaves only 3-5 % of the pairs
-    infeasible, two thirds of them by Eq. 13 (:func:`constrained_scenario` takes the
+    Eq. 13, not the dive, is the binding leg) leaves only 3-4 % of the pairs
+    infeasible (seeds 0-39 at 20x10, 30x10, 50x15), about two thirds of them by Eq. 13
+    and the rest inside the turning circle (:func:`constrained_scenario` takes the
     altitude, so this can be checked).
 
 Drawn targets (``scarce``, ``constrained``)
@@ -507,7 +509,7 @@ def _registry() -> Mapping[str, BuiltinScenario]:
         _family(
             "constrained",
             constrained_scenario,
-            "targets among/behind the UAVs: ~25-35 % of pairs infeasible",
+            "targets among/behind the UAVs, 23-35 % of pairs infeasible",
         ),
     ]
     return MappingProxyType({e.name: e for e in entries})

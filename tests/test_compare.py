@@ -1,34 +1,50 @@
-"""`netsim compare`: every method on every trial, nobody beats the optimum, seeded baselines."""
+"""`netsim compare`: every method on every world and trial, scores, intervals, paired tests."""
 
 from __future__ import annotations
 
 import argparse
 import csv
+import math
 
 import numpy as np
 import pytest
+from scipy import stats
 
+import analysis.compare
 from analysis.compare import (
     DISTRIBUTED,
     METHODS,
+    SLOW,
+    SUMMARY_COLUMNS,
+    TEST_COLUMNS,
+    WORLDS,
+    PSOSettings,
     Task,
     compare_figure,
     format_table,
+    holm,
+    mean_interval,
+    paired_tests,
     parse_sizes,
+    parse_worlds,
     run_compare,
     run_task,
+    score,
     summarise,
 )
-from analysis.optimum import brute_force_optimum
+from analysis.optimum import brute_force_optimum, optimal_assignment
 from analysis.pso import pso, vpso
 from analysis.sweep import open_executor
+from netsim.cli import main as cli_main
 from netsim.commands import compare as compare_cmd
 from netsim.engagement import compute_engagement
 from netsim.errors import UserError
+from protocol.problem import AllocationProblem
 from scenarios.builtin import get_scenario
 
 SIZES = ("6x3", "8x4")
 TRIALS = 2
+TINY = PSOSettings(particles=20, iterations=20)
 
 
 def deterministic(rows):
@@ -37,66 +53,186 @@ def deterministic(rows):
 
 @pytest.fixture(scope="module")
 def rows():
-    return run_compare(SIZES, TRIALS, progress=False)
+    return run_compare(SIZES, TRIALS, progress=False, pso_settings=TINY)
 
 
-def test_a_row_for_every_size_trial_and_method_in_order(rows):
-    keys = [(r["size"], r["trial"], r["method"]) for r in rows]
-    assert keys == [(s, k, m) for s in SIZES for k in range(TRIALS) for m in METHODS]
+def test_a_row_for_every_world_size_trial_and_method_in_order(rows):
+    keys = [(r["world"], r["size"], r["trial"], r["method"]) for r in rows]
+    assert keys == [
+        (w, s, k, m) for w in WORLDS for s in SIZES for k in range(TRIALS) for m in METHODS
+    ]
     for row in rows:
         distributed = row["method"] in DISTRIBUTED
-        assert (row["transmissions"] is not None) == distributed
-        assert (row["decision_time_s"] is not None) == distributed
+        for column in ("converged", "decision_time_s", "transmissions", "bytes"):
+            assert (row[column] is not None) == distributed
         assert row["wall_s"] > 0
+        assert 0 <= row["struck_share"] <= 1
+
+
+def test_rows_carry_their_worlds_numbers(rows):
+    for world in WORLDS:
+        for trial in range(TRIALS):
+            problem = compute_engagement(get_scenario(f"{world}:8x4:{trial}")).problem
+            own = [r for r in rows if (r["world"], r["size"], r["trial"]) == (world, "8x4", trial)]
+            assert {r["infeasible_share"] for r in own} == {1 - problem.feasible.mean()}
+            assert {r["demand_ratio"] for r in own} == {problem.required.sum() / 8}
+    assert all(r["demand_ratio"] > 1 for r in rows if r["world"] == "scarce")
 
 
 def test_no_method_beats_the_optimum_and_the_optimum_is_exact(rows):
     for row in rows:
         assert row["G"] <= row["G_opt"] + 1e-9 * abs(row["G_opt"])
-        assert row["violations"] == 0
+        assert row["excess_cost"] is None or row["excess_cost"] >= -1e-9
         if row["method"] == "optimum":
             assert row["G"] == row["G_opt"] and row["ratio"] == 1.0
-    for trial in range(TRIALS):
-        problem = compute_engagement(get_scenario(f"random:6x3:{trial}")).problem
-        _, g_brute = brute_force_optimum(problem)
-        g_opts = [r["G_opt"] for r in rows if r["size"] == "6x3" and r["trial"] == trial]
-        assert g_opts == [pytest.approx(g_brute)] * len(METHODS)
+            assert row["excess_cost"] in (0.0, None)
+        if row["method"].endswith("-repaired"):
+            assert row["violations"] == 0
+        if row["method"] == "optimum" and row["world"] != "scarce":
+            assert row["violations"] == 0  # Eq. 7, which G* does not impose, cannot bind
+    for world in WORLDS:
+        for trial in range(TRIALS):
+            problem = compute_engagement(get_scenario(f"{world}:6x3:{trial}")).problem
+            _, g_brute = brute_force_optimum(problem)
+            g_opts = [
+                r["G_opt"]
+                for r in rows
+                if (r["world"], r["size"], r["trial"]) == (world, "6x3", trial)
+            ]
+            assert g_opts == [pytest.approx(g_brute)] * len(METHODS)
 
 
-def test_pso_and_vpso_are_reproducible_from_the_trial_seed(rows):
+def test_pso_variants_are_reproducible_from_the_trial_seed(rows):
     with open_executor(2) as pool:
-        again = run_compare(SIZES, TRIALS, ("pso", "vpso"), pool, progress=False)
-    baseline = [r for r in rows if r["method"] in ("pso", "vpso")]
+        again = run_compare(SIZES, TRIALS, SLOW, pool, progress=False, pso_settings=TINY)
+    baseline = [r for r in rows if r["method"] in SLOW]
     assert deterministic(again) == deterministic(baseline)
-    problem = compute_engagement(get_scenario("random:8x4:1")).problem
-    row = {r["method"]: r for r in baseline if r["size"] == "8x4" and r["trial"] == 1}
-    assert row["pso"]["G"] == pso(problem, np.random.default_rng(1)).G
-    assert row["vpso"]["G"] == vpso(problem, np.random.default_rng(1)).G
+    problem = compute_engagement(get_scenario("scarce:8x4:1")).problem
+    optimum = optimal_assignment(problem)
+    row = {
+        r["method"]: r
+        for r in baseline
+        if (r["world"], r["size"], r["trial"]) == ("scarce", "8x4", 1)
+    }
+    for method, solver, repair in [
+        ("pso", pso, False),
+        ("vpso", vpso, False),
+        ("pso-repaired", pso, True),
+        ("vpso-repaired", vpso, True),
+    ]:
+        found = solver(
+            problem, np.random.default_rng(1), particles=20, iterations=20, repair=repair
+        )
+        assert row[method]["G"] == score(problem, found.assignment, optimum).G
 
 
 def test_distributed_rows_are_the_simulated_runs():
-    row = run_task(Task("8x4", 0, "cbaa"))
-    again = run_task(Task("8x4", 0, "cbaa"))
+    row = run_task(Task("constrained", "8x4", 0, "cbaa"))
+    again = run_task(Task("constrained", "8x4", 0, "cbaa"))
     assert deterministic([row]) == deterministic([again])
-    assert row["converged"] is True and row["transmissions"] > 0
+    assert row["converged"] is True and row["transmissions"] > 0 and row["bytes"] > 0
     assert 0 < row["decision_time_s"] < 300
 
 
-def hand_row(trial, method, g, g_opt=11.0, **extra):
-    return {
+def hand_problem() -> AllocationProblem:
+    # Target 0 (V=100, N=2), target 1 (V=50, N=1); UAV 2 cannot strike target 0.
+    gain = [[40.0, 30.0], [45.0, 20.0], [float("nan"), 35.0]]
+    return AllocationProblem.from_gains(gain, value=[100.0, 50.0], required=[2, 1], cost_per_m=0.1)
+
+
+def test_scores_count_a_uav_on_a_target_it_cannot_strike_as_not_striking():
+    problem = hand_problem()
+    optimum = optimal_assignment(problem)  # UAVs 0, 1 on target 0, UAV 2 on target 1
+    assert optimum.assignment == (0, 0, 1)
+    path_cost = 0.1 * (100 + 50 + 150)  # L = (V/N - a) / c: 100, 50 and 150 m
+    assert pytest.approx(150 - path_cost) == optimum.G
+    best = score(problem, optimum.assignment, optimum)
+    assert (best.G, best.excess_cost, best.struck_share, best.violations) == (
+        pytest.approx(optimum.G),
+        pytest.approx(0.0),
+        1.0,
+        0,
+    )
+    # UAV 2 on target 0, which it cannot strike: target 0 has two feasible members
+    # anyway but is over-filled, target 1 unstruck.
+    broken = score(problem, (0, 0, 0), optimum)
+    assert pytest.approx(100 - 0.1 * 150) == broken.G
+    assert broken.eq18 == pytest.approx(85.0)
+    assert broken.excess_cost == pytest.approx((optimum.G - broken.G) / path_cost)
+    assert broken.struck_share == 0.5
+    assert broken.violations == 2  # the infeasible pair, the over-filled target
+
+
+def test_mean_interval_is_the_student_t_interval():
+    values = [0.91, 0.97, 0.94, 0.99, 0.88, 0.95]
+    interval = mean_interval(values)
+    low, high = stats.t.interval(
+        0.95, len(values) - 1, loc=np.mean(values), scale=stats.sem(values)
+    )
+    assert (interval.n, interval.mean) == (6, pytest.approx(np.mean(values)))
+    assert (interval.low, interval.high) == (pytest.approx(low), pytest.approx(high))
+    assert interval.half_width == pytest.approx((high - low) / 2)
+    assert mean_interval([None, 2.0, math.nan]) == analysis.compare.Interval(1, 2.0, None, None)
+    assert mean_interval([None]) == analysis.compare.Interval(0, None, None, None)
+    assert mean_interval([3.0, 3.0, 3.0]) == analysis.compare.Interval(3, 3.0, 3.0, 3.0)
+
+
+def hand_row(trial, method, g, g_opt=11.0, world="scarce", **extra):
+    row = dict.fromkeys(analysis.compare.COLUMNS)
+    row |= {
+        "world": world,
         "size": "9x9",
         "trial": trial,
+        "infeasible_share": 0.25,
+        "demand_ratio": 1.5,
         "method": method,
         "G": g,
         "G_opt": g_opt,
         "ratio": g / g_opt,
-        "eq18": g,
-        "violations": extra.get("violations", 0),
-        "converged": extra.get("converged"),
-        "decision_time_s": extra.get("decision_time_s"),
-        "transmissions": extra.get("transmissions"),
-        "wall_s": extra.get("wall_s", 1.0),
+        "eq18": extra.pop("eq18", g),
+        "excess_cost": (g_opt - g) / 2.0,
+        "struck_share": 1.0,
+        "violations": 0,
+        "wall_s": 1.0,
     }
+    return row | extra
+
+
+def test_paired_tests_are_scipys_wilcoxon_on_the_per_trial_differences():
+    dcsdm = [10.0, 9.0, 8.5, 7.0, 9.9, 10.2, 8.8, 9.4]
+    cbaa = [9.0, 9.5, 8.0, 6.0, 9.0, 10.2, 8.1, 9.0]  # one tie (trial 5)
+    rows = [hand_row(k, "dcsdm", g) for k, g in enumerate(dcsdm)]
+    rows += [hand_row(k, "cbaa", g) for k, g in enumerate(cbaa)]
+    rows += [hand_row(k, "optimum", 11.0) for k in range(len(dcsdm))]
+    tests = {(t.metric, t.rival): t for t in paired_tests(rows)}
+    assert set(tests) == {("G", "cbaa"), ("G", "optimum"), ("eq18", "cbaa"), ("eq18", "optimum")}
+    d = np.array(dcsdm) - np.array(cbaa)
+    expected = stats.wilcoxon(d, zero_method="wilcox")
+    test = tests[("G", "cbaa")]
+    assert (test.n, test.wins, test.losses, test.ties) == (8, 6, 1, 1)
+    assert test.statistic == pytest.approx(expected.statistic)
+    assert test.p_value == pytest.approx(expected.pvalue)
+    assert test.median_difference == pytest.approx(np.median(d))
+    # DCSDM never reaches the optimum here: every trial a loss, the direction says so.
+    below = tests[("G", "optimum")]
+    assert (below.wins, below.losses) == (0, 8)
+    assert below.p_value == pytest.approx(stats.wilcoxon(np.array(dcsdm) - 11.0).pvalue)
+    assert below.verdict == "DCSDM worse"  # 2 / 256 * 4 tests < 0.05
+    adjusted = holm([t.p_value for t in tests.values()])
+    assert [t.p_holm for t in tests.values()] == pytest.approx(adjusted)
+
+
+def test_all_ties_say_nothing():
+    rows = [hand_row(k, m, 10.0 + k) for k in range(5) for m in ("dcsdm", "pso")]
+    (g_test, eq18_test) = paired_tests(rows)
+    assert (g_test.ties, g_test.statistic, g_test.p_value) == (5, None, 1.0)
+    assert g_test.verdict == eq18_test.verdict == "no difference shown"
+
+
+def test_holm_adjusts_in_order_of_the_p_values():
+    assert holm([0.01, 0.04, 0.03]) == pytest.approx([0.03, 0.06, 0.06])
+    assert holm([0.5, 0.9]) == pytest.approx([1.0, 1.0])
+    assert holm([]) == []
 
 
 def test_summary_counts_ties_for_every_tied_method():
@@ -118,85 +254,185 @@ def test_summary_counts_ties_for_every_tied_method():
     assert summary["pso"].optimal_share == 0.5 and summary["optimum"].optimal_share == 1.0
     assert summary["pso"].violation_trials == 1
     assert summary["cbaa"].converged_share == 0.5 and summary["pso"].converged_share is None
-    assert summary["dcsdm"].mean_decision_time_s == pytest.approx(0.3)
-    assert summary["dcsdm"].mean_transmissions == pytest.approx(200)
-    assert summary["dcsdm"].mean_ratio == pytest.approx((10 / 11 + 8 / 11) / 2)
+    assert summary["dcsdm"].metrics["decision_time_s"].mean == pytest.approx(0.3)
+    assert summary["dcsdm"].metrics["transmissions"].mean == pytest.approx(200)
+    assert summary["pso"].metrics["transmissions"].n == 0
+    assert summary["dcsdm"].metrics["ratio"] == mean_interval([10 / 11, 8 / 11])
     table = format_table(list(summary.values())).splitlines()
-    assert [line.split()[1] for line in table[2:]] == ["dcsdm", "cbaa", "pso", "optimum"]
-    assert table[2].split()[3] == "50%"
+    assert [line.split()[2] for line in table[2:]] == ["dcsdm", "cbaa", "pso", "optimum"]
+    assert table[2].split()[3] == f"{9 / 11:.4f}+-{mean_interval([10 / 11, 8 / 11]).half_width:.4f}"
 
 
 def strips(panel):
-    """The panel's per-trial point sets, by gid ``COLUMN/SIZE/METHOD[/not-converged]``."""
+    """The panel's per-trial point sets, by gid ``WORLD/COLUMN/SIZE/METHOD[/not-converged]``."""
     return {c.get_gid(): c.get_offsets()[:, 1].tolist() for c in panel.collections if c.get_gid()}
 
 
-def test_figure_shows_each_methods_trials_as_a_distribution_per_size(rows):
+COLUMNS = ("ratio", "excess_cost", "decision_time_s", "transmissions")
+
+
+def test_figure_has_one_panel_row_per_world_and_distributions_per_size(rows):
     figure = compare_figure(rows)
-    columns = ("ratio", "decision_time_s", "transmissions")
-    assert [ax.get_title().split(":")[0] for ax in figure.axes] == list(columns)
-    for panel, column in zip(figure.axes, columns, strict=True):
-        methods = [m for m in METHODS if m != "optimum"] if column == "ratio" else DISTRIBUTED
-        expected = {
-            f"{column}/{size}/{method}": [
-                r[column] for r in rows if r["size"] == size and r["method"] == method
-            ]
-            for size in SIZES
-            for method in methods
-        }
-        assert strips(panel) == expected
-        # One box per size and method, and no line joins one trial to the next: every
-        # line (whisker, cap, median, the optimum's reference) has at most two points.
-        assert len([p for p in panel.patches if type(p).__name__ == "PathPatch"]) == len(expected)
-        assert all(len(line.get_xdata()) <= 2 for line in panel.lines)
-    # The panels share the x axis: the sizes as in the CSV, under the last one.
-    assert [t.get_text() for t in figure.axes[-1].get_xticklabels()] == list(SIZES)
-    assert figure.axes[0].get_yscale() == "linear"
-    assert {ax.get_yscale() for ax in figure.axes[1:]} == {"log"}
+    assert len(figure.axes) == len(WORLDS) * len(COLUMNS)
+    for k, world in enumerate(WORLDS):
+        row_axes = figure.axes[k * len(COLUMNS) : (k + 1) * len(COLUMNS)]
+        titles = [ax.get_title().split("\n")[0] for ax in row_axes]
+        assert titles == [f"{world}: {column}" for column in COLUMNS]
+        for panel, column in zip(row_axes, COLUMNS, strict=True):
+            methods = (
+                [m for m in METHODS if m != "optimum"] if column in COLUMNS[:2] else DISTRIBUTED
+            )
+            expected = {
+                f"{world}/{column}/{size}/{method}": [
+                    r[column]
+                    for r in rows
+                    if (r["world"], r["size"], r["method"]) == (world, size, method)
+                ]
+                for size in SIZES
+                for method in methods
+            }
+            assert strips(panel) == expected
+            # One box per size and method, and no line joins one trial to the next: every
+            # line (whisker, cap, median, the optimum's reference) has at most two points.
+            boxes = [p for p in panel.patches if type(p).__name__ == "PathPatch"]
+            assert len(boxes) == len(expected)
+            assert all(len(line.get_xdata()) <= 2 for line in panel.lines)
+            assert [t.get_text() for t in panel.get_xticklabels()] == list(SIZES)
+        assert [ax.get_yscale() for ax in row_axes] == ["linear", "linear", "log", "log"]
 
 
 def test_figure_crosses_and_names_the_trials_that_did_not_converge():
+    network = {"decision_time_s": 0.2, "transmissions": 100}
     rows = [
-        hand_row(0, "dcsdm", 10.0, converged=True, decision_time_s=0.2, transmissions=100),
-        hand_row(1, "dcsdm", 8.0, converged=False, decision_time_s=0.4, transmissions=300),
+        hand_row(0, "dcsdm", 10.0, converged=True, **network),
+        hand_row(1, "dcsdm", 8.0, converged=False, **network),
         hand_row(0, "optimum", 11.0),
         hand_row(1, "optimum", 11.0),
     ]
     figure = compare_figure(rows)
-    columns = ("ratio", "decision_time_s", "transmissions")
-    for panel, column in zip(figure.axes, columns, strict=True):
-        failed = strips(panel)[f"{column}/9x9/dcsdm/not-converged"]
+    for panel, column in zip(figure.axes, COLUMNS, strict=True):
+        failed = strips(panel)[f"scarce/{column}/9x9/dcsdm/not-converged"]
         assert failed == [rows[1][column]]
     (legend,) = figure.legends
-    assert "run did not converge (9x9: trial 1)" in [t.get_text() for t in legend.get_texts()]
+    assert "run did not converge (scarce 9x9: trial 1)" in [
+        t.get_text() for t in legend.get_texts()
+    ]
     only_optimum = compare_figure(rows[2:])
-    assert [ax.get_title() for ax in only_optimum.axes] == ["ratio: G / G*, per trial"]
+    assert [ax.get_title().split("\n")[0] for ax in only_optimum.axes] == [
+        "scarce: ratio",
+        "scarce: excess_cost",
+    ]
 
 
-def test_sizes_and_trials_are_validated():
+def test_sizes_worlds_and_trials_are_validated():
     assert parse_sizes(" 20x10,50x15") == ("20x10", "50x15")
     for bad in ("20", "20x0", "20x10,20x10", "ax3"):
         with pytest.raises(UserError, match="--sizes"):
             parse_sizes(bad)
+    assert parse_worlds("constrained, random") == ("constrained", "random")
+    for bad in ("", "random,random", "nosuch", "random,"):
+        with pytest.raises(UserError, match="--worlds"):
+            parse_worlds(bad)
     with pytest.raises(UserError, match="--trials"):
         run_compare(("6x3",), 0, progress=False)
 
 
-def test_compare_command_writes_csv_figure_and_table(tmp_path, capsys):
+def test_bad_worlds_stop_with_one_line_before_any_work(capsys, monkeypatch, tmp_path):
+    def no_work(*args, **kwargs):
+        raise AssertionError("bad input must be refused before any work starts")
+
+    monkeypatch.setattr(analysis.compare, "run_task", no_work)
+    status = cli_main(["compare", "--worlds", "random,nosuch", "--out", str(tmp_path / "c")])
+    out, err = capsys.readouterr()
+    assert status == 2 and out == ""
+    assert err == (
+        "netsim: error: --worlds expects names among random, scarce, constrained, got 'nosuch'\n"
+    )
+    assert not (tmp_path / "c").exists()
+
+
+def test_default_out_is_named_by_every_setting():
+    names = {
+        compare_cmd.default_out(worlds, ("6x3",), 2, list(METHODS), settings)
+        for worlds in (("random",), ("random", "scarce"))
+        for settings in (PSOSettings(), TINY)
+    }
+    assert len(names) == 4
+
+
+def test_compare_command_writes_tables_tests_and_figure(tmp_path, capsys):
     parser = argparse.ArgumentParser(prog="netsim")
     compare_cmd.add_parser(parser.add_subparsers(dest="command"))
     out = tmp_path / "cmp"
-    argv = ["compare", "--trials", "2", "--sizes", "6x3", "--no-pso", "--workers", "1"]
-    args = parser.parse_args([*argv, "--out", str(out)])
+    argv = ["compare", "--trials", "2", "--sizes", "6x3", "--worlds", "scarce,constrained"]
+    args = parser.parse_args([*argv, "--fast", "--workers", "1", "--out", str(out)])
     assert args.func(args) == 0
     printed = capsys.readouterr().out
     with open(out / "compare.csv", newline="") as handle:
         table = list(csv.DictReader(handle))
-    assert [(r["trial"], r["method"]) for r in table] == [
-        (str(k), m) for k in range(2) for m in ("dcsdm", "dcsdm-vector", "cbaa", "optimum")
+    assert [(r["world"], r["trial"], r["method"]) for r in table] == [
+        (w, str(k), m) for w in ("scarce", "constrained") for k in range(2) for m in METHODS
     ]
     assert all(r["transmissions"] == "" for r in table if r["method"] == "optimum")
+    with open(out / "summary.csv", newline="") as handle:
+        summary = list(csv.DictReader(handle))
+    assert tuple(summary[0]) == SUMMARY_COLUMNS
+    assert [(r["world"], r["method"]) for r in summary] == [
+        (w, m) for w in ("scarce", "constrained") for m in METHODS
+    ]
+    with open(out / "tests.csv", newline="") as handle:
+        tests = list(csv.DictReader(handle))
+    assert tuple(tests[0]) == TEST_COLUMNS
+    assert len(tests) == 2 * 2 * (len(METHODS) - 1)  # worlds x metrics x rivals
     for name in ("compare.png", "compare.svg", "summary.txt"):
         assert (out / name).stat().st_size > 0
     assert (out / "summary.txt").read_text().strip() in printed
-    assert "pso" not in printed
+    assert "infeasible" in printed and "p_holm" in printed
+
+
+def test_an_interrupted_study_resumes_where_it_stopped(rows, monkeypatch, tmp_path):
+    journal = tmp_path / "rows.jsonl"
+    real, ran = analysis.compare.run_task, []
+
+    def interrupted_after_five(task):
+        if len(ran) == 5:
+            raise KeyboardInterrupt
+        ran.append(task)
+        return real(task)
+
+    monkeypatch.setattr(analysis.compare, "run_task", interrupted_after_five)
+    with pytest.raises(KeyboardInterrupt):
+        run_compare(SIZES, TRIALS, progress=False, pso_settings=TINY, journal=journal)
+    assert len(journal.read_text().splitlines()) == 5
+    with open(journal, "a") as handle:
+        handle.write('{"world": "rand')  # the writer died mid-line: that task is not done
+    first = {analysis.compare.task_key(vars(t)) for t in ran}
+    resumed = []
+
+    def recording(task):
+        resumed.append(analysis.compare.task_key(vars(task)))
+        return real(task)
+
+    monkeypatch.setattr(analysis.compare, "run_task", recording)
+    again = run_compare(SIZES, TRIALS, progress=False, pso_settings=TINY, journal=journal)
+    assert first.isdisjoint(resumed) and len(first) + len(resumed) == len(rows)
+    assert deterministic(again) == deterministic(rows)
+    assert len(journal.read_text().splitlines()) == len(rows)
+
+
+def test_the_command_resumes_its_own_study_and_refuses_another(tmp_path, capsys):
+    out = tmp_path / "cmp"
+    argv = ["compare", "--trials", "1", "--sizes", "6x3", "--worlds", "random", "--no-pso"]
+    argv += ["--workers", "1", "--out", str(out)]
+    assert cli_main(argv) == 0
+    first = (out / "compare.csv").read_text()
+    capsys.readouterr()
+    assert cli_main(argv) == 0  # everything is done: nothing runs, the tables are rewritten
+    assert "resuming" in capsys.readouterr().err
+    assert (out / "compare.csv").read_text().splitlines()[0] == first.splitlines()[0]
+    two_trials = ["compare", "--trials", "2", *argv[3:]]
+    assert cli_main(two_trials) == 2
+    assert "holds a comparison of other settings (study.json)" in capsys.readouterr().err
+    assert cli_main([*two_trials, "--force"]) == 0
+    journal = (out / "rows.jsonl").read_text().splitlines()
+    assert len(journal) == 2 * (len(METHODS) - len(SLOW))  # --force started afresh

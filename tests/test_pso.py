@@ -1,4 +1,4 @@
-"""PSO and VPSO baselines: valid, bounded by the exact optimum, reproducible, monotone."""
+"""PSO and VPSO: the paper's (penalty, no repair) and ours (repair); bounded, reproducible."""
 
 from __future__ import annotations
 
@@ -7,13 +7,22 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from analysis.objective import global_benefit, violations
+from analysis.objective import eq18_value, global_benefit, violations
 from analysis.optimum import brute_force_optimum, optimal_assignment
-from analysis.pso import VPSO_INERTIA_DAMPING, PSOResult, _SwarmEvaluator, pso, vpso
+from analysis.pso import (
+    VPSO_INERTIA_DAMPING,
+    PSOResult,
+    _RepairedSwarm,
+    default_penalty_weight,
+    penalised_fitness,
+    pso,
+    vpso,
+)
 from protocol.problem import AllocationProblem
 
 COST_PER_M = 0.1
 FAST = {"particles": 40, "iterations": 40}
+REPAIRED = {**FAST, "repair": True}
 
 
 def make_problem(
@@ -71,18 +80,23 @@ def tiny_problems(draw: st.DrawFn, max_uavs: int = 5, max_targets: int = 3) -> A
 def check_result(
     problem: AllocationProblem, result: PSOResult, iterations: int, priority: bool = True
 ) -> None:
-    """What every PSO/VPSO result must satisfy, whatever the instance."""
-    g = result.G
+    """What every repaired PSO/VPSO result must satisfy, whatever the instance."""
     assert violations(problem, result.assignment, priority=priority) == []
-    assert g == pytest.approx(global_benefit(problem, result.assignment), abs=1e-9)
+    assert global_benefit(problem, result.assignment) == result.G
+    assert result.fitness == pytest.approx(result.G, abs=1e-9)
+    check_history(result, iterations)
+
+
+def check_history(result: PSOResult, iterations: int) -> None:
+    """The best fitness per iteration, from the initial swarm on, never falls."""
     history = np.array(result.history)
     assert len(history) == iterations + 1
     assert np.all(np.diff(history) >= 0.0)
-    assert history[-1] == g
+    assert history[-1] == result.fitness
     assert result.wall_s > 0.0
 
 
-# --- the vectorised evaluator against analysis.objective ----------------------------------
+# --- the repairing evaluator against analysis.objective -------------------------------------
 
 
 @settings(max_examples=40, deadline=None)
@@ -94,9 +108,9 @@ def test_evaluator_agrees_with_global_benefit_and_repairs_to_valid(
     positions = rng.uniform(0.0, problem.n_targets + 1, size=(15, problem.n_uavs))
     positions[0] = problem.n_targets + 1  # the closed upper edge of the box is reserve
     for priority in (True, False):
-        swarm = _SwarmEvaluator(problem, priority)
+        swarm = _RepairedSwarm(problem, priority)
         bins = swarm.bins(positions)
-        fitness = swarm.benefit(bins)
+        fitness = swarm.fitness(bins)
         for row, g in zip(bins, fitness, strict=True):
             assignment = swarm.assignment(row)
             assert violations(problem, assignment, priority=priority) == []
@@ -116,8 +130,8 @@ def test_repair_never_lowers_the_benefit_of_the_raw_decoding(
     rng = np.random.default_rng(seed)
     n_t = problem.n_targets
     positions = rng.uniform(0.0, n_t + 1, size=(25, problem.n_uavs))
-    swarm = _SwarmEvaluator(problem, priority=False)
-    repaired = swarm.benefit(swarm.bins(positions))
+    swarm = _RepairedSwarm(problem, priority=False)
+    repaired = swarm.fitness(swarm.bins(positions))
     for x, g in zip(positions, repaired, strict=True):
         # Raw floor decoding with only the infeasible pairs removed (those have no G).
         raw = tuple(
@@ -133,7 +147,7 @@ def test_the_optimum_decodes_to_itself(problem: AllocationProblem) -> None:
     best, _ = brute_force_optimum(problem)
     # The bin centre of every UAV's choice (reserve = bin N_t).
     x = np.array([[(problem.n_targets if j is None else j) + 0.5 for j in best]])
-    swarm = _SwarmEvaluator(problem, priority=not violations(problem, best))
+    swarm = _RepairedSwarm(problem, priority=not violations(problem, best))
     assert swarm.assignment(swarm.bins(x)[0]) == best
 
 
@@ -150,17 +164,17 @@ def test_repair_keeps_the_shortest_paths_and_releases_partly_filled_targets() ->
         value=np.array([200.0, 100.0, 100.0]),
         required=np.array([2, 2, 1]),
     )
-    swarm = _SwarmEvaluator(problem, priority=True)  # 5 required, 6 UAVs: not scarce
+    swarm = _RepairedSwarm(problem, priority=True)  # 5 required, 6 UAVs: not scarce
     bins = swarm.bins(np.array([[0.5, 0.2, 0.9, 1.5, 1.1, 2.7]]))
     assert swarm.assignment(bins[0]) == (None, 0, 0, None, None, 2)
-    assert swarm.benefit(bins)[0] == pytest.approx(200 + 100 - COST_PER_M * (100 + 100 + 80))
+    assert swarm.fitness(bins)[0] == pytest.approx(200 + 100 - COST_PER_M * (100 + 100 + 80))
 
 
 def test_equal_paths_keep_the_lower_uav_numbers() -> None:
     problem = make_problem(
         np.full((4, 1), 200.0), np.ones((4, 1), dtype=bool), np.array([200.0]), np.array([2])
     )
-    swarm = _SwarmEvaluator(problem, priority=True)
+    swarm = _RepairedSwarm(problem, priority=True)
     bins = swarm.bins(np.array([[0.9, 0.1, 0.5, 0.3]]))
     assert swarm.assignment(bins[0]) == (0, 0, None, None)
 
@@ -177,13 +191,120 @@ def test_scarce_uavs_are_moved_to_the_higher_value_target() -> None:
         required=np.array([2, 2]),
     )
     x = np.array([[1.5, 1.5, 2.5]])
-    plain = _SwarmEvaluator(problem, priority=False)
+    plain = _RepairedSwarm(problem, priority=False)
     assert plain.assignment(plain.bins(x)[0]) == (1, 1, None)
     assert violations(problem, (1, 1, None)) != []  # the checker does call this a breach
-    swarm = _SwarmEvaluator(problem, priority=True)
+    swarm = _RepairedSwarm(problem, priority=True)
     bins = swarm.bins(x)
     assert swarm.assignment(bins[0]) == (None, 0, 0)
-    assert swarm.benefit(bins)[0] == pytest.approx(200 - COST_PER_M * (200 + 400))
+    assert swarm.fitness(bins)[0] == pytest.approx(200 - COST_PER_M * (200 + 400))
+
+
+# --- the paper's penalised fitness -----------------------------------------------------
+
+
+def reference_fitness(problem: AllocationProblem, assignment, weight: float) -> float:
+    """Eq. 18 minus ``weight`` per violation unit, built from analysis.objective alone."""
+    counts = np.bincount([j for j in assignment if j is not None], minlength=problem.n_targets)
+    infeasible = sum(j is not None and not problem.feasible[i, j] for i, j in enumerate(assignment))
+    misfilled = sum(
+        abs(n - need) for n, need in zip(counts, problem.required, strict=True) if n > 0
+    )
+    breaches = sum(m.startswith("priority") for m in violations(problem, assignment))
+    return eq18_value(problem, assignment) - weight * (infeasible + misfilled + breaches)
+
+
+@st.composite
+def problems_and_assignments(draw: st.DrawFn) -> tuple[AllocationProblem, tuple]:
+    """A tiny problem and any assignment of it, infeasible pairs and misfits included."""
+    problem = draw(tiny_problems(max_uavs=7, max_targets=4))
+    choice = st.one_of(st.none(), st.integers(0, problem.n_targets - 1))
+    assignment = tuple(draw(st.lists(choice, min_size=problem.n_uavs, max_size=problem.n_uavs)))
+    return problem, assignment
+
+
+@settings(max_examples=150, deadline=None)
+@given(case=problems_and_assignments(), weight=st.sampled_from([None, 1.0, 37.5]))
+def test_penalised_fitness_is_eq18_minus_the_weighted_violations(case, weight) -> None:
+    problem, assignment = case
+    w = default_penalty_weight(problem) if weight is None else weight
+    fitness = penalised_fitness(problem, assignment, penalty_weight=weight)
+    assert fitness == pytest.approx(reference_fitness(problem, assignment, w), abs=1e-9)
+    if not violations(problem, assignment):
+        # At a valid assignment the paper's Eq. 18 and our G agree: nothing is penalised.
+        assert fitness == pytest.approx(global_benefit(problem, assignment), abs=1e-9)
+    else:
+        assert fitness <= eq18_value(problem, assignment) - w
+    # The default weight makes every breach cost more than it could earn, so no
+    # assignment scores above the optimum (module docstring); a light one does not.
+    if weight is None:
+        assert fitness <= optimal_assignment(problem).G + 1e-9
+
+
+def test_default_penalty_weight_is_the_highest_target_value() -> None:
+    problem = random_problem(np.random.default_rng(0), n_u=5, n_t=4)
+    assert default_penalty_weight(problem) == problem.value.max()
+
+
+def test_the_penalty_counts_eq7_only_when_asked_and_uavs_are_scarce() -> None:
+    # The priority example below: (1, 1, None) strikes the 100 target while the 200 one
+    # could have been filled. One breach, nothing else.
+    problem = make_problem(
+        path_length_m=np.array([[300.0, 100.0], [200.0, 100.0], [400.0, 100.0]]),
+        feasible=np.ones((3, 2), dtype=bool),
+        value=np.array([200.0, 100.0]),
+        required=np.array([2, 2]),
+    )
+    eq18 = eq18_value(problem, (1, 1, None))
+    assert penalised_fitness(problem, (1, 1, None)) == pytest.approx(eq18 - 200.0)
+    assert penalised_fitness(problem, (1, 1, None), priority=False) == pytest.approx(eq18)
+
+
+def test_the_papers_pso_repairs_nothing() -> None:
+    # A swarm of one particle that never moves: the decision is the raw decoding of its
+    # start position, breaches and all, scored by the penalised fitness.
+    problem = random_problem(np.random.default_rng(8), n_u=12, n_t=4)
+    result = pso(problem, np.random.default_rng(3), particles=1, iterations=0)
+    start = np.random.default_rng(3).uniform(0.0, problem.n_targets + 1, size=problem.n_uavs)
+    raw = tuple(None if k == problem.n_targets else int(k) for k in np.floor(start))
+    assert result.assignment == raw
+    assert violations(problem, raw) != []
+    assert result.fitness == pytest.approx(penalised_fitness(problem, raw), abs=1e-9)
+    assert result.history == (result.fitness,)
+    if any(j is not None and not problem.feasible[i, j] for i, j in enumerate(raw)):
+        assert np.isnan(result.G)  # an infeasible pair has no benefit
+
+
+@pytest.mark.parametrize("method", [pso, vpso])
+@settings(max_examples=20, deadline=None)
+@given(problem=tiny_problems(), seed=st.integers(0, 2**32 - 1))
+def test_the_papers_pso_is_monotone_and_never_beats_the_optimum(
+    method, problem: AllocationProblem, seed: int
+) -> None:
+    result = method(problem, np.random.default_rng(seed), **FAST)
+    check_history(result, FAST["iterations"])
+    assert result.fitness == pytest.approx(penalised_fitness(problem, result.assignment), abs=1e-9)
+    g_star = optimal_assignment(problem).G
+    assert result.fitness <= g_star + 1e-9
+    if not violations(problem, result.assignment):
+        assert result.fitness == pytest.approx(result.G, abs=1e-9)
+
+
+def test_the_papers_pso_can_end_on_a_broken_decision_that_repair_avoids() -> None:
+    # A scarce instance with many targets of several UAVs each: the penalised swarm is
+    # not guided to exact teams, the repaired one is valid by construction.
+    rng = np.random.default_rng(21)
+    problem = make_problem(
+        path_length_m=rng.uniform(50.0, 400.0, (10, 5)),
+        feasible=rng.random((10, 5)) < 0.7,
+        value=np.array([300.0, 250.0, 200.0, 150.0, 100.0]),
+        required=np.array([3, 3, 2, 3, 2]),
+    )
+    tiny = {"particles": 10, "iterations": 10}
+    broken = pso(problem, np.random.default_rng(0), **tiny)
+    repaired = pso(problem, np.random.default_rng(0), repair=True, **tiny)
+    assert violations(problem, broken.assignment) != []
+    assert violations(problem, repaired.assignment) == []
 
 
 # --- the optimiser ------------------------------------------------------------------------
@@ -193,10 +314,10 @@ def test_scarce_uavs_are_moved_to_the_higher_value_target() -> None:
 @pytest.mark.parametrize("method", [pso, vpso])
 @settings(max_examples=20, deadline=None)
 @given(problem=tiny_problems(), seed=st.integers(0, 2**32 - 1))
-def test_results_are_valid_monotone_and_never_beat_the_optimum(
+def test_repaired_results_are_valid_monotone_and_never_beat_the_optimum(
     method, priority: bool, problem: AllocationProblem, seed: int
 ) -> None:
-    result = method(problem, np.random.default_rng(seed), priority=priority, **FAST)
+    result = method(problem, np.random.default_rng(seed), priority=priority, **REPAIRED)
     check_result(problem, result, FAST["iterations"], priority=priority)
     g = result.G
     _, g_star = brute_force_optimum(problem)
@@ -204,14 +325,15 @@ def test_results_are_valid_monotone_and_never_beat_the_optimum(
     assert g <= optimal_assignment(problem).G + 1e-9
 
 
+@pytest.mark.parametrize("repair", [True, False])
 @pytest.mark.parametrize("method", [pso, vpso])
-def test_table_defaults_find_the_optimum_of_a_small_instance(method) -> None:
+def test_table_defaults_find_the_optimum_of_a_small_instance(method, repair: bool) -> None:
     problem = random_problem(np.random.default_rng(7), n_u=6, n_t=3)
     _, g_star = brute_force_optimum(problem)
     assert g_star > 0  # the instance is not trivially "all in reserve"
-    result = method(problem, np.random.default_rng(1))
+    result = method(problem, np.random.default_rng(1), repair=repair)
     check_result(problem, result, iterations=1000)
-    assert global_benefit(problem, result.assignment) == pytest.approx(g_star, abs=1e-9)
+    assert g_star == pytest.approx(result.G, abs=1e-9)
 
 
 @pytest.mark.parametrize("method", [pso, vpso])
@@ -219,33 +341,32 @@ def test_table_defaults_find_the_optimum_of_a_small_instance(method) -> None:
 def test_small_swarm_finds_the_optimum_of_a_tiny_instance(method, seed: int) -> None:
     problem = random_problem(np.random.default_rng(100 + seed), n_u=4, n_t=2)
     _, g_star = brute_force_optimum(problem)
-    result = method(problem, np.random.default_rng(seed), **FAST)
+    result = method(problem, np.random.default_rng(seed), **REPAIRED)
     assert global_benefit(problem, result.assignment) == pytest.approx(g_star, abs=1e-9)
 
 
+@pytest.mark.parametrize("repair", [True, False])
 @pytest.mark.parametrize("method", [pso, vpso])
-def test_the_swarm_improves_and_a_longer_run_extends_a_shorter_one(method) -> None:
+def test_the_swarm_improves_and_a_longer_run_extends_a_shorter_one(method, repair: bool) -> None:
     problem = random_problem(np.random.default_rng(3), n_u=12, n_t=5)
     g_star = optimal_assignment(problem).G
-    long = method(problem, np.random.default_rng(0), particles=100, iterations=200)
-    check_result(problem, long, iterations=200)
-    g = long.G
-    assert long.history[0] < g <= g_star + 1e-9
+    long = method(problem, np.random.default_rng(0), particles=100, iterations=200, repair=repair)
+    check_history(long, iterations=200)
+    assert long.history[0] < long.fitness <= g_star + 1e-9
     # Draws are taken in the same order, so the first 50 iterations are the same run.
-    short = method(problem, np.random.default_rng(0), particles=100, iterations=50)
+    short = method(problem, np.random.default_rng(0), particles=100, iterations=50, repair=repair)
     assert long.history[:51] == short.history
 
 
+@pytest.mark.parametrize("repair", [True, False])
 @pytest.mark.parametrize("method", [pso, vpso])
-def test_same_seed_same_result_different_seeds_differ(method) -> None:
+def test_same_seed_same_result_different_seeds_differ(method, repair: bool) -> None:
     problem = random_problem(np.random.default_rng(11), n_u=15, n_t=6)
-    runs = [method(problem, np.random.default_rng(s), particles=30, iterations=30) for s in (5, 5)]
+    small = {"particles": 30, "iterations": 30, "repair": repair}
+    runs = [method(problem, np.random.default_rng(s), **small) for s in (5, 5)]
     assert runs[0].assignment == runs[1].assignment
     assert runs[0].history == runs[1].history
-    others = {
-        method(problem, np.random.default_rng(s), particles=30, iterations=30).history
-        for s in range(4)
-    }
+    others = {method(problem, np.random.default_rng(s), **small).history for s in range(4)}
     assert len(others) > 1
 
 
@@ -259,15 +380,16 @@ def test_vpso_is_pso_with_table_5_damping() -> None:
 
 def test_zero_iterations_reports_the_initial_swarm() -> None:
     problem = random_problem(np.random.default_rng(4), n_u=5, n_t=2)
-    result = pso(problem, np.random.default_rng(0), particles=10, iterations=0)
+    result = pso(problem, np.random.default_rng(0), particles=10, iterations=0, repair=True)
     check_result(problem, result, iterations=0)
 
 
-def test_no_feasible_pair_keeps_everyone_in_reserve() -> None:
+@pytest.mark.parametrize("repair", [True, False])
+def test_no_feasible_pair_keeps_everyone_in_reserve(repair: bool) -> None:
     problem = make_problem(
         np.zeros((3, 2)), np.zeros((3, 2), dtype=bool), np.array([200.0, 100.0]), np.array([1, 1])
     )
-    result = vpso(problem, np.random.default_rng(0), **FAST)
+    result = vpso(problem, np.random.default_rng(0), repair=repair, **FAST)
     assert result.assignment == (None, None, None)
     assert result.G == 0.0
 
@@ -284,6 +406,8 @@ def test_no_feasible_pair_keeps_everyone_in_reserve() -> None:
         ("inertia_damping", 0.0),
         ("inertia_damping", 1.5),
         ("max_velocity_fraction", 0.0),
+        ("penalty_weight", 0.0),
+        ("penalty_weight", float("nan")),
     ],
 )
 def test_bad_options_name_the_option(option: str, value: float) -> None:

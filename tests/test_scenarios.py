@@ -200,7 +200,14 @@ def test_bad_builtin_names(name, field):
 
 def test_registry_lists_every_builtin_with_a_description():
     entries = list_builtin()
-    assert [e.name for e in entries] == ["paper", "swarmA", "swarmB", "random"]
+    assert [e.name for e in entries] == [
+        "paper",
+        "swarmA",
+        "swarmB",
+        "random",
+        "scarce",
+        "constrained",
+    ]
     assert all(e.description for e in entries)
     for e in entries:
         for example in e.examples:

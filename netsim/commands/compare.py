@@ -1,14 +1,20 @@
 """``netsim compare``: the paper's section 5.2 comparison (Figs. 10-12) with the optimum.
 
-Runs DCSDM and CBAA on the simulated network, PSO and VPSO (Tables 4-5) and the exact
-optimum on ``--trials`` random worlds per size (see :mod:`analysis.compare`), then
-writes ``OUT/compare.csv`` (one row per trial and method), ``OUT/compare.png`` and
-``.svg`` (distributions per method, one panel per size) and ``OUT/summary.txt``, and
-prints the summary table.
+Runs DCSDM and CBAA on the simulated network, PSO and VPSO (Tables 4-5, as the paper
+describes them and with this project's repair) and the exact optimum on ``--trials``
+trials per world family and size (see :mod:`analysis.compare`), then writes
+``OUT/compare.csv`` (one row per world, size, trial and method), ``OUT/summary.csv``
+(mean and 95 % interval of every metric per world, size and method), ``OUT/tests.csv``
+(Wilcoxon signed-rank tests of DCSDM against every rival), ``OUT/compare.png`` and
+``.svg`` (distributions per method, one panel row per world) and ``OUT/summary.txt``
+(the printed tables), and prints the tables.
 
 The default ``OUT`` is named by the study's settings (``runs/compare-<digest>``), so a
-different study never replaces another's files; an ``--out`` that already holds a
-comparison is refused unless ``--force``.
+different study never replaces another's files. Every finished task is appended to
+``OUT/rows.jsonl`` as it ends and the settings are kept in ``OUT/study.json``: the
+same command run again (after an interruption, say) runs only the tasks not yet done
+and then writes the tables. An ``--out`` holding a comparison of other settings is
+refused; ``--force`` starts it afresh.
 """
 
 from __future__ import annotations
@@ -17,21 +23,32 @@ import argparse
 import hashlib
 import json
 import sys
+from dataclasses import asdict
 from pathlib import Path
 
 from analysis.compare import (
+    FAST_PSO,
     METHODS,
     SIZES,
     SLOW,
+    WORLDS,
+    PSOSettings,
     compare_figure,
     format_table,
+    format_tests,
+    format_worlds,
+    paired_tests,
     parse_sizes,
+    parse_worlds,
     run_compare,
     summarise,
+    task_key,
     write_csv,
+    write_summary_csv,
+    write_tests_csv,
 )
 from analysis.plots import save
-from analysis.sweep import open_executor
+from analysis.sweep import open_executor, read_journal
 from netsim.errors import UserError
 from scenarios.loader import check_size
 
@@ -40,20 +57,26 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``compare`` on the top-level subparsers."""
     p = sub.add_parser(
         "compare",
-        help="DCSDM vs CBAA vs PSO vs VPSO vs the optimum on random trials (paper 5.2)",
-        description="The paper's algorithm comparison: random trials per swarm size, every "
-        "method scored by the global benefit G against the exact optimum G*.",
+        help="DCSDM vs CBAA vs PSO/VPSO vs the optimum on random, scarce, constrained worlds",
+        description="The paper's algorithm comparison: trials per world family and swarm "
+        "size, every method scored by the global benefit G and by Eq. 18 against the exact "
+        "optimum G*, DCSDM tested against every rival trial by trial (Wilcoxon).",
     )
-    p.add_argument("--trials", type=int, default=50, help="trials per size (default 50)")
+    p.add_argument("--trials", type=int, default=50, help="trials per world and size (default 50)")
     p.add_argument(
         "--sizes",
         default=",".join(SIZES),
         help="comma-separated UAVSxTARGETS (default %(default)s)",
     )
     p.add_argument(
+        "--worlds",
+        default=",".join(WORLDS),
+        help="comma-separated world families among %(default)s (default: all)",
+    )
+    p.add_argument(
         "--out",
         metavar="DIR",
-        help="output directory (default: runs/compare-<digest of sizes, trials, methods>)",
+        help="output directory (default: runs/compare-<digest of the settings>)",
     )
     p.add_argument("--force", action="store_true", help="replace an earlier comparison in --out")
     p.add_argument(
@@ -64,53 +87,127 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--workers", type=int, metavar="N", help="worker processes (default: the CPU count)"
     )
-    p.add_argument("--no-pso", action="store_true", help="skip PSO and VPSO (the slow ones)")
+    p.add_argument(
+        "--no-pso", action="store_true", help="skip the four PSO variants (the slow ones)"
+    )
+    p.add_argument(
+        "--fast",
+        action="store_true",
+        help=f"PSO variants with {FAST_PSO.particles} particles and {FAST_PSO.iterations} "
+        "iterations instead of Tables 4-5's 500 and 1000 (a smoke test, not the paper's)",
+    )
     p.set_defaults(func=main)
 
 
 def main(args: argparse.Namespace) -> int:
-    """Run the comparison, write its files and print the table; returns the exit status."""
+    """Run the comparison, write its files and print the tables; returns the exit status."""
     sizes = parse_sizes(args.sizes)
+    worlds = parse_worlds(args.worlds)
     methods = [m for m in METHODS if not (args.no_pso and m in SLOW)]
+    settings = FAST_PSO if args.fast else PSOSettings()
     if args.trials < 1:
         raise UserError(f"--trials must be an integer >= 1, got {args.trials}")
     for size in sizes:
         n_uavs, n_targets = map(int, size.split("x"))
         check_size(n_uavs, n_targets, f"--sizes {size}")
-    out = Path(args.out) if args.out else default_out(sizes, args.trials, methods)
+    out = Path(args.out) if args.out else default_out(worlds, sizes, args.trials, methods, settings)
     progress = not args.quiet and sys.stderr.isatty()
+    study = _study(worlds, sizes, args.trials, methods, settings)
     with open_executor(args.workers) as executor:
-        replaced = _prepare_out(out, force=args.force or not args.out)
-        rows = run_compare(sizes, args.trials, methods, executor, progress=progress)
+        done = _prepare_out(out, study, force=args.force)
+        if done and not args.quiet:
+            print(f"netsim: resuming {out}: {done} tasks already in {ROWS_FILE}", file=sys.stderr)
+        rows = run_compare(
+            sizes,
+            args.trials,
+            methods,
+            executor,
+            progress=progress,
+            worlds=worlds,
+            pso_settings=settings,
+            journal=out / ROWS_FILE,
+        )
+    summaries = summarise(rows)
+    tests = paired_tests(rows)
     write_csv(rows, out / "compare.csv")
+    write_summary_csv(summaries, out / "summary.csv")
+    write_tests_csv(tests, out / "tests.csv")
     save(compare_figure(rows), out / "compare")
-    table = format_table(summarise(rows))
-    (out / "summary.txt").write_text(table + "\n")
+    text = "\n\n".join(
+        [format_worlds(rows), format_table(summaries)] + ([format_tests(tests)] if tests else [])
+    )
+    (out / "summary.txt").write_text(text + "\n")
     if not args.quiet:
-        print(table)
-        how = " (replaced the earlier comparison of the same settings)" if replaced else ""
-        print(f"wrote {out}/{{{', '.join(OUTPUTS)}}}{how}")
+        print(text)
+        print(f"wrote {out}/{{{', '.join(OUTPUTS)}}}")
     return 0
 
 
-OUTPUTS = ("compare.csv", "compare.png", "compare.svg", "summary.txt")
+OUTPUTS = ("compare.csv", "summary.csv", "tests.csv", "compare.png", "compare.svg", "summary.txt")
+STUDY_FILE = "study.json"
+"""The settings of the comparison in a directory, so that a re-run can resume it."""
+ROWS_FILE = "rows.jsonl"
+"""The journal of finished tasks (see :func:`analysis.sweep.read_journal`)."""
 
 
-def default_out(sizes: tuple[str, ...], trials: int, methods: list[str]) -> Path:
-    """``runs/compare-<digest>``: one directory per (sizes, trials, methods)."""
-    text = json.dumps([list(sizes), trials, methods])
+def _study(
+    worlds: tuple[str, ...],
+    sizes: tuple[str, ...],
+    trials: int,
+    methods: list[str],
+    settings: PSOSettings,
+) -> dict[str, object]:
+    """Everything that decides a comparison's rows, as stored in ``study.json``."""
+    return {
+        "worlds": list(worlds),
+        "sizes": list(sizes),
+        "trials": trials,
+        "methods": methods,
+        "pso": asdict(settings),
+    }
+
+
+def default_out(
+    worlds: tuple[str, ...],
+    sizes: tuple[str, ...],
+    trials: int,
+    methods: list[str],
+    settings: PSOSettings,
+) -> Path:
+    """``runs/compare-<digest>``: one directory per (worlds, sizes, trials, methods, PSO)."""
+    text = json.dumps(_study(worlds, sizes, trials, methods, settings), sort_keys=True)
     return Path("runs") / f"compare-{hashlib.sha256(text.encode()).hexdigest()[:8]}"
 
 
-def _prepare_out(out: Path, *, force: bool) -> bool:
-    """Create ``out``; refuse one holding a comparison unless ``force``. True if it did."""
+def _prepare_out(out: Path, study: dict[str, object], *, force: bool) -> int:
+    """Create or adopt ``out`` for ``study``; return the number of tasks already done.
+
+    A directory of the same study is resumed; one of another study (or an earlier
+    comparison without ``study.json``) is refused unless ``force``, which clears it.
+    """
     if out.exists() and not out.is_dir():
         raise UserError(f"--out {out}: is a file, not a directory")
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as err:
         raise UserError(f"--out {out}: cannot create the directory ({err.strerror})") from None
-    earlier = [name for name in OUTPUTS if (out / name).exists()]
-    if earlier and not force:
-        raise UserError(f"--out {out}: holds an earlier comparison ({earlier[0]}); --force")
-    return bool(earlier)
+    study_path, journal = out / STUDY_FILE, out / ROWS_FILE
+    stored = None
+    if study_path.exists():
+        try:
+            stored = json.loads(study_path.read_text())
+        except (OSError, ValueError):
+            stored = "unreadable"
+    earlier = [name for name in (*OUTPUTS, ROWS_FILE) if (out / name).exists()]
+    if stored != study and earlier and not force:
+        what = "a comparison of other settings" if stored is not None else "an earlier comparison"
+        raise UserError(
+            f"--out {out}: holds {what} ({STUDY_FILE if stored else earlier[0]}); "
+            "--force to start afresh, or another --out"
+        )
+    if force or stored != study:
+        for name in (*OUTPUTS, ROWS_FILE):
+            (out / name).unlink(missing_ok=True)
+        study_path.write_text(json.dumps(study, indent=2) + "\n")
+        return 0
+    return len(read_journal(journal, task_key, "comparison row"))

@@ -1,0 +1,165 @@
+"""The discriminating world families: `scarce` (Eq. 7 binds), `constrained` (A_ij binds)."""
+
+from __future__ import annotations
+
+import math
+import re
+
+import numpy as np
+import pytest
+
+from netsim.cli import main
+from netsim.engagement import compute_engagement
+from netsim.kinematics import REASONS
+from scenarios.builtin import (
+    CONSTRAINED_DEMAND,
+    SCARCE_DEMAND,
+    SHARE_RANGE,
+    TARGET_SPACING_M,
+    UAV_AREA_M2,
+    constrained_scenario,
+    drawn_demands,
+    get_scenario,
+    list_builtin,
+    random_scenario,
+    scarce_scenario,
+)
+from scenarios.loader import ScenarioError, dump_scenario, parse_scenario, scenario_warnings
+
+STUDY_SIZES = ((20, 10), (30, 10), (50, 15))
+SEEDS = range(12)
+
+
+def per_uav_share(scenario):
+    return np.array([t.value / t.required for t in scenario.targets])
+
+
+@pytest.mark.parametrize(("n_uavs", "n_targets"), [(1, 1), (3, 8), (6, 3), *STUDY_SIZES])
+def test_scarce_worlds_always_ask_for_more_uavs_than_there_are(n_uavs, n_targets):
+    for seed in SEEDS:
+        s = scarce_scenario(n_uavs, n_targets, seed)
+        total = sum(t.required for t in s.targets)
+        assert total == max(n_targets, math.ceil(SCARCE_DEMAND * n_uavs))
+        assert total > n_uavs and s.scarce
+        assert min(t.required for t in s.targets) >= 1
+
+
+@pytest.mark.parametrize("family", [scarce_scenario, constrained_scenario])
+def test_drawn_targets_pay_unequal_value_per_uav(family):
+    for n_uavs, n_targets in STUDY_SIZES:
+        for seed in SEEDS:
+            s = family(n_uavs, n_targets, seed)
+            share = per_uav_share(s)
+            # Rounding V_j to a whole number moves V_j / N_j by at most 0.5 / N_j.
+            assert share.min() >= SHARE_RANGE[0] - 0.5 and share.max() <= SHARE_RANGE[1] + 0.5
+            # Not one value per UAV for all (Table 1), but spread over the range.
+            assert share.max() - share.min() > 0.2 * (SHARE_RANGE[1] - SHARE_RANGE[0])
+            assert {t.kind for t in s.targets} == {"drawn"}
+            assert all(float(t.value).is_integer() for t in s.targets)
+    # Table 1's types, by contrast, pay 100 per UAV everywhere.
+    assert set(per_uav_share(random_scenario(20, 10, 0))) == {100.0}
+
+
+def test_drawn_demands_split_the_total_over_the_targets():
+    rng = np.random.default_rng(5)
+    required, value = drawn_demands(rng, 20, 10, 1.5)
+    assert required.sum() == 30 and required.min() >= 1 and value.shape == (10,)
+    again = drawn_demands(np.random.default_rng(5), 20, 10, 1.5)
+    assert np.array_equal(again[0], required) and np.array_equal(again[1], value)
+
+
+def test_scarce_keeps_the_random_layout():
+    for n_uavs, n_targets in STUDY_SIZES:
+        s = scarce_scenario(n_uavs, n_targets, 4)
+        side_m = TARGET_SPACING_M * math.sqrt(n_targets)
+        block_m = math.sqrt(n_uavs * UAV_AREA_M2)
+        t_xy = np.array([t.position_m[:2] for t in s.targets])
+        u_xy = np.array([u.position_m[:2] for u in s.uavs])
+        assert t_xy.min() >= 0 and t_xy.max() <= side_m + 0.05
+        assert u_xy[:, 1].max() <= 0 and u_xy[:, 1].min() >= -block_m - 0.05
+        assert s.topology == random_scenario(n_uavs, n_targets, 4).topology
+
+
+def infeasible_shares(n_uavs, n_targets, seeds=SEEDS, **kwargs):
+    engagements = [
+        compute_engagement(constrained_scenario(n_uavs, n_targets, seed, **kwargs))
+        for seed in seeds
+    ]
+    return np.array([1.0 - e.feasible.mean() for e in engagements]), engagements
+
+
+@pytest.mark.parametrize(("n_uavs", "n_targets"), STUDY_SIZES)
+def test_constrained_worlds_rule_out_a_sizeable_share_of_pairs(n_uavs, n_targets):
+    shares, engagements = infeasible_shares(n_uavs, n_targets)
+    # The stated band (module docstring): mean 20-40 %, every seed 10-55 %.
+    assert 0.20 <= shares.mean() <= 0.40
+    assert shares.min() >= 0.10 and shares.max() <= 0.55
+    # It is the attack constraints that bind (the dive of Eq. 17, the turning circle).
+    codes = np.concatenate([e.plans.reason_code.ravel() for e in engagements])
+    dive = REASONS.index("dive steeper than max_dive_rad after the pitch-over (Eq. 17)")
+    assert np.mean(codes[codes > 0] == dive) > 0.8
+    for e in engagements:
+        assert e.required.sum() == max(n_targets, math.ceil(CONSTRAINED_DEMAND * n_uavs))
+    # The random trials of the same size, by contrast, leave almost every pair feasible.
+    feasible = [compute_engagement(random_scenario(n_uavs, n_targets, k)).feasible for k in SEEDS]
+    assert 1 - np.mean(feasible) < 0.1
+
+
+def test_constrained_targets_lie_ahead_among_and_behind_the_swarm():
+    s = constrained_scenario(50, 15, 0)
+    t_y = np.array([t.position_m[1] for t in s.targets])
+    u_y = np.array([u.position_m[1] for u in s.uavs])
+    assert (t_y < u_y.min()).any() and (t_y > u_y.max()).any()
+    assert abs(np.median(t_y) - np.median(u_y)) < 60.0
+
+
+def test_a_low_altitude_would_not_make_a_constrained_world():
+    # What the module docstring claims: at 5 m the Eq. 13 leg is what binds, but it
+    # rules out only a few per cent of the pairs.
+    shares, engagements = infeasible_shares(20, 10, range(8), altitude_m=5.0)
+    assert shares.mean() < 0.10
+    codes = np.concatenate([e.plans.reason_code.ravel() for e in engagements])
+    eq13 = REASONS.index("straight leg shorter than the acceleration distance (Eq. 13)")
+    assert np.mean(codes[codes > 0] == eq13) > 0.5
+
+
+@pytest.mark.parametrize("family", ["scarce", "constrained"])
+def test_family_names_are_reproducible_seeded_and_round_trip(family, tmp_path):
+    s = get_scenario(f"{family}:30x10:7")
+    assert s.name == f"{family}:30x10:7" and s == get_scenario(f"{family}:30x10:7")
+    assert get_scenario(f"{family}:30x10").name == f"{family}:30x10:0"
+    assert s.targets != get_scenario(f"{family}:30x10:8").targets
+    assert parse_scenario(dump_scenario(s)) == s
+    assert scenario_warnings(s) == []
+
+
+@pytest.mark.parametrize(
+    ("name", "message"),
+    [
+        ("scarce", "expected scarce:NUxNT or scarce:NUxNT:SEED"),
+        ("constrained:5x", "expected constrained:NUxNT"),
+        ("scarce:0x5", "scarce scenario n_uavs: must be an integer >= 1, got 0"),
+        ("constrained:100000x1", "has 100000 UAVs; at most 5000 are supported"),
+    ],
+)
+def test_bad_family_names_say_what_is_expected(name, message):
+    with pytest.raises(ScenarioError, match=re.escape(message)):
+        get_scenario(name)
+
+
+def test_registry_and_listing_show_the_families(capsys):
+    entries = {e.name: e for e in list_builtin()}
+    assert entries["scarce"].usage == "scarce:NUxNT[:SEED]"
+    assert entries["constrained"].usage == "constrained:NUxNT[:SEED]"
+    assert main(["scenarios"]) == 0
+    rows = {line.split()[0]: line.split() for line in capsys.readouterr().out.splitlines()}
+    for family in ("scarce", "constrained"):
+        for n_uavs, n_targets in STUDY_SIZES:
+            s = get_scenario(f"{family}:{n_uavs}x{n_targets}")
+            total = str(sum(t.required for t in s.targets))
+            assert rows[f"{family}:{n_uavs}x{n_targets}"][1:5] == [
+                str(n_uavs),
+                str(n_targets),
+                total,
+                s.topology,
+            ]
