@@ -4,11 +4,16 @@ For each world family, each swarm size ``NUxNT`` (the paper's 20x10, 30x10 and 5
 and each trial ``k = 0 .. N-1`` the world is the built-in ``WORLD:NUxNT:k`` (see
 :mod:`scenarios.builtin`):
 
-- ``random``: section 5.2's trials (Table 1's two target types, sum N_j < N_u, ~97 % of
-  the pairs feasible). Every method strikes every target there, so G / G* is mostly
-  the constant sum of values and methods differ only in path cost;
+- ``random``: section 5.2's trials (Table 1's two target types, sum N_j < N_u, 95-98 %
+  of the pairs feasible on average over seeds 0-49). Nearly every target is struck by
+  every method there, so G / G* is mostly the constant sum of values and methods
+  differ mainly in path cost;
 - ``scarce``: the same layout with sum N_j = 1.5 N_u and drawn targets of unequal
-  V_j / N_j, so Eq. 7 binds and the choice of targets matters;
+  V_j / N_j, so Eq. 7 binds and the choice of targets matters. The exact optimum G*
+  maximises G without Eq. 7 (see :mod:`analysis.optimum`), and on most scarce trials
+  its decision breaks Eq. 7 (its ``violations`` column says on how many): G* is then
+  a bound that a method obeying the paper's priority rule cannot reach, and the
+  shortfall of such a method measures the price of that rule as well as its own;
 - ``constrained``: targets among and behind the UAVs, so the attack constraints
   (Eq. 16-17) rule out a sizeable share of the pairs (measured per trial and reported).
 
@@ -43,6 +48,15 @@ Choices where the paper is silent
       ever does) has no G in :mod:`analysis.objective` (NaN). Here that UAV is scored as
       not striking: its target is one UAV short and its path costs nothing. So every
       trial has a number, and the breach still counts among the violations.
+    - Eq. 18 credits every member of a target with its gain, so on a decision that
+      over-fills a target (only the penalised PSOs and a partitioned swarm make them)
+      it can exceed G, even G*; on a valid decision it equals G. The Eq. 18 tests are
+      therefore the paper's score, kept to show what it rewards, and the G tests are
+      the ones to read.
+    - "Best" and "= G*" count only decisions that break no constraint (``violations``
+      = 0): a broken decision scored as flown can reach G* without being a decision
+      a swarm could carry out. The optimum is the reference, not a rival: it has no
+      "best" share and is at G* by definition.
     - All four PSO variants of one trial get the *same* seed ``k``: they start from the
       same swarm (common random numbers), so their differences on a trial are the
       effect of damping and repair and not of the draw.
@@ -57,9 +71,10 @@ Choices where the paper is silent
       signed-rank sums (DCSDM ahead when ``W+ > W-``). p-values are Holm-adjusted over
       every test of the study, and a verdict ("DCSDM better"/"DCSDM worse") is only
       given when the adjusted p is below 0.05.
-    - "Best" counts, per trial, the methods whose ``G`` equals the highest ``G`` among
-      the *non-optimal* methods run (ties, within a relative ``1e-9``, count for every
-      tied method). "= G*" counts the trials where a method reached the optimum.
+    - "Best" counts, per trial, the methods whose valid decision's ``G`` equals the
+      highest ``G`` among the valid decisions of the *non-optimal* methods run (ties,
+      within a relative ``1e-9``, count for every tied method). "= G*" counts the
+      trials where a method's valid decision reached the optimum.
     - Time: for the distributed methods the decision time is *simulated* seconds (the
       last decision change) and ``wall_s`` is what the simulation cost on this machine;
       for the centralised ones ``wall_s`` is the solver's wall-clock time, the only
@@ -512,9 +527,11 @@ class Summary:
     trials : number of trials.
     metrics : mean and 95 % interval of every :data:`METRICS` column (intervals with
         ``n = 0`` where the method has no such column).
-    best_share : fraction of trials on which it had the best G among the non-optimal
-        methods (ties count for all tied).
-    optimal_share : fraction of trials on which it reached G*.
+    best_share : fraction of trials on which its decision was valid and had the best G
+        among the valid decisions of the non-optimal methods (ties count for all tied);
+        None for the optimum, the reference.
+    optimal_share : fraction of trials on which its decision was valid and reached G*
+        (1 for the optimum).
     violation_trials : trials whose decision broke a constraint.
     converged_share : distributed methods only (None otherwise).
     """
@@ -524,7 +541,7 @@ class Summary:
     method: str
     trials: int
     metrics: Mapping[str, Interval]
-    best_share: float
+    best_share: float | None
     optimal_share: float
     violation_trials: int
     converged_share: float | None
@@ -551,7 +568,7 @@ def summarise(rows: Sequence[dict[str, Any]]) -> list[Summary]:
     """
     best: dict[tuple[str, str, int, str], bool] = {}
     for (world, size, trial), members in _trials(rows).items():
-        rivals = [r for r in members if r["method"] != "optimum"]
+        rivals = [r for r in members if r["method"] != "optimum" and r["violations"] == 0]
         top = max((r["G"] for r in rivals), default=math.nan)
         for r in members:
             best[(world, size, trial, r["method"])] = r in rivals and _same(r["G"], top)
@@ -570,8 +587,17 @@ def summarise(rows: Sequence[dict[str, Any]]) -> list[Summary]:
                 metrics=MappingProxyType(
                     {m: mean_interval([r[m] for r in members]) for m in METRICS}
                 ),
-                best_share=sum(best[(world, size, r["trial"], method)] for r in members) / n,
-                optimal_share=sum(_same(r["G"], r["G_opt"]) for r in members) / n,
+                best_share=(
+                    None
+                    if method == "optimum"
+                    else sum(best[(world, size, r["trial"], method)] for r in members) / n
+                ),
+                optimal_share=(
+                    1.0
+                    if method == "optimum"
+                    else sum(r["violations"] == 0 and _same(r["G"], r["G_opt"]) for r in members)
+                    / n
+                ),
                 violation_trials=sum(r["violations"] > 0 for r in members),
                 converged_share=(
                     sum(bool(r["converged"]) for r in members) / n
@@ -740,10 +766,11 @@ def format_table(summaries: Sequence[Summary]) -> str:
     for s in summaries:
         m = s.metrics
         conv = "-" if s.converged_share is None else format(s.converged_share, ".0%")
+        best = "-" if s.best_share is None else format(s.best_share, ".0%")
         lines.append(
             f"{s.world:<12}{s.size:<7}{s.method:<14}{_cell(m['ratio'], '.4f'):>16}"
             f"{_cell(m['excess_cost'], '.1f', 100):>14}{_cell(m['struck_share'], '.0f', 100):>10}"
-            f"{_cell(m['violations'], '.1f'):>11}{s.best_share:>6.0%}{s.optimal_share:>6.0%}"
+            f"{_cell(m['violations'], '.1f'):>11}{best:>6}{s.optimal_share:>6.0%}"
             f"{conv:>6}{_cell(m['decision_time_s'], '.0f', 1e3, spread=False):>8}"
             f"{_cell(m['transmissions'], '.0f', spread=False):>8}"
             f"{_cell(m['bytes'], '.1f', 1e-3, spread=False):>8}"
@@ -784,6 +811,48 @@ def format_tests(tests: Sequence[PairedTest]) -> str:
             f"{t.world:<12}{t.size:<7}{t.metric:<7}{t.rival:<14}{t.n:>4}{wlt:>10}"
             f"{t.median_difference:>11.2f}{t.p_value:>10.2g}{t.p_holm:>10.2g}  {t.verdict}"
         )
+    return "\n".join(lines)
+
+
+_MARK = {"DCSDM better": "**better**", "DCSDM worse": "**worse**", "no difference shown": "n.s."}
+
+
+def claim_table(tests: Sequence[PairedTest], metric: str = "G") -> str:
+    """The paper's claim, tested: one Markdown table of DCSDM against every rival.
+
+    Parameters
+    ----------
+    tests : :func:`paired_tests` of a study.
+    metric : which score's tests to show (``G`` or ``eq18``).
+
+    Returns
+    -------
+    A Markdown table, one row per (world, size), one column per rival; a cell is the
+    verdict for DCSDM ("**better**", "**worse**" when the Holm-adjusted p is below
+    :data:`ALPHA`, else "n.s.", not shown), then wins/losses/ties of DCSDM over the trials and the
+    Holm-adjusted p. Empty when no test is of ``metric``.
+    """
+    chosen = [t for t in tests if t.metric == metric]
+    if not chosen:
+        return ""
+    rivals = list(dict.fromkeys(t.rival for t in chosen))
+    cells: dict[tuple[str, str], dict[str, PairedTest]] = {}
+    for t in chosen:
+        cells.setdefault((t.world, t.size), {})[t.rival] = t
+    lines = [
+        "| world | size | " + " | ".join(rivals) + " |",
+        "|---|---|" + "---|" * len(rivals),
+    ]
+    for (world, size), by_rival in cells.items():
+        entries = []
+        for rival in rivals:
+            t = by_rival.get(rival)
+            entries.append(
+                "-"
+                if t is None
+                else f"{_MARK[t.verdict]} {t.wins}/{t.losses}/{t.ties}, p={t.p_holm:.2g}"
+            )
+        lines.append(f"| {world} | {size} | " + " | ".join(entries) + " |")
     return "\n".join(lines)
 
 

@@ -28,15 +28,18 @@ Encoding (both)
 
 Penalised fitness (``repair=False``)
     ``F = Eq18 - w * u`` with ``Eq18 = sum_i a_ij [x_i in bin j] A_ij`` (infeasible pairs
-    add 0, as Eq. 18 says) and ``u`` the number of violation units, counted exactly as
-    :func:`analysis.objective.violations` lists them: one per UAV on a target it cannot
-    strike (``A_ij = 0``), ``|n_j - N_j|`` per attacked target that is under- or
-    over-filled (``n_j`` counts every UAV on ``j``), and one per target whose priority
-    is broken (Eq. 7, only when ``sum_j N_j > N_u`` and ``priority``). The default
-    weight is ``w = max_j V_j`` per unit (:func:`default_penalty_weight`): one unit costs
-    at least as much as any target is worth, so dropping a surplus member, releasing a
-    partly filled team (its Eq. 18 credit is below ``V_j``) or removing an infeasible
-    pair always raises F. At a valid assignment ``Eq18 = G`` and ``F = G``. The
+    add 0, as Eq. 18 says) and ``u`` the number of violation units, over the constraints
+    that :func:`analysis.objective.violations` checks but counted per unit (the checker
+    lists a badly filled target once): one per UAV on a target it cannot strike
+    (``A_ij = 0``), ``|n_j - N_j|`` per attacked target that is under- or over-filled
+    (``n_j`` counts every UAV on ``j``), and one per target whose priority is broken
+    (Eq. 7, only when ``sum_j N_j > N_u`` and ``priority``). The default weight is
+    ``w = max_j V_j`` per unit (:func:`default_penalty_weight`): one unit costs at least
+    as much as any target is worth, so dropping a surplus member, releasing a partly
+    filled team (its Eq. 18 credit is below ``V_j``) or removing an infeasible pair
+    raises F unless the UAV it frees creates an Eq. 7 breach, which weighs as much as
+    the unit removed (then the penalty may prefer an over-filled target to a priority
+    breach). At a valid assignment ``Eq18 = G`` and ``F = G``. The
     returned decision is the raw decoding of the best position: it may break
     constraints (its G is then NaN when a pair is infeasible), and those breaches are
     what the comparison counts.

@@ -80,13 +80,14 @@ defaults.
     centred on the UAV block instead of north of it, so targets lie ahead of, among
     and behind the UAVs, and the attack constraints A_ij (Eq. 16-17: turning circle,
     Eq. 13 leg, and the dive from 50 m) rule out every pair whose target is within
-    about 60 m. Measured with ``netsim.engagement`` over seeds 0-39: 35 % of the pairs
-    infeasible at 20x10 (per seed 17-51 %), 34 % at 30x10 (20-51 %), 23 % at 50x15
-    (13-33 %), and 14 % at 200x20, where the block outgrows the ~60 m zone; the
-    stated band at the study's sizes is a mean of 20-40 % and 10-55 % for every seed
-    (tested). 96 % of the infeasible pairs fail the dive (Eq. 17), the rest the
-    turning circle; 2 % of the targets at 20x10 are out of every UAV's reach (none at
-    the larger sizes). Demand is sum N_j = max(NT, ceil(``CONSTRAINED_DEMAND`` * NU))
+    about 60 m. Measured with ``netsim.engagement`` over seeds 0-49 (the seeds of
+    ``netsim compare``): 35 % of the pairs infeasible at 20x10 (per seed 17-61 %), 34 %
+    at 30x10 (20-55 %), 23 % at 50x15 (13-33 %), and 14 % at 200x20, where the block
+    outgrows the ~60 m zone; the stated band at the study's sizes is a mean of 20-40 %
+    and 10-65 % for every seed (tested on seeds 0-49). 96 % of the infeasible pairs
+    fail the dive (Eq. 17), the rest the turning circle; 2 % of the targets at 20x10
+    are out of every UAV's reach (none at the larger sizes). Demand is
+    sum N_j = max(NT, ceil(``CONSTRAINED_DEMAND`` * NU))
     = 0.75 NU (not scarce, so only the constraints bind), with drawn targets.
 
     Why not a low altitude, as one might expect: at Table 2's 10 m/s the Eq. 13

@@ -20,6 +20,7 @@ from analysis.compare import (
     WORLDS,
     PSOSettings,
     Task,
+    claim_table,
     compare_figure,
     format_table,
     holm,
@@ -222,6 +223,25 @@ def test_paired_tests_are_scipys_wilcoxon_on_the_per_trial_differences():
     assert [t.p_holm for t in tests.values()] == pytest.approx(adjusted)
 
 
+def test_the_claim_table_shows_each_verdict_with_its_evidence():
+    dcsdm = [10.0, 9.0, 8.5, 7.0, 9.9, 10.2, 8.8, 9.4]
+    rows = [hand_row(k, "dcsdm", g) for k, g in enumerate(dcsdm)]
+    rows += [hand_row(k, "optimum", 11.0) for k in range(len(dcsdm))]
+    rows += [hand_row(k, "pso", g - 0.5) for k, g in enumerate(dcsdm)]
+    rows += [hand_row(k, "cbaa", g) for k, g in enumerate(dcsdm)]
+    tests = paired_tests(rows)
+    lines = claim_table(tests).splitlines()
+    assert lines[0] == "| world | size | optimum | pso | cbaa |"
+    (world, size) = rows[0]["world"], rows[0]["size"]
+    by_rival = {t.rival: t for t in tests if t.metric == "G"}
+    pso_p = f"{by_rival['pso'].p_holm:.2g}"
+    assert lines[2] == (
+        f"| {world} | {size} | **worse** 0/8/0, p={by_rival['optimum'].p_holm:.2g} "
+        f"| **better** 8/0/0, p={pso_p} | n.s. 0/0/8, p=1 |"
+    )
+    assert claim_table(tests, "nosuch") == ""
+
+
 def test_all_ties_say_nothing():
     rows = [hand_row(k, m, 10.0 + k) for k in range(5) for m in ("dcsdm", "pso")]
     (g_test, eq18_test) = paired_tests(rows)
@@ -235,7 +255,7 @@ def test_holm_adjusts_in_order_of_the_p_values():
     assert holm([]) == []
 
 
-def test_summary_counts_ties_for_every_tied_method():
+def test_summary_counts_ties_for_every_tied_method_and_broken_decisions_for_none():
     rows = [
         hand_row(0, "dcsdm", 10.0, converged=True, decision_time_s=0.2, transmissions=100),
         hand_row(0, "cbaa", 10.0, converged=False, decision_time_s=0.4, transmissions=50),
@@ -247,11 +267,13 @@ def test_summary_counts_ties_for_every_tied_method():
         hand_row(1, "optimum", 11.0),
     ]
     summary = {s.method: s for s in summarise(rows)}
+    # Trial 0: dcsdm and cbaa tie for best. Trial 1: pso reaches G* only by breaking a
+    # constraint, so neither its best nor its "= G*" counts, and cbaa is best.
     assert summary["dcsdm"].best_share == 0.5
-    assert summary["cbaa"].best_share == 0.5
-    assert summary["pso"].best_share == 0.5
-    assert summary["optimum"].best_share == 0.0
-    assert summary["pso"].optimal_share == 0.5 and summary["optimum"].optimal_share == 1.0
+    assert summary["cbaa"].best_share == 1.0
+    assert summary["pso"].best_share == 0.0
+    assert summary["optimum"].best_share is None
+    assert summary["pso"].optimal_share == 0.0 and summary["optimum"].optimal_share == 1.0
     assert summary["pso"].violation_trials == 1
     assert summary["cbaa"].converged_share == 0.5 and summary["pso"].converged_share is None
     assert summary["dcsdm"].metrics["decision_time_s"].mean == pytest.approx(0.3)
@@ -388,6 +410,8 @@ def test_compare_command_writes_tables_tests_and_figure(tmp_path, capsys):
         assert (out / name).stat().st_size > 0
     assert (out / "summary.txt").read_text().strip() in printed
     assert "infeasible" in printed and "p_holm" in printed
+    claim = (out / "claim.md").read_text()
+    assert claim.count("| world | size |") == 2 and "Eq. 18" in claim
 
 
 def test_an_interrupted_study_resumes_where_it_stopped(rows, monkeypatch, tmp_path):
@@ -433,6 +457,9 @@ def test_the_command_resumes_its_own_study_and_refuses_another(tmp_path, capsys)
     two_trials = ["compare", "--trials", "2", *argv[3:]]
     assert cli_main(two_trials) == 2
     assert "holds a comparison of other settings (study.json)" in capsys.readouterr().err
+    (out / "study.json").write_text("{torn")
+    assert cli_main(two_trials) == 2
+    assert "holds an unreadable study.json (study.json)" in capsys.readouterr().err
     assert cli_main([*two_trials, "--force"]) == 0
     journal = (out / "rows.jsonl").read_text().splitlines()
     assert len(journal) == 2 * (len(METHODS) - len(SLOW))  # --force started afresh

@@ -90,10 +90,11 @@ def infeasible_shares(n_uavs, n_targets, seeds=SEEDS, **kwargs):
 
 @pytest.mark.parametrize(("n_uavs", "n_targets"), STUDY_SIZES)
 def test_constrained_worlds_rule_out_a_sizeable_share_of_pairs(n_uavs, n_targets):
-    shares, engagements = infeasible_shares(n_uavs, n_targets)
-    # The stated band (module docstring): mean 20-40 %, every seed 10-55 %.
+    # Every seed `netsim compare` uses by default.
+    shares, engagements = infeasible_shares(n_uavs, n_targets, range(50))
+    # The stated band (module docstring): mean 20-40 %, every seed 10-65 %.
     assert 0.20 <= shares.mean() <= 0.40
-    assert shares.min() >= 0.10 and shares.max() <= 0.55
+    assert shares.min() >= 0.10 and shares.max() <= 0.65
     # It is the attack constraints that bind (the dive of Eq. 17, the turning circle).
     codes = np.concatenate([e.plans.reason_code.ravel() for e in engagements])
     dive = REASONS.index("dive steeper than max_dive_rad after the pitch-over (Eq. 17)")
@@ -103,6 +104,14 @@ def test_constrained_worlds_rule_out_a_sizeable_share_of_pairs(n_uavs, n_targets
     # The random trials of the same size, by contrast, leave almost every pair feasible.
     feasible = [compute_engagement(random_scenario(n_uavs, n_targets, k)).feasible for k in SEEDS]
     assert 1 - np.mean(feasible) < 0.1
+
+
+def test_random_trials_keep_the_draws_every_earlier_study_used():
+    # Section 5.2's worlds must not change when families are added beside them: these
+    # values were drawn before `scarce` and `constrained` existed.
+    s = random_scenario(20, 10, 3)
+    assert s.uavs[0].position_m == (92.3, -20.3, 50.0)
+    assert s.targets[0].position_m[:2] == (90.9, 30.3) and s.targets[0].kind == "B"
 
 
 def test_constrained_targets_lie_ahead_among_and_behind_the_swarm():

@@ -6,8 +6,9 @@ trials per world family and size (see :mod:`analysis.compare`), then writes
 ``OUT/compare.csv`` (one row per world, size, trial and method), ``OUT/summary.csv``
 (mean and 95 % interval of every metric per world, size and method), ``OUT/tests.csv``
 (Wilcoxon signed-rank tests of DCSDM against every rival), ``OUT/compare.png`` and
-``.svg`` (distributions per method, one panel row per world) and ``OUT/summary.txt``
-(the printed tables), and prints the tables.
+``.svg`` (distributions per method, one panel row per world), ``OUT/summary.txt``
+(the printed tables) and ``OUT/claim.md`` (the paired tests as Markdown tables, "the
+paper's claim, tested"), and prints the tables.
 
 The default ``OUT`` is named by the study's settings (``runs/compare-<digest>``), so a
 different study never replaces another's files. Every finished task is appended to
@@ -33,6 +34,7 @@ from analysis.compare import (
     SLOW,
     WORLDS,
     PSOSettings,
+    claim_table,
     compare_figure,
     format_table,
     format_tests,
@@ -137,13 +139,28 @@ def main(args: argparse.Namespace) -> int:
         [format_worlds(rows), format_table(summaries)] + ([format_tests(tests)] if tests else [])
     )
     (out / "summary.txt").write_text(text + "\n")
+    claims = [f"{title}\n\n{claim_table(tests, metric)}\n" for metric, title in CLAIMS]
+    (out / "claim.md").write_text("\n".join(claims))
     if not args.quiet:
         print(text)
         print(f"wrote {out}/{{{', '.join(OUTPUTS)}}}")
     return 0
 
 
-OUTPUTS = ("compare.csv", "summary.csv", "tests.csv", "compare.png", "compare.svg", "summary.txt")
+OUTPUTS = (
+    "compare.csv",
+    "summary.csv",
+    "tests.csv",
+    "compare.png",
+    "compare.svg",
+    "summary.txt",
+    "claim.md",
+)
+CLAIMS = (
+    ("G", "DCSDM against each rival by the global benefit G (verdict, W/L/T, Holm p)"),
+    ("eq18", "DCSDM against each rival by the paper's Eq. 18 (verdict, W/L/T, Holm p)"),
+)
+"""The tables of ``claim.md``: the metric and its heading."""
 STUDY_FILE = "study.json"
 """The settings of the comparison in a directory, so that a re-run can resume it."""
 ROWS_FILE = "rows.jsonl"
@@ -157,8 +174,15 @@ def _study(
     methods: list[str],
     settings: PSOSettings,
 ) -> dict[str, object]:
-    """Everything that decides a comparison's rows, as stored in ``study.json``."""
+    """Everything that decides a comparison's rows, as stored in ``study.json``.
+
+    The package version is part of it, so rows of another release are never mixed in
+    on resume (within one release the code is assumed not to change under a study).
+    """
+    from netsim import __version__
+
     return {
+        "netsim_version": __version__,
         "worlds": list(worlds),
         "sizes": list(sizes),
         "trials": trials,
@@ -192,15 +216,15 @@ def _prepare_out(out: Path, study: dict[str, object], *, force: bool) -> int:
     except OSError as err:
         raise UserError(f"--out {out}: cannot create the directory ({err.strerror})") from None
     study_path, journal = out / STUDY_FILE, out / ROWS_FILE
-    stored = None
+    stored, what = None, "an earlier comparison"
     if study_path.exists():
         try:
             stored = json.loads(study_path.read_text())
+            what = "a comparison of other settings"
         except (OSError, ValueError):
-            stored = "unreadable"
+            stored, what = "unreadable", f"an unreadable {STUDY_FILE}"
     earlier = [name for name in (*OUTPUTS, ROWS_FILE) if (out / name).exists()]
-    if stored != study and earlier and not force:
-        what = "a comparison of other settings" if stored is not None else "an earlier comparison"
+    if stored != study and (earlier or stored is not None) and not force:
         raise UserError(
             f"--out {out}: holds {what} ({STUDY_FILE if stored else earlier[0]}); "
             "--force to start afresh, or another --out"
