@@ -375,7 +375,9 @@ def test_bad_worlds_stop_with_one_line_before_any_work(capsys, monkeypatch, tmp_
 
 def test_default_out_is_named_by_every_setting():
     names = {
-        compare_cmd.default_out(worlds, ("6x3",), 2, list(METHODS), settings)
+        compare_cmd.default_out(
+            compare_cmd.study_settings(worlds, ("6x3",), 2, list(METHODS), settings)
+        )
         for worlds in (("random",), ("random", "scarce"))
         for settings in (PSOSettings(), TINY)
     }

@@ -191,6 +191,10 @@ def test_random_pairs_are_mostly_but_not_all_feasible():
         ("random:5x5:-1", "random:NUxNT"),
         ("paper:2", "takes no parameters"),
         ("nosuch", "unknown scenario 'nosuch' (built-ins: paper, swarmA, swarmB"),
+        ("scarce", "expected scarce:NUxNT or scarce:NUxNT:SEED"),
+        ("constrained:5x", "expected constrained:NUxNT"),
+        ("scarce:0x5", "scarce scenario n_uavs: must be an integer >= 1, got 0"),
+        ("constrained:100000x1", "has 100000 UAVs; at most 5000 are supported"),
     ],
 )
 def test_bad_builtin_names(name, field):

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import re
 
 import numpy as np
 import pytest
@@ -24,7 +23,7 @@ from scenarios.builtin import (
     random_scenario,
     scarce_scenario,
 )
-from scenarios.loader import ScenarioError, dump_scenario, parse_scenario, scenario_warnings
+from scenarios.loader import dump_scenario, parse_scenario, scenario_warnings
 
 STUDY_SIZES = ((20, 10), (30, 10), (50, 15))
 SEEDS = range(12)
@@ -140,20 +139,6 @@ def test_family_names_are_reproducible_seeded_and_round_trip(family, tmp_path):
     assert s.targets != get_scenario(f"{family}:30x10:8").targets
     assert parse_scenario(dump_scenario(s)) == s
     assert scenario_warnings(s) == []
-
-
-@pytest.mark.parametrize(
-    ("name", "message"),
-    [
-        ("scarce", "expected scarce:NUxNT or scarce:NUxNT:SEED"),
-        ("constrained:5x", "expected constrained:NUxNT"),
-        ("scarce:0x5", "scarce scenario n_uavs: must be an integer >= 1, got 0"),
-        ("constrained:100000x1", "has 100000 UAVs; at most 5000 are supported"),
-    ],
-)
-def test_bad_family_names_say_what_is_expected(name, message):
-    with pytest.raises(ScenarioError, match=re.escape(message)):
-        get_scenario(name)
 
 
 def test_registry_and_listing_show_the_families(capsys):

@@ -112,9 +112,9 @@ def main(args: argparse.Namespace) -> int:
     for size in sizes:
         n_uavs, n_targets = map(int, size.split("x"))
         check_size(n_uavs, n_targets, f"--sizes {size}")
-    out = Path(args.out) if args.out else default_out(worlds, sizes, args.trials, methods, settings)
+    study = study_settings(worlds, sizes, args.trials, methods, settings)
+    out = Path(args.out) if args.out else default_out(study)
     progress = not args.quiet and sys.stderr.isatty()
-    study = _study(worlds, sizes, args.trials, methods, settings)
     with open_executor(args.workers) as executor:
         done = _prepare_out(out, study, force=args.force)
         if done and not args.quiet:
@@ -167,7 +167,7 @@ ROWS_FILE = "rows.jsonl"
 """The journal of finished tasks (see :func:`analysis.sweep.read_journal`)."""
 
 
-def _study(
+def study_settings(
     worlds: tuple[str, ...],
     sizes: tuple[str, ...],
     trials: int,
@@ -191,15 +191,9 @@ def _study(
     }
 
 
-def default_out(
-    worlds: tuple[str, ...],
-    sizes: tuple[str, ...],
-    trials: int,
-    methods: list[str],
-    settings: PSOSettings,
-) -> Path:
-    """``runs/compare-<digest>``: one directory per (worlds, sizes, trials, methods, PSO)."""
-    text = json.dumps(_study(worlds, sizes, trials, methods, settings), sort_keys=True)
+def default_out(study: dict[str, object]) -> Path:
+    """``runs/compare-<digest>``: one directory per :func:`study_settings`."""
+    text = json.dumps(study, sort_keys=True)
     return Path("runs") / f"compare-{hashlib.sha256(text.encode()).hexdigest()[:8]}"
 
 
