@@ -299,21 +299,19 @@ class DrawBuffer:
     (the order of calls is fixed by the simulation's event order).
     """
 
-    __slots__ = ("_block", "_draw", "_next", "_values")
+    __slots__ = ("_block", "_draw", "_values")
 
     def __init__(self, draw: Callable[[int], np.ndarray], block: int = 1024) -> None:
         self._draw = draw
         self._block = block
+        # Kept reversed, so that handing out the next draw is one list.pop().
         self._values: list[float] = []
-        self._next = 0
 
     def __call__(self) -> float:
-        if self._next == len(self._values):
-            self._values = self._draw(self._block).tolist()
-            self._next = 0
-        value = self._values[self._next]
-        self._next += 1
-        return value
+        values = self._values
+        if not values:
+            values.extend(reversed(self._draw(self._block).tolist()))
+        return values.pop()
 
 
 class LossProcess(Protocol):

@@ -195,7 +195,9 @@ class Network:
         self._next_seq = [0] * n
         self._busy_until_s = [0.0] * n
         self._tally = [_Tally() for _ in range(n)]
-        self._loss = channel.loss_process(n, rng)
+        # The lossless default takes no draws: no call at all on the hot path.
+        lossless = channel.loss == 0.0 and channel.burst is None
+        self._split = None if lossless else channel.loss_process(n, rng).split
         latency = channel.latency
         if isinstance(latency, ConstantLatency):
             self._latency_s: Callable[[], float] = lambda: latency.latency_s
@@ -307,13 +309,12 @@ class Network:
             start_s = busy
         airtime_s = packet.message.size_bytes * self._airtime_s_per_byte
         self._busy_until_s[node] = start_s + airtime_s
-        frame = (node, packet, hop, link_to, airtime_s)
         if start_s > now:
             self.in_flight += 1
-            event = simpy.Timeout(self._env, start_s - now, frame)
+            event = simpy.Timeout(self._env, start_s - now, (node, packet, hop, link_to, airtime_s))
             event.callbacks.append(self._on_air_event)
         else:
-            self._on_air(*frame)
+            self._on_air(node, packet, hop, link_to, airtime_s)
 
     def _on_air_event(self, event: simpy.Event) -> None:
         self.in_flight -= 1
@@ -341,8 +342,10 @@ class Network:
             candidates = self._neighbours[node]
         else:
             candidates = (link_to,) if self._alive[link_to] else ()
-        received, lost = self._loss.split(node, candidates)
-        if lost:
+        if self._split is None:
+            received, lost = candidates, ()
+        else:
+            received, lost = self._split(node, candidates)
             for receiver in lost:
                 self._tally[receiver].dropped += 1
         if self._log is not None:
@@ -393,6 +396,29 @@ class Network:
             packet.routed,
         )
         relay = hop < limit and not routed
+        if destination is None and relay:
+            # A flood being relayed, the common case: the general loop below, minus
+            # the branches that cannot apply.
+            message, enqueue, deliver, next_hop = (
+                packet.message,
+                self._enqueue,
+                self._deliver,
+                hop + 1,
+            )
+            for receiver in receivers:
+                if not alive[receiver]:
+                    continue
+                tally = tallies[receiver]
+                tally.receptions += 1
+                seen = seen_by[receiver]
+                if key in seen:
+                    tally.duplicates += 1
+                    continue
+                seen.add(key)
+                enqueue(receiver, packet, next_hop, None)
+                tally.delivered += 1
+                deliver(receiver, message)
+            return
         for receiver in receivers:
             if not alive[receiver]:
                 continue

@@ -171,16 +171,20 @@ class _Host:
         self._on_transmitted = getattr(agent, "on_transmitted", None)
         self._on_messages = getattr(agent, "on_messages", None)
         self._inbox: list[Message] = []
+        if self._on_messages is None:
+            # One delivery per call: the per-reception hot path, without the batching.
+            self.receive = self._receive_one
 
     def start(self, _event: simpy.Event) -> None:
         if self.alive:
             self._react(self.agent.start(self._env.now))
 
+    def _receive_one(self, message: Message) -> None:
+        if self.alive:
+            self._react(self.agent.on_message(message, self._env.now))
+
     def receive(self, message: Message) -> None:
         if not self.alive:
-            return
-        if self._on_messages is None:
-            self._react(self.agent.on_message(message, self._env.now))
             return
         # Batch what arrives at this instant: the flush, queued now, runs after every
         # delivery already queued for the same time (SimPy keeps equal times in order).
