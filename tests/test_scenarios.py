@@ -87,6 +87,19 @@ def assert_table2_uavs(scenario: Scenario) -> None:
     assert all(t.position_m[2] == 0.0 for t in scenario.targets)
 
 
+def assert_random_layout(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
+    """The targets in the ``random`` field, the UAVs in the block south of it and centred
+    on it (``scenarios.builtin``); returns the (x, y) of the targets and of the UAVs."""
+    side_m = TARGET_SPACING_M * math.sqrt(scenario.n_targets)
+    block_m = math.sqrt(scenario.n_uavs * UAV_AREA_M2)
+    t_xy = np.array([t.position_m[:2] for t in scenario.targets])
+    u_xy = np.array([u.position_m[:2] for u in scenario.uavs])
+    assert t_xy.min() >= 0 and t_xy.max() <= side_m + 0.05
+    assert u_xy[:, 1].max() <= 0 and u_xy[:, 1].min() >= -block_m - 0.05
+    assert abs(u_xy[:, 0].mean() - side_m / 2) < block_m / 4
+    return t_xy, u_xy
+
+
 # --------------------------------------------------------------------------- paper, swarms
 
 
@@ -140,13 +153,7 @@ def test_random_sizes_kinds_and_regions(n_uavs, n_targets):
     kinds = {t.kind: (t.value, t.required) for t in s.targets}
     assert kinds == {"A": (200.0, 2), "B": (100.0, 1)}
     assert sum(t.kind == "A" for t in s.targets) == math.ceil(n_targets / 2)
-    side_m = TARGET_SPACING_M * math.sqrt(n_targets)
-    block_m = math.sqrt(n_uavs * UAV_AREA_M2)
-    t_xy = np.array([t.position_m[:2] for t in s.targets])
-    u_xy = np.array([u.position_m[:2] for u in s.uavs])
-    assert t_xy.min() >= 0 and t_xy.max() <= side_m + 0.05
-    assert u_xy[:, 1].max() <= 0 and u_xy[:, 1].min() >= -block_m - 0.05
-    assert abs(u_xy[:, 0].mean() - side_m / 2) < block_m / 4  # centred on the field
+    t_xy, u_xy = assert_random_layout(s)
     assert np.allclose(np.round(np.r_[t_xy, u_xy], 1), np.r_[t_xy, u_xy], atol=1e-9, rtol=0)
 
 

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from test_scenarios import assert_random_layout
 
 from netsim.cli import main
 from netsim.engagement import compute_engagement
@@ -14,8 +15,6 @@ from scenarios.builtin import (
     CONSTRAINED_DEMAND,
     SCARCE_DEMAND,
     SHARE_RANGE,
-    TARGET_SPACING_M,
-    UAV_AREA_M2,
     constrained_scenario,
     drawn_demands,
     get_scenario,
@@ -70,12 +69,7 @@ def test_drawn_demands_split_the_total_over_the_targets():
 def test_scarce_keeps_the_random_layout():
     for n_uavs, n_targets in STUDY_SIZES:
         s = scarce_scenario(n_uavs, n_targets, 4)
-        side_m = TARGET_SPACING_M * math.sqrt(n_targets)
-        block_m = math.sqrt(n_uavs * UAV_AREA_M2)
-        t_xy = np.array([t.position_m[:2] for t in s.targets])
-        u_xy = np.array([u.position_m[:2] for u in s.uavs])
-        assert t_xy.min() >= 0 and t_xy.max() <= side_m + 0.05
-        assert u_xy[:, 1].max() <= 0 and u_xy[:, 1].min() >= -block_m - 0.05
+        assert_random_layout(s)
         assert s.topology == random_scenario(n_uavs, n_targets, 4).topology
 
 
