@@ -1,7 +1,8 @@
 """Soak: thousands of random runs, looking for the defects a simulator must not have.
 
 Every configuration is drawn from one seeded generator: a random swarm (2-60 UAVs,
-1-12 targets), any topology, any latency model, loss up to 1 (sometimes in bursts),
+1-12 targets) of any built-in family (``random``, ``scarce``: more UAVs asked for than
+there are; ``constrained``: many pairs infeasible), any topology, any latency model, loss up to 1 (sometimes in bursts),
 a bitrate down to 57.6 kbit/s, an MTU of 252 or 1500 bytes, 0-3 UAVs killed during
 the decision, and one of the protocols. Each run has a wall-clock bound. A run is a
 failure when it
@@ -38,6 +39,7 @@ from netsim.runner import PROTOCOLS, RunConfig, commit_times_s, run
 TOPOLOGIES = ("default", "complete", "line", "ring", "grid", "er:0.3", "knn:3", "disk:45")
 LATENCIES = ("const:0.005", "const:0.05", "uniform:0.001:0.02", "exp:0.01", "lognormal:0.01:0.5")
 BITRATES = (None, None, 1e6, 250e3, 57.6e3)
+FAMILIES = ("random", "scarce", "constrained")
 
 
 @dataclass(frozen=True)
@@ -68,16 +70,23 @@ def draw_config(rng: np.random.Generator) -> RunConfig:
     count = min(n_uavs, int(rng.integers(0, 4)))  # drawn first: the stream stays the same
     for uav in rng.choice(np.arange(1, n_uavs + 1), size=count, replace=False):
         kills.append((int(uav), round(float(rng.uniform(0.0, 1.0)), 3)))
+    latency = LATENCIES[int(rng.integers(len(LATENCIES)))]
+    bitrate_bps = BITRATES[int(rng.integers(len(BITRATES)))]
+    mtu_bytes = int(rng.choice([252, 1500]))
+    protocol = PROTOCOLS[int(rng.integers(len(PROTOCOLS)))]
+    seed = int(rng.integers(0, 2**31))
+    # Taken from the run seed, not drawn: the stream stays that of the random-only soak.
+    family = FAMILIES[seed % len(FAMILIES)]
     return RunConfig(
-        scenario=scenario,
+        scenario=scenario.replace("random", family, 1),
         topology=None if topology == "default" else topology,
-        latency=LATENCIES[int(rng.integers(len(LATENCIES)))],
+        latency=latency,
         loss=loss,
         burst=burst,
-        bitrate_bps=BITRATES[int(rng.integers(len(BITRATES)))],
-        mtu_bytes=int(rng.choice([252, 1500])),
-        protocol=PROTOCOLS[int(rng.integers(len(PROTOCOLS)))],
-        seed=int(rng.integers(0, 2**31)),
+        bitrate_bps=bitrate_bps,
+        mtu_bytes=mtu_bytes,
+        protocol=protocol,
+        seed=seed,
         until_s=120.0,
         kills=tuple(sorted(kills)),
         fly=False,
