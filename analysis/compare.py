@@ -392,6 +392,55 @@ def task_key(row: Mapping[str, Any]) -> str:
     return f"{row['world']}:{row['size']}:{row['trial']}:{row['method']}"
 
 
+def _row_key(row: dict[str, Any]) -> str:
+    """:func:`task_key` of a journal row that has every column (KeyError if not)."""
+    missing = [c for c in COLUMNS if c not in row]
+    if missing:
+        raise KeyError(missing[0])
+    return task_key(row)
+
+
+def stored_rows(journal: Path) -> dict[str, dict[str, Any]]:
+    """The rows a study's journal holds, by :func:`task_key` (see
+    :func:`analysis.sweep.read_journal`; a torn last line is cut off).
+
+    Raises
+    ------
+    UserError : a line other than the last is not a complete comparison row.
+    """
+    return read_journal(journal, _row_key, "comparison row")
+
+
+def plan(
+    sizes: Sequence[str],
+    trials: int,
+    methods: Sequence[str],
+    worlds: Sequence[str],
+    pso_settings: PSOSettings,
+) -> list[Task]:
+    """The tasks of a study, in table order (parameters as for :func:`run_compare`).
+
+    Raises
+    ------
+    UserError : ``trials < 1``, or a method or world that does not exist.
+    """
+    if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
+        raise UserError(f"--trials must be an integer >= 1, got {trials!r}")
+    unknown = [m for m in methods if m not in METHODS]
+    if unknown or not methods:
+        raise UserError(f"methods must be among {', '.join(METHODS)}, got {list(methods)}")
+    if not worlds or any(w not in WORLDS for w in worlds):
+        raise UserError(f"worlds must be among {', '.join(WORLDS)}, got {list(worlds)}")
+    ordered_methods = [m for m in METHODS if m in methods]
+    return [
+        Task(w, s, k, m, pso_settings)
+        for w in worlds
+        for s in sizes
+        for k in range(trials)
+        for m in ordered_methods
+    ]
+
+
 def run_compare(
     sizes: Sequence[str] = SIZES,
     trials: int = 50,
@@ -414,33 +463,20 @@ def run_compare(
     progress : show a progress bar on stderr.
     worlds : a subset of :data:`WORLDS`.
     pso_settings : swarm size and iterations of the PSO variants.
-    journal : a JSON-lines file (see :func:`analysis.sweep.read_journal`): the tasks it
-        already holds are not run again, and every new row is appended and synced as
-        its task ends, so an interrupted study loses nothing. The caller makes sure
-        that the rows in it are of the same settings. None = keep nothing.
+    journal : a JSON-lines file (see :func:`stored_rows`): the tasks it already holds
+        are not run again (rows of other tasks in it are left out), and every new row
+        is appended and synced as its task ends, so an interrupted study loses
+        nothing. The caller makes sure that the rows in it are of the same settings.
+        None = keep nothing.
 
     Returns
     -------
     One row per (world, size, trial, method), sorted in that order (worlds and sizes
     as given, methods in :data:`METHODS` order).
     """
-    if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
-        raise UserError(f"--trials must be an integer >= 1, got {trials!r}")
-    unknown = [m for m in methods if m not in METHODS]
-    if unknown or not methods:
-        raise UserError(f"methods must be among {', '.join(METHODS)}, got {list(methods)}")
-    if not worlds or any(w not in WORLDS for w in worlds):
-        raise UserError(f"worlds must be among {', '.join(WORLDS)}, got {list(worlds)}")
-    ordered_methods = [m for m in METHODS if m in methods]
-    tasks = [
-        Task(w, s, k, m, pso_settings)
-        for w in worlds
-        for s in sizes
-        for k in range(trials)
-        for m in ordered_methods
-    ]
+    tasks = plan(sizes, trials, methods, worlds, pso_settings)
     order = {task_key(asdict(t)): k for k, t in enumerate(tasks)}
-    stored = read_journal(journal, task_key, "comparison row") if journal else {}
+    stored = stored_rows(journal) if journal else {}
     rows = [row for key, row in stored.items() if key in order]
     todo = [t for t in tasks if task_key(asdict(t)) not in stored]
     # The slow, large tasks first, so the pool does not end waiting on one straggler.

@@ -2,10 +2,10 @@
 
 Every configuration is drawn from one seeded generator: a random swarm (2-60 UAVs,
 1-12 targets) of any built-in family (``random``, ``scarce``: more UAVs asked for than
-there are; ``constrained``: many pairs infeasible), any topology, any latency model, loss up to 1 (sometimes in bursts),
-a bitrate down to 57.6 kbit/s, an MTU of 252 or 1500 bytes, 0-3 UAVs killed during
-the decision, and one of the protocols. Each run has a wall-clock bound. A run is a
-failure when it
+there are; ``constrained``: many pairs infeasible), any topology, any latency model,
+loss up to 1 (sometimes in bursts), a bitrate down to 57.6 kbit/s, an MTU of 252 or
+1500 bytes, 0-3 UAVs killed during the decision, and one of the protocols. Each run
+has a wall-clock bound. A run is a failure when it
 
 * **hangs** (exceeds the wall bound) or **crashes** (raises anything);
 * says **converged** while its decision breaks a structural constraint, or while a

@@ -184,6 +184,8 @@ class _Host:
             self._react(self.agent.on_message(message, self._env.now))
 
     def receive(self, message: Message) -> None:
+        """Queue ``message`` for this instant's batch (agents with ``on_messages``; for
+        the others ``__init__`` puts :meth:`_receive_one` in its place)."""
         if not self.alive:
             return
         # Batch what arrives at this instant: the flush, queued now, runs after every

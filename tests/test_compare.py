@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import json
 import math
 
 import numpy as np
@@ -446,6 +447,18 @@ def test_an_interrupted_study_resumes_where_it_stopped(rows, monkeypatch, tmp_pa
     assert len(journal.read_text().splitlines()) == len(rows)
 
 
+def first_row(out):
+    return (out / "rows.jsonl").read_text().splitlines()[0]
+
+
+def test_a_journal_row_without_every_column_is_damage_not_a_finished_task(tmp_path):
+    journal = tmp_path / "rows.jsonl"
+    keys = {"world": "random", "size": "6x3", "trial": 0, "method": "optimum"}
+    journal.write_text(json.dumps(keys) + "\n" + json.dumps(keys) + "\n")
+    with pytest.raises(UserError, match=r"rows.jsonl:1: not a comparison row"):
+        run_compare(("6x3",), 1, ("optimum",), progress=False, worlds=("random",), journal=journal)
+
+
 def test_the_command_resumes_its_own_study_and_refuses_another(tmp_path, capsys):
     out = tmp_path / "cmp"
     argv = ["compare", "--trials", "1", "--sizes", "6x3", "--worlds", "random", "--no-pso"]
@@ -453,15 +466,19 @@ def test_the_command_resumes_its_own_study_and_refuses_another(tmp_path, capsys)
     assert cli_main(argv) == 0
     first = (out / "compare.csv").read_text()
     capsys.readouterr()
+    with open(out / "rows.jsonl", "a") as handle:  # a row of a task outside this study
+        handle.write(json.dumps({**json.loads(first_row(out)), "trial": 99}) + "\n")
     assert cli_main(argv) == 0  # everything is done: nothing runs, the tables are rewritten
-    assert "resuming" in capsys.readouterr().err
+    tasks = len(METHODS) - len(SLOW)
+    assert f"resuming {out}: {tasks} of {tasks} tasks done" in capsys.readouterr().err
     assert (out / "compare.csv").read_text().splitlines()[0] == first.splitlines()[0]
     two_trials = ["compare", "--trials", "2", *argv[3:]]
     assert cli_main(two_trials) == 2
     assert "holds a comparison of other settings (study.json)" in capsys.readouterr().err
-    (out / "study.json").write_text("{torn")
-    assert cli_main(two_trials) == 2
-    assert "holds an unreadable study.json (study.json)" in capsys.readouterr().err
+    for garbage in ("{torn", "{}", "[]", "0"):
+        (out / "study.json").write_text(garbage)
+        assert cli_main(two_trials) == 2
+        assert "holds an unreadable study.json (study.json)" in capsys.readouterr().err
     assert cli_main([*two_trials, "--force"]) == 0
     journal = (out / "rows.jsonl").read_text().splitlines()
     assert len(journal) == 2 * (len(METHODS) - len(SLOW))  # --force started afresh

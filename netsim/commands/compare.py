@@ -42,7 +42,9 @@ from analysis.compare import (
     paired_tests,
     parse_sizes,
     parse_worlds,
+    plan,
     run_compare,
+    stored_rows,
     summarise,
     task_key,
     write_csv,
@@ -50,7 +52,7 @@ from analysis.compare import (
     write_tests_csv,
 )
 from analysis.plots import save
-from analysis.sweep import open_executor, read_journal
+from analysis.sweep import open_executor
 from netsim.errors import UserError
 from scenarios.loader import check_size
 
@@ -107,18 +109,18 @@ def main(args: argparse.Namespace) -> int:
     worlds = parse_worlds(args.worlds)
     methods = [m for m in METHODS if not (args.no_pso and m in SLOW)]
     settings = FAST_PSO if args.fast else PSOSettings()
-    if args.trials < 1:
-        raise UserError(f"--trials must be an integer >= 1, got {args.trials}")
     for size in sizes:
         n_uavs, n_targets = map(int, size.split("x"))
         check_size(n_uavs, n_targets, f"--sizes {size}")
     study = study_settings(worlds, sizes, args.trials, methods, settings)
     out = Path(args.out) if args.out else default_out(study)
     progress = not args.quiet and sys.stderr.isatty()
+    tasks = plan(sizes, args.trials, methods, worlds, settings)
     with open_executor(args.workers) as executor:
-        done = _prepare_out(out, study, force=args.force)
-        if done and not args.quiet:
-            print(f"netsim: resuming {out}: {done} tasks already in {ROWS_FILE}", file=sys.stderr)
+        if _prepare_out(out, study, force=args.force) and not args.quiet:
+            stored = stored_rows(out / ROWS_FILE)
+            done = sum(task_key(asdict(t)) in stored for t in tasks)
+            print(f"netsim: resuming {out}: {done} of {len(tasks)} tasks done", file=sys.stderr)
         rows = run_compare(
             sizes,
             args.trials,
@@ -197,8 +199,8 @@ def default_out(study: dict[str, object]) -> Path:
     return Path("runs") / f"compare-{hashlib.sha256(text.encode()).hexdigest()[:8]}"
 
 
-def _prepare_out(out: Path, study: dict[str, object], *, force: bool) -> int:
-    """Create or adopt ``out`` for ``study``; return the number of tasks already done.
+def _prepare_out(out: Path, study: dict[str, object], *, force: bool) -> bool:
+    """Create or adopt ``out`` for ``study``; True if it holds a journal to resume.
 
     A directory of the same study is resumed; one of another study (or an earlier
     comparison without ``study.json``) is refused unless ``force``, which clears it.
@@ -210,22 +212,25 @@ def _prepare_out(out: Path, study: dict[str, object], *, force: bool) -> int:
     except OSError as err:
         raise UserError(f"--out {out}: cannot create the directory ({err.strerror})") from None
     study_path, journal = out / STUDY_FILE, out / ROWS_FILE
-    stored, what = None, "an earlier comparison"
+    earlier = [name for name in (*OUTPUTS, ROWS_FILE) if (out / name).exists()]
+    stored: object = None
     if study_path.exists():
+        earlier.insert(0, STUDY_FILE)
         try:
             stored = json.loads(study_path.read_text())
-            what = "a comparison of other settings"
         except (OSError, ValueError):
-            stored, what = "unreadable", f"an unreadable {STUDY_FILE}"
-    earlier = [name for name in (*OUTPUTS, ROWS_FILE) if (out / name).exists()]
-    if stored != study and (earlier or stored is not None) and not force:
+            stored = None
+        readable = isinstance(stored, dict) and bool(stored)
+        what = "a comparison of other settings" if readable else f"an unreadable {STUDY_FILE}"
+    else:
+        what = "an earlier comparison"
+    if stored != study and earlier and not force:
         raise UserError(
-            f"--out {out}: holds {what} ({STUDY_FILE if stored else earlier[0]}); "
-            "--force to start afresh, or another --out"
+            f"--out {out}: holds {what} ({earlier[0]}); --force to start afresh, or another --out"
         )
     if force or stored != study:
         for name in (*OUTPUTS, ROWS_FILE):
             (out / name).unlink(missing_ok=True)
         study_path.write_text(json.dumps(study, indent=2) + "\n")
-        return 0
-    return len(read_journal(journal, task_key, "comparison row"))
+        return False
+    return journal.exists()
