@@ -22,7 +22,9 @@ On each world eight methods decide:
 - ``dcsdm`` (the paper's exchange), ``dcsdm-vector`` (this project's full-information
   variant, see ``protocol.dcsdm``) and ``cbaa``: the distributed methods, simulated on
   the network with the default channel of :class:`~netsim.runner.RunConfig` (run seed
-  ``k``; the decision only, not flown);
+  ``k``; the decision only, not flown) in the world of t = 0 (static links, gains of the
+  starting positions: every method solves the same problem; what flying on while the
+  swarm talks costs is ``analysis.mobility``'s study);
 - ``pso`` and ``vpso``: the paper's baselines as it describes them, Tables 4 and 5
   (500 particles, 1000 iterations), constraints handled by a penalty in the fitness and
   nothing else (:mod:`analysis.pso`, ``repair=False``): their decisions may break
@@ -90,11 +92,10 @@ from __future__ import annotations
 import csv
 import math
 import re
-import sys
 import time
 from collections.abc import Mapping, Sequence
 from concurrent.futures import Executor
-from contextlib import ExitStack, closing
+from contextlib import closing
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from types import MappingProxyType
@@ -109,7 +110,7 @@ import numpy as np
 from analysis.objective import eq18_value, global_benefit, violations
 from analysis.optimum import Optimum, optimal_assignment
 from analysis.pso import pso, vpso
-from analysis.sweep import append_row, map_unordered, read_journal
+from analysis.sweep import journaled, read_journal
 from netsim.engagement import compute_engagement
 from netsim.errors import UserError
 from netsim.runner import RunConfig, run
@@ -352,7 +353,15 @@ def run_task(task: Task) -> dict[str, Any]:
     )
     if task.method in DISTRIBUTED:
         start = time.perf_counter()
-        config = RunConfig(scenario=task.scenario, protocol=task.method, seed=task.trial, fly=False)
+        config = RunConfig(
+            scenario=task.scenario,
+            protocol=task.method,
+            seed=task.trial,
+            fly=False,
+            # Every method decides on the t = 0 problem (mobility is a study of its own).
+            static_topology=True,
+            stale_information=True,
+        )
         result = run(config)
         wall_s = time.perf_counter() - start
         problem, optimum, assignment = result.problem, result.optimum, result.assignment
@@ -481,24 +490,18 @@ def run_compare(
     todo = [t for t in tasks if task_key(asdict(t)) not in stored]
     # The slow, large tasks first, so the pool does not end waiting on one straggler.
     todo.sort(key=lambda t: (t.method not in SLOW, -int(t.size.split("x")[0])))
-    runs = map_unordered(run_task, todo, executor)
-    from tqdm import tqdm  # only where used: `netsim --help` stays fast
-
-    bar = tqdm(
+    runs = journaled(
+        run_task,
+        todo,
+        executor,
+        Path(journal) if journal else None,
         total=len(tasks),
-        initial=len(rows),
-        disable=not progress,
-        unit="task",
         desc="compare",
-        file=sys.stderr,
+        unit="task",
+        progress=progress,
     )
-    with bar, ExitStack() as files, closing(runs):
-        handle = files.enter_context(open(journal, "a")) if journal else None
-        for _, row in runs:
-            if handle is not None:
-                append_row(handle, row)
-            rows.append(row)
-            bar.update()
+    with closing(runs):
+        rows += [row for _, row in runs]
     return sorted(rows, key=lambda r: order[task_key(r)])
 
 

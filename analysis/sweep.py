@@ -211,6 +211,8 @@ class SweepSpec:
             raise UserError(f"not a sweep spec (version {_SPEC_VERSION} expected)")
         fixed = dict(document["fixed"])
         fixed["kills"] = tuple(tuple(k) for k in fixed.get("kills", ()))
+        for name in ("cuts", "jams"):
+            fixed[name] = tuple(fixed.get(name, ()))
         axes = {axis: tuple(document["axes"][axis]) for axis in AXES}
         return cls(**axes, base=RunConfig(**fixed))
 
@@ -504,6 +506,51 @@ def read_journal(
     return rows
 
 
+def journaled(
+    fn: Callable[[T], dict[str, Any]],
+    todo: Sequence[T],
+    executor: Executor | None,
+    journal: Path | None,
+    *,
+    total: int,
+    desc: str,
+    unit: str,
+    progress: bool,
+) -> Iterator[tuple[T, dict[str, Any]]]:
+    """Run ``fn`` over ``todo`` (:func:`map_unordered`), each row appended to ``journal`` as it
+    finishes, under a progress bar of ``total`` items (those not in ``todo`` done already).
+
+    Parameters
+    ----------
+    fn, todo, executor : as :func:`map_unordered`.
+    journal : the JSON-lines journal (:func:`append_row`); None: keep nothing.
+    total, desc, unit, progress : the bar's size, label, unit and whether it is drawn.
+
+    Yields
+    ------
+    ``(item, row)`` in completion order, each row already stored; closing the generator
+    cancels what has not started.
+    """
+    from tqdm import tqdm  # only where used: `netsim --help` stays fast
+
+    bar = tqdm(
+        total=total,
+        initial=total - len(todo),
+        disable=not progress,
+        unit=unit,
+        desc=desc,
+        file=sys.stderr,
+    )
+    runs = map_unordered(fn, todo, executor)
+    with bar, contextlib.ExitStack() as files, contextlib.closing(runs):
+        handle = files.enter_context(open(journal, "a")) if journal is not None else None
+        for item, row in runs:
+            if handle is not None:
+                append_row(handle, row)
+            bar.update()
+            yield item, row
+
+
 def append_row(handle: IO[str], row: dict[str, Any]) -> None:
     """Append one row to an open journal and sync it to disk before going on."""
     handle.write(json.dumps(row, allow_nan=False) + "\n")
@@ -712,22 +759,19 @@ def run_sweep(
     check_points(points, spec.base)
     done = _open_out(out, spec)
     todo = [p for p in points if p.key() not in done]
-    from tqdm import tqdm
-
-    bar = tqdm(
+    runs = journaled(
+        partial(run_point, base=spec.base),
+        todo,
+        executor,
+        out / ROWS_FILE,
         total=len(points),
-        initial=len(points) - len(todo),
-        disable=not progress,
-        unit="run",
         desc="sweep",
-        file=sys.stderr,
+        unit="run",
+        progress=progress,
     )
-    runs = map_unordered(partial(run_point, base=spec.base), todo, executor)
-    with bar, open(out / ROWS_FILE, "a") as handle, contextlib.closing(runs):
+    with contextlib.closing(runs):
         for point, row in runs:
-            append_row(handle, row)
             done[point.key()] = row
-            bar.update()
             if on_row is not None:
                 on_row(row)
     rows = [{"point": k, **done[p.key()]} for k, p in enumerate(points)]

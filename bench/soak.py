@@ -4,13 +4,18 @@ Every configuration is drawn from one seeded generator: a random swarm (2-60 UAV
 1-12 targets) of any built-in family (``random``, ``scarce``: more UAVs asked for than
 there are; ``constrained``: many pairs infeasible), any topology, any latency model,
 loss up to 1 (sometimes in bursts), a bitrate down to 57.6 kbit/s, an MTU of 252 or
-1500 bytes, 0-3 UAVs killed during the decision, and one of the protocols. Each run
-has a wall-clock bound. A run is a failure when it
+1500 bytes, 0-3 UAVs killed during the decision, and one of the protocols; links that
+follow the UAVs or stay as at t = 0, fresh or stale gains, sometimes a cut link or a
+jammer, and one run in four flown as a mission with one more UAV shot down in flight
+(restrike waves). Each run has a wall-clock bound. A run is a failure when it
 
 * **hangs** (exceeds the wall bound) or **crashes** (raises anything);
 * says **converged** while its decision breaks a structural constraint, or while a
   live UAV's decision is not its entry in the agreed view;
-* has an **assignment that uses a dead UAV**: one killed before it committed.
+* has an **assignment that uses a dead UAV**: one killed before it committed;
+* (a mission) flies a **broken mission**: a UAV that jumps between two samples (faster
+  than v_max, between waves too), more restrike waves than kills, or a realised G that
+  is not a number.
 
 Anything else (disagreement under a partition, a time bound under total loss) is an
 honest ending and is only counted. Every failure is kept as a one-line ``netsim
@@ -77,6 +82,13 @@ def draw_config(rng: np.random.Generator) -> RunConfig:
     seed = int(rng.integers(0, 2**31))
     # Taken from the run seed, not drawn: the stream stays that of the random-only soak.
     family = FAMILIES[seed % len(FAMILIES)]
+    mission = (seed >> 4) % 4 == 0
+    if mission:
+        victim = 1 + (seed >> 6) % n_uavs
+        if victim not in {uav for uav, _ in kills}:
+            kills.append((victim, 2.0 + (seed >> 8) % 7))
+    cuts = (f"1-2@{0.01 * ((seed >> 9) % 10):g}:0.4",) if n_uavs > 1 and seed % 7 == 0 else ()
+    jams = ("0,0,30@0:0.3",) if seed % 11 == 0 else ()
     return RunConfig(
         scenario=scenario.replace("random", family, 1),
         topology=None if topology == "default" else topology,
@@ -89,7 +101,11 @@ def draw_config(rng: np.random.Generator) -> RunConfig:
         seed=seed,
         until_s=120.0,
         kills=tuple(sorted(kills)),
-        fly=False,
+        fly=mission,
+        static_topology=bool((seed >> 2) % 2),
+        stale_information=bool((seed >> 3) % 2),
+        cuts=cuts,
+        jams=jams,
     )
 
 
@@ -113,6 +129,12 @@ def reproducer(config: RunConfig) -> str:
     argv += ["--until", f"{config.until_s:g}"]
     for uav, t_s in config.kills:
         argv += ["--kill", f"{uav}@{t_s:g}"]
+    argv += ["--static-topology"] if config.static_topology else []
+    argv += ["--stale-information"] if config.stale_information else []
+    for cut in config.cuts:
+        argv += ["--cut", cut]
+    for jam in config.jams:
+        argv += ["--jam", jam]
     return " ".join([*argv, "--no-record"])
 
 
@@ -150,7 +172,27 @@ def soak_one(config: RunConfig, wall_s: float) -> Outcome:
         broken = violations(problem, result.assignment, priority=False)
         if broken:
             return Outcome(config, result.end_reason, "converged-but-invalid", broken[0], wall)
+    if result.flight is not None:
+        broken_mission = mission_problem(result)
+        if broken_mission:
+            return Outcome(config, result.end_reason, "broken-mission", broken_mission, wall)
     return Outcome(config, result.end_reason, "", "", wall)
+
+
+def mission_problem(result) -> str:
+    """What is wrong with a flown mission (module docstring), "" if nothing."""
+    flight = result.flight
+    xyz = np.stack((flight.x_m, flight.y_m, flight.z_m))
+    step = np.linalg.norm(np.diff(xyz, axis=2), axis=0)
+    dt = float(flight.t_s[1] - flight.t_s[0]) if flight.t_s.size > 1 else 1.0
+    fastest = float(np.nanmax(step, initial=0.0)) / dt
+    if fastest > result.scenario.limits.v_max_mps + 1e-6:
+        return f"a UAV moved at {fastest:.1f} m/s between two samples"
+    if len(result.waves) > len(result.config.kills):
+        return f"{len(result.waves)} restrike waves for {len(result.config.kills)} kills"
+    if not np.isfinite(result.outcome.realised_G):
+        return "realised G is not a number"
+    return ""
 
 
 def _soak_task(args: tuple[RunConfig, float]) -> Outcome:
@@ -193,7 +235,9 @@ def main() -> int:
         print(f"{protocol:<14} {reason:<18} {n}")
     walls = np.array([o.wall_s for o in outcomes])
     print(f"wall per run: median {np.median(walls):.2f} s, max {walls.max():.1f} s")
-    for kind in ("hang", "crash", "converged-but-invalid", "dead-uav"):
+    missions = [o for o in outcomes if o.config.fly]
+    print(f"missions flown: {len(missions)}")
+    for kind in ("hang", "crash", "converged-but-invalid", "dead-uav", "broken-mission"):
         print(f"{kind}: {failures.get(kind, 0)}")
     lines = [f"{o.failure}\t{o.detail}\t{reproducer(o.config)}" for o in outcomes if o.failure]
     args.failures.write_text("".join(line + "\n" for line in lines))

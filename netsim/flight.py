@@ -368,6 +368,8 @@ class FlightResult:
     arrival_time_s, impact_speed_mps : flown arrival (s) and impact speed (m/s); NaN
         unless it arrived.
     miss_m : distance from its last state to its target (m); NaN for reserves.
+    path_m : length of the path it flew from t = 0 to ``end_time_s`` (m), summed over the
+        integrator's steps (chords of 10 ms steps: exact to well below a millimetre).
 
     Per struck target
     -----------------
@@ -394,6 +396,7 @@ class FlightResult:
     arrival_time_s: np.ndarray
     impact_speed_mps: np.ndarray
     miss_m: np.ndarray
+    path_m: np.ndarray
     targets: Mapping[int, TargetFlight]
 
     def metrics(self) -> dict[str, dict[str, object]]:
@@ -669,6 +672,7 @@ def fly_decision(
     dt_s: float = 0.01,
     sample_dt_s: float = 0.05,
     tail_s: float = 2.0,
+    horizon_s: float = math.inf,
 ) -> FlightResult:
     """Fly a decision through the Eq. 8 integrator with time-consistent arrivals (Eq. 6).
 
@@ -683,6 +687,9 @@ def fly_decision(
     dt_s : integration step (s); also the autopilot's control period.
     sample_dt_s : sampling step of the output trajectories (s), a multiple of ``dt_s``.
     tail_s : how long the window runs past the last target time T_j (s).
+    horizon_s : stop the window there (s) if it would end later: the first part of the
+        same flight (``netsim.mobility`` needs a team's positions only while the swarm
+        still talks); UAVs still flying then end as "time limit".
 
     Returns
     -------
@@ -701,6 +708,7 @@ def fly_decision(
     n = scenario.n_uavs
     plan = _plan_schedule(scenario, assignment, commit, dt_s)
     window_s = max((t_j for _, t_j in plan.targets.values()), default=0.0) + tail_s
+    window_s = min(window_s, horizon_s)
     n_samples = math.ceil(window_s / sample_dt_s - _TICK_EPS) + 1
     n_steps = (n_samples - 1) * every
 
@@ -713,8 +721,11 @@ def fly_decision(
     turning = plan.turning.copy()
     w_max = limits.max_turn_rate_radps
 
+    path_m = np.zeros(n)
+
     def end(i: int, t_s: float, last: kin.PointMass, how: str) -> None:
         end_s[i], final[i], outcome[i] = t_s, last.as_array()[0], how
+        path_m[i] += math.dist(final[i, :3], (state.x_m[i], state.y_m[i], state.z_m[i]))
         active[i] = False
 
     for k in range(n_steps):
@@ -757,6 +768,10 @@ def fly_decision(
                 own = tuple(c[[i]] for c in controls)
                 end(i, t_s + kill_tau, kin.advance(state.take([i]), *own, kill_tau), "killed")
         turning &= ~guiding | (to_turn > w_max * dt_s)
+        step_m = np.sqrt(
+            (new.x_m - state.x_m) ** 2 + (new.y_m - state.y_m) ** 2 + (new.z_m - state.z_m) ** 2
+        )
+        path_m[active] += step_m[active]
         state = new
 
     t_end = n_steps * dt_s
@@ -806,5 +821,6 @@ def fly_decision(
         arrival_time_s=arrival,
         impact_speed_mps=impact,
         miss_m=miss,
+        path_m=path_m,
         targets=targets,
     )

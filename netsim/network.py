@@ -22,6 +22,12 @@ The model
 - **Dead nodes** (``kill``) neither receive, deliver, relay nor transmit; frames they
   had queued but not yet put on the air are discarded, and receptions still on their
   way to them are ignored (counted nowhere).
+- **Links that change** (``set_links``, from ``netsim.mobility``): a frame goes to the
+  sender's neighbours at the instant it goes on the air; receptions already on their way
+  when a link breaks still arrive. Shortest-path routes are recomputed on the new graph.
+- **Jamming** (the ``jammed`` filter): after the channel has decided its losses, the
+  receptions the filter names are lost too, counted as ``jammed`` (so a jammer leaves
+  the channel's own draws, and hence every other reception, as they were).
 
 Cost per message
 ----------------
@@ -51,7 +57,8 @@ Counters
 relays included), ``relays`` (transmissions by a node other than the origin),
 ``receptions`` (frames that arrived at a live node, duplicates included),
 ``delivered`` (handed to an agent), ``duplicates`` (suppressed copies), ``dropped``
-(receptions lost by the channel), ``unroutable``, ``bytes_sent`` and
+(receptions lost by the channel), ``jammed`` (receptions lost to a jammer),
+``unroutable``, ``bytes_sent`` and
 ``max_frame_bytes`` (the largest frame put on the air). Per node, a transmission is
 charged to its sender and a reception (or loss) to its receiver.
 """
@@ -71,6 +78,8 @@ from protocol.base import Message, Transmit
 
 Deliver = Callable[[int, Message], None]
 Transmitted = Callable[[int], None]
+Jammed = Callable[[float, tuple[int, ...]], tuple[int, ...]]
+"""``jammed(t_s, receivers)``: the receivers (a subset, in order) whose reception is jammed."""
 
 
 @dataclass(frozen=True)
@@ -87,6 +96,7 @@ class TrafficCounters:
     unroutable: int = 0
     bytes_sent: int = 0
     max_frame_bytes: int = 0
+    jammed: int = 0
 
     def __add__(self, other: TrafficCounters) -> TrafficCounters:
         summed = {
@@ -166,6 +176,7 @@ class Network:
         default: the log costs memory and time on the hot path).
     transmitted : ``transmitted(node)`` is called when a frame ``node`` originated
         has left its transmitter (None: no such signal, and no event for it).
+    jammed : reception filter of jammers (module docstring); None: no jammer.
     """
 
     def __init__(
@@ -178,6 +189,7 @@ class Network:
         *,
         log_transmissions: bool = False,
         transmitted: Transmitted | None = None,
+        jammed: Jammed | None = None,
     ) -> None:
         n = graph.number_of_nodes()
         if set(graph.nodes) != set(range(n)):
@@ -190,6 +202,10 @@ class Network:
         # Sorted adjacency makes every result independent of graph insertion order.
         # Tuples: a frame's receivers may be the list itself, and a kill rebuilds them.
         self._neighbours = [tuple(sorted(graph.adj[v])) for v in range(n)]
+        self._links = [set(graph.adj[v]) for v in range(n)]  # every link, dead ends too
+        self._edges = frozenset((min(a, b), max(a, b)) for a, b in graph.edges)
+        self._graph_is_ours = False
+        self._jammed = jammed
         self._alive = [True] * n
         self._seen: list[set[int]] = [set() for _ in range(n)]
         self._next_seq = [0] * n
@@ -260,6 +276,39 @@ class Network:
         self._alive[node] = False
         for neighbour in self._neighbours[node]:
             self._neighbours[neighbour] = tuple(k for k in self._neighbours[neighbour] if k != node)
+        self._neighbours[node] = ()
+
+    def set_links(self, edges: frozenset[tuple[int, int]]) -> tuple[list, list]:
+        """Make ``edges`` (pairs ``(a, b)``, ``a < b``) the links from now on.
+
+        Returns the ``(added, removed)`` links, each sorted. Dead nodes stay silent
+        whatever their links.
+        """
+        if edges == self._edges:
+            return [], []
+        added = sorted(edges - self._edges)
+        removed = sorted(self._edges - edges)
+        self._edges = edges
+        if not self._graph_is_ours:
+            # The caller's graph describes t = 0; routes follow a copy of our own.
+            self._graph, self._graph_is_ours = self._graph.copy(), True
+        touched = set()
+        for a, b in removed:
+            self._links[a].discard(b)
+            self._links[b].discard(a)
+            self._graph.remove_edge(a, b)
+            touched.update((a, b))
+        for a, b in added:
+            self._links[a].add(b)
+            self._links[b].add(a)
+            self._graph.add_edge(a, b)
+            touched.update((a, b))
+        alive = self._alive
+        for v in touched:
+            if alive[v]:
+                self._neighbours[v] = tuple(sorted(u for u in self._links[v] if alive[u]))
+        self._next_hop.clear()
+        return added, removed
 
     def is_alive(self, node: int) -> bool:
         """Return False once ``node`` has been killed."""
@@ -348,6 +397,14 @@ class Network:
             received, lost = self._split(node, candidates)
             for receiver in lost:
                 self._tally[receiver].dropped += 1
+        if self._jammed is not None and received:
+            jammed = self._jammed(self._env.now, tuple(received))
+            if jammed:
+                for receiver in jammed:
+                    self._tally[receiver].jammed += 1
+                hit = set(jammed)
+                received = tuple(r for r in received if r not in hit)
+                lost = (*lost, *jammed)
         if self._log is not None:
             self._log.append(
                 TransmissionRecord(

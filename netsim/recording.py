@@ -925,20 +925,13 @@ def _log_network(
     clear_s: float | None,
 ) -> None:
     """Links between the UAVs until ``clear_s`` (None: always), every frame as a flash."""
-    sim = result.sim
-    edges = np.array(sorted(tuple(sorted(e)) for e in result.graph.edges), dtype=np.int64)
-    edges = edges.reshape(-1, 2)
-    kills = _kill_times(sim.log, len(sim.alive))
-    dead_at = np.array([math.inf if t is None else t for t in kills])
     frame_t, batches = frames
-    link_t = np.unique(np.concatenate(([0.0], frame_t, dead_at[np.isfinite(dead_at)])))
+    link_t = np.unique(np.concatenate((_link_times(result), frame_t)))
     if clear_s is not None:
         link_t = link_t[link_t < clear_s]
     pos = tracks.at(link_t)
     strips, lengths = [], []
-    for row, t_s in enumerate(link_t):
-        live = (dead_at[edges[:, 0]] > t_s) & (dead_at[edges[:, 1]] > t_s)
-        chosen = edges[live]
+    for row, chosen in enumerate(_live_links(result, link_t)):
         strips.extend(np.stack((pos[row, chosen[:, 0]], pos[row, chosen[:, 1]]), axis=1))
         lengths.append(len(chosen))
     if clear_s is not None:
@@ -1006,6 +999,36 @@ def _log_network(
     )
 
 
+def _link_times(result: RunResult) -> np.ndarray:
+    """Instants at which the live links change: 0, every link change, every kill."""
+    sim = result.sim
+    kills = [t for t in _kill_times(sim.log, len(sim.alive)) if t is not None]
+    return np.unique([0.0, *(c.t_s for c in sim.link_changes), *kills])
+
+
+def _live_links(result: RunResult, times_s: np.ndarray) -> list[np.ndarray]:
+    """The links between live UAVs at each of the ascending ``times_s``: (m, 2) index pairs
+    ``a < b``, sorted; the graph of t = 0 moved on by ``sim.link_changes``."""
+    sim = result.sim
+    dead_at = [math.inf if t is None else t for t in _kill_times(sim.log, len(sim.alive))]
+    current = {(min(a, b), max(a, b)) for a, b in result.graph.edges}
+    changes = sim.link_changes
+    out: list[np.ndarray] = []
+    cached, key, i = np.zeros((0, 2), dtype=np.int64), None, 0
+    for t_s in times_s:
+        while i < len(changes) and changes[i].t_s <= t_s:
+            change = changes[i]
+            (current.add if change.up else current.discard)((change.a, change.b))
+            i += 1
+        dead = sum(d <= t_s for d in dead_at)
+        if key != (i, dead):
+            key = (i, dead)
+            live = sorted(e for e in current if dead_at[e[0]] > t_s and dead_at[e[1]] > t_s)
+            cached = np.array(live, dtype=np.int64).reshape(-1, 2)
+        out.append(cached)
+    return out
+
+
 def _kill_times(log: Sequence[LogEntry], n: int) -> list[float | None]:
     """Kill time (s) of every UAV in the decision phase, None if it was not killed."""
     out: list[float | None] = [None] * n
@@ -1040,16 +1063,10 @@ def _log_graph(rec: _Recorder, result: RunResult, states: _States, scene: _Scene
             radii=radii.ravel(),
         ).partition(lengths=[len(ids)] * len(change_t)),
     )
-    dead_at = _kill_times(result.sim.log, len(ids))
-    edge_t = np.unique([0.0, *(t for t in dead_at if t is not None)])
+    edge_t = _link_times(result)
     pairs, lengths = [], []
-    for t_s in edge_t:
-        live = [
-            (node_ids[a], node_ids[b])
-            for a, b in sorted(tuple(sorted(e)) for e in result.graph.edges)
-            if all(dead_at[v] is None or dead_at[v] > t_s for v in (a, b))
-        ]
-        pairs.extend(live)
+    for live in _live_links(result, edge_t):
+        pairs.extend((node_ids[a], node_ids[b]) for a, b in live.tolist())
         lengths.append(len(live))
     rec.static_log(GRAPH, rr.GraphEdges.from_fields(graph_type=rr.GraphType.Undirected))
     rec.temporal(
@@ -1087,7 +1104,7 @@ def _log_events(rec: _Recorder, result: RunResult, flight: FlightResult | None) 
         )
     events = _run_summary(result)
     if flight is not None:
-        events += _flight_events(result, flight)
+        events += _flight_events(result, flight) + _mission_events(result)
     events.sort(key=lambda e: e[0])  # stable: same-instant rows keep their order
     rec.temporal(
         RUN_EVENTS,
@@ -1114,7 +1131,8 @@ def _run_summary(result: RunResult) -> list[_Event]:
     how = "converged" if result.converged else f"DID NOT CONVERGE ({result.end_reason})"
     closing = (
         f"decision {how} at {sim.end_s:.3f} s: {assigned} of {len(result.assignment)} "
-        f"UAVs assigned, G/G* = {ratio}, {sim.counters.transmissions} frames"
+        f"UAVs assigned, G/G* = {ratio}, {sim.counters.transmissions} frames, "
+        f"{len(sim.link_changes)} link changes"
     )
     # One row per problem: joined into the closing row they would be cut off.
     problems = list(dict.fromkeys([*result.verdict.problems, *ev.violations]))
@@ -1159,6 +1177,33 @@ def _flight_events(result: RunResult, flight: FlightResult) -> list[_Event]:
             f"{tf.min_impact_speed_mps:.1f} m/s (needs {tf.required_impact_speed_mps:.1f})"
         )
         events.append((when, text, "WARN" if problem else "INFO"))
+    return events
+
+
+def _mission_events(result: RunResult) -> list[_Event]:
+    """One row per restrike wave (at its start), and the outcome (at the last strike)."""
+    ids, target_ids = result.problem.uav_ids, result.problem.target_ids
+    events: list[_Event] = []
+    for wave in result.waves:
+        teams: dict[int, list[int]] = {}
+        for k, j in wave.assignment:
+            teams.setdefault(j, []).append(ids[k])
+        chosen = "; ".join(f"T{target_ids[j]}: {sorted(u)}" for j, u in sorted(teams.items()))
+        text = (
+            f"restrike wave {wave.index} ({wave.cause}): {len(wave.uavs)} UAVs over "
+            f"{len(wave.targets)} targets, {wave.end_reason}; {chosen or 'nobody committed'}"
+        )
+        events.append((wave.start_s, text, "INFO" if wave.end_reason == "converged" else "WARN"))
+    outcome = result.outcome
+    if outcome is not None:
+        lost = [t for t in outcome.targets if t.lost]
+        when = outcome.mission_time_s if math.isfinite(outcome.mission_time_s) else 0.0
+        text = (
+            f"mission: {len(outcome.struck)} of {len(outcome.targets)} targets struck, "
+            f"realised G = {outcome.realised_G:.2f}"
+            + "".join(f"; T{target_ids[t.target]} lost ({t.reason})" for t in lost)
+        )
+        events.append((when, text, "WARN" if lost else "INFO"))
     return events
 
 

@@ -27,6 +27,12 @@ fields, units in the names::
     round_timeout_s = 1.0
     resend_interval_s = 0.05
     kills = [[8, 0.039]]         # [UAV id, seconds], any number
+    static_topology = false
+    stale_information = false
+    cuts = ["2-3@0.1:0.5"]       # as --cut takes them, any number
+    jams = ["0,120,50@0.2"]      # as --jam takes them, any number
+    restrike = true
+    restrike_detection_s = 0.5
 
 Every key may be left out (its default applies); an unknown key, a wrong type or a
 file that is not TOML is one :class:`RunFileError` naming the key.
@@ -60,6 +66,12 @@ FIELDS: dict[str, tuple[str, tuple[type, ...]]] = {
     "round_timeout_s": ("round_timeout", (int, float)),
     "resend_interval_s": ("resend_interval", (int, float)),
     "kills": ("kill", (list,)),
+    "static_topology": ("static_topology", (bool,)),
+    "stale_information": ("stale_information", (bool,)),
+    "cuts": ("cut", (list,)),
+    "jams": ("jam", (list,)),
+    "restrike": ("no_restrike", (bool,)),
+    "restrike_detection_s": ("restrike_detection", (int, float)),
 }
 
 
@@ -89,6 +101,8 @@ def dump_run(config: Any, scenario: str) -> str:
         if field == "kills":
             items = ", ".join(f"[{uav}, {_float(t)}]" for uav, t in value)
             lines.append(f"kills = [{items}]")
+        elif field in ("cuts", "jams"):
+            lines.append(f"{field} = [{', '.join(_string(spec) for spec in value)}]")
         elif isinstance(value, bool):
             lines.append(f"{field} = {'true' if value else 'false'}")
         elif isinstance(value, int):
@@ -132,6 +146,12 @@ def load_run(path: str | Path) -> dict[str, Any]:
             raise RunFileError(f"--config {path}: [run].{key} must be {names}, got {value!r}")
         if key == "kills":
             values[dest] = [_kill(path, item) for item in value]
+        elif key == "restrike":
+            values[dest] = not value  # the option says the opposite: --no-restrike
+        elif key in ("cuts", "jams"):
+            if not all(isinstance(item, str) for item in value):
+                raise RunFileError(f"--config {path}: [run].{key} items are strings, got {value!r}")
+            values[dest] = list(value)
         elif key == "scenario" and _is_file_reference(value):
             values[dest] = str((path.parent / value).resolve())
         else:

@@ -32,12 +32,13 @@ gives the same result.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import json
 import math
 import time
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from enum import StrEnum
 from typing import Any
@@ -51,8 +52,11 @@ from netsim import __version__
 from netsim.channel import ChannelConfig, parse_burst, parse_latency
 from netsim.engagement import Engagement, compute_engagement
 from netsim.errors import UserError
-from netsim.flight import FlightResult, fly_decision
-from netsim.simulation import SimResult, simulate
+from netsim.flight import FlightResult
+from netsim.mission import RestrikeRules, Wave, fly_mission
+from netsim.mobility import Cut, Jam, MovingLinks, SwarmMotion, jam_filter, parse_cut, parse_jam
+from netsim.outcome import Outcome
+from netsim.simulation import SimResult, commit_times_s, simulate
 from netsim.topology import build_topology
 from protocol.base import Agent
 from protocol.cbaa import CbaaAgent, CbaaConfig, filled_assignment, sequential_greedy, slot_targets
@@ -64,9 +68,10 @@ from scenarios.builtin import get_scenario
 from scenarios.loader import dump_scenario
 from scenarios.model import Scenario
 
-SCHEMA_VERSION = 2
+SCHEMA_VERSION = 3
 """Version of the ``netsim run --json`` document (``docs/run.schema.json``); 2 added the
-verdict, the configuration and the provenance keys."""
+verdict, the configuration and the provenance keys, 3 the moving swarm (link changes,
+jammed receptions, the mobility options, the outcome of the strike)."""
 
 PROTOCOLS = ("dcsdm", "dcsdm-vector", "cbaa")
 """``dcsdm`` is the paper's exchange, ``dcsdm-vector`` the full-information variant
@@ -121,6 +126,16 @@ class RunConfig:
     round_timeout_s, resend_interval_s : DCSDM agent timing (see ``DcsdmConfig``).
     log_transmissions : keep every frame (for recordings).
     fly : fly the decision afterwards (``netsim.flight``), default True.
+    static_topology : keep a range topology's links of t = 0 while the UAVs fly
+        (default False: ``disk:R`` and ``knn:K`` follow the positions, ``netsim.mobility``).
+    stale_information : each UAV computes what it publishes from its t = 0 position, as
+        before the UAVs moved (default False: from where it is when it publishes).
+    cuts : ``A-B@T1[:T2]`` specs, links down for a while (1-based UAV ids, seconds).
+    jams : ``X,Y,R@T1[:T2]`` specs, circles (metres) in which receptions are lost.
+    restrike : survivors re-decide when a striker is lost in flight (default True,
+        ``netsim.mission``).
+    restrike_detection_s : how long a team takes to notice a lost member, seconds
+        (default 0.5: a few missed 0.1 s heartbeats).
     """
 
     scenario: str | Scenario = "paper"
@@ -142,6 +157,12 @@ class RunConfig:
     resend_interval_s: float = DcsdmConfig.resend_interval_s
     log_transmissions: bool = False
     fly: bool = True
+    static_topology: bool = False
+    stale_information: bool = False
+    cuts: tuple[str, ...] = ()
+    jams: tuple[str, ...] = ()
+    restrike: bool = True
+    restrike_detection_s: float = 0.5
 
     def channel(self) -> ChannelConfig:
         """The channel model this config describes (raises ChannelError on bad values)."""
@@ -207,6 +228,11 @@ class RunResult:
     scenario (UAV k, target j, from 0), the protocols' internal numbering;
     :attr:`teams` and :meth:`to_json` give the scenario's ids, as the CLI prints them
     (``problem.uav_ids[k]`` maps one to the other).
+
+    ``flight`` is the mission as flown (restrike waves included, ``netsim.mission``),
+    ``outcome`` scores it (``netsim.outcome``), ``waves`` are the restrike waves (all
+    three None or empty unless flown); ``motion`` is where the UAVs were while they
+    made the first decision (``netsim.mobility``).
     """
 
     config: RunConfig
@@ -221,6 +247,9 @@ class RunResult:
     partition: PartitionReport
     verdict: Verdict
     flight: FlightResult | None
+    outcome: Outcome | None
+    waves: tuple[Wave, ...]
+    motion: SwarmMotion
     wall_s: float
 
     @property
@@ -269,6 +298,7 @@ def config_document(config: RunConfig) -> dict[str, Any]:
         config.scenario.name if isinstance(config.scenario, Scenario) else config.scenario
     )
     doc["kills"] = [list(kill) for kill in config.kills]
+    doc["cuts"], doc["jams"] = list(config.cuts), list(config.jams)
     return doc
 
 
@@ -344,6 +374,15 @@ def check_config(config: RunConfig) -> Scenario:
         seen.add(uav_id)
     positions = np.array([u.position_m for u in scenario.uavs], dtype=float)
     build_topology(config.topology or scenario.topology, positions, np.random.default_rng(0))
+    for text in config.cuts:
+        parse_cut(text, scenario)
+    for text in config.jams:
+        parse_jam(text)
+    if not (math.isfinite(config.restrike_detection_s) and config.restrike_detection_s >= 0):
+        raise UserError(
+            "--restrike-detection must be a finite number of seconds >= 0, "
+            f"got {config.restrike_detection_s}"
+        )
     return scenario
 
 
@@ -358,16 +397,30 @@ def dcsdm_config(protocol: str, config: RunConfig) -> DcsdmConfig:
     )
 
 
-def build_agents(protocol: str, problem: AllocationProblem, config: RunConfig) -> list[Agent]:
-    """One agent per UAV for ``protocol`` (one of :data:`PROTOCOLS`)."""
+def build_agents(
+    protocol: str,
+    problem: AllocationProblem,
+    config: RunConfig,
+    gains: Callable[[int, float], np.ndarray] | None = None,
+) -> list[Agent]:
+    """One agent per UAV for ``protocol`` (one of :data:`PROTOCOLS`).
+
+    ``gains(k, t_s)`` is UAV k's gain row at time t (fresh information,
+    :meth:`netsim.mobility.SwarmMotion.gain_row`); None: the rows of ``problem``.
+    """
+
+    def own(k: int) -> Callable[[float], np.ndarray] | None:
+        return None if gains is None else functools.partial(gains, k)
+
     if protocol in ("dcsdm", "dcsdm-vector"):
         dcsdm = dcsdm_config(protocol, config)
         shared = SharedRounds()
-        return [DcsdmAgent(k, problem, dcsdm, shared) for k in range(problem.n_uavs)]
+        return [DcsdmAgent(k, problem, dcsdm, shared, own(k)) for k in range(problem.n_uavs)]
     if protocol == "cbaa":
         cbaa = CbaaConfig(max_time_s=min(CbaaConfig.max_time_s, config.until_s))
         return [
-            CbaaAgent(k, problem, cbaa, mtu_bytes=config.mtu_bytes) for k in range(problem.n_uavs)
+            CbaaAgent(k, problem, cbaa, mtu_bytes=config.mtu_bytes, gains=own(k))
+            for k in range(problem.n_uavs)
         ]
     raise UserError(f"unknown protocol {protocol!r} (choose from {', '.join(PROTOCOLS)})")
 
@@ -381,8 +434,76 @@ def reference_assignment(protocol: str, problem: AllocationProblem) -> Assignmen
     return filled_assignment(winners, slot_targets(problem.required), problem.n_uavs)
 
 
+@dataclass(frozen=True, eq=False)
+class Decision:
+    """One decision of a swarm (:func:`decide`): the run's first, or a restrike wave's.
+
+    ``assignment`` is :func:`decided_assignment`'s; ``motion`` is where the UAVs were
+    while they decided, and the source of their fresh gains.
+    """
+
+    motion: SwarmMotion
+    agents: list[Agent]
+    sim: SimResult
+    verdict: Verdict
+    assignment: Assignment
+
+
+def decide(
+    config: RunConfig,
+    scenario: Scenario,
+    engagement: Engagement,
+    graph: nx.Graph,
+    rng: np.random.Generator,
+    kills: dict[int, float],
+    cuts: tuple[Cut, ...],
+    jams: tuple[Jam, ...],
+) -> Decision:
+    """Let the swarm of ``scenario`` decide over ``graph``, as ``config`` says.
+
+    Parameters
+    ----------
+    config : the run's knobs (protocol, channel, mobility, time bound).
+    scenario, engagement : the world at the decision's start and its gains.
+    graph : the communication graph at the start (nodes are UAV indices).
+    rng : the decision's random generator.
+    kills, cuts, jams : UAV index -> kill time, link cuts and jammers, in seconds from the
+        decision's start and by UAV index.
+
+    Returns
+    -------
+    The :class:`Decision`.
+    """
+    motion = SwarmMotion(scenario, engagement, fresh_information=not config.stale_information)
+    links = MovingLinks(
+        config.topology or scenario.topology,
+        motion,
+        {(min(a, b), max(a, b)) for a, b in graph.edges},
+        static=config.static_topology,
+        cuts=cuts,
+    )
+    gains = None if config.stale_information else motion.gain_row
+    problem = engagement.problem
+    agents = build_agents(config.protocol, problem, config, gains)
+    sim = simulate(
+        agents,
+        graph,
+        config.channel(),
+        rng,
+        config.until_s,
+        kills,
+        log_transmissions=config.log_transmissions,
+        links=links,
+        jammed=jam_filter(jams, motion) if jams else None,
+        # Committed teams fly only where their positions matter: moving links, jammers.
+        decided=motion.decided if links.moving or jams else None,
+    )
+    verdict = judge(problem, agents, sim)
+    return Decision(motion, agents, sim, verdict, decided_assignment(agents, sim, verdict))
+
+
 def run(config: RunConfig) -> RunResult:
-    """Simulate one decision and score it.
+    """Simulate one decision, fly it (restrikes included) and score both.
 
     Parameters
     ----------
@@ -394,7 +515,6 @@ def run(config: RunConfig) -> RunResult:
     """
     start = time.perf_counter()
     scenario = check_config(config)
-    channel = config.channel()
     engagement = compute_engagement(scenario)
     problem = engagement.problem
     rng = np.random.default_rng(config.seed)
@@ -402,23 +522,31 @@ def run(config: RunConfig) -> RunResult:
     graph = build_topology(config.topology or scenario.topology, positions, rng)
     index = {u.id: k for k, u in enumerate(scenario.uavs)}
     kills = {index[uav_id]: t_s for uav_id, t_s in config.kills}
-    agents = build_agents(config.protocol, problem, config)
-    sim = simulate(
-        agents,
-        graph,
-        channel,
-        rng,
-        config.until_s,
-        kills,
-        log_transmissions=config.log_transmissions,
-    )
-    verdict = judge(problem, agents, sim)
-    assignment = decided_assignment(agents, sim, verdict)
+    cuts = tuple(parse_cut(text, scenario) for text in config.cuts)
+    jams = tuple(parse_jam(text) for text in config.jams)
+    first = decide(config, scenario, engagement, graph, rng, kills, cuts, jams)
+    sim, assignment = first.sim, first.assignment
     optimum = optimal_assignment(problem)
     lost = [k for k, alive in enumerate(sim.alive) if not alive and assignment[k] is None]
     evaluation = evaluate(problem, assignment, optimum.G, lost=lost)
-    partition = _partition_report(problem, assignment, agents, sim)
-    flight = _fly(scenario, engagement, sim, kills) if config.fly else None
+    partition = _partition_report(problem, assignment, first.agents, sim)
+    reference = reference_assignment(config.protocol, problem)
+    mission = None
+    if config.fly:
+        mission = fly_mission(
+            scenario,
+            engagement,
+            first,
+            graph,
+            config.topology or scenario.topology,
+            kills,
+            cuts,
+            jams,
+            functools.partial(decide, config),
+            RestrikeRules(enabled=config.restrike, detection_s=config.restrike_detection_s),
+            seed=config.seed,
+            planned=frozenset(j for j in reference if j is not None),
+        )
     return RunResult(
         config=config,
         scenario=scenario,
@@ -426,12 +554,15 @@ def run(config: RunConfig) -> RunResult:
         graph=graph,
         sim=sim,
         assignment=assignment,
-        reference=reference_assignment(config.protocol, problem),
+        reference=reference,
         optimum=optimum,
         evaluation=evaluation,
         partition=partition,
-        verdict=verdict,
-        flight=flight,
+        verdict=first.verdict,
+        flight=None if mission is None else mission.flight,
+        outcome=None if mission is None else mission.outcome,
+        waves=() if mission is None else mission.waves,
+        motion=first.motion,
         wall_s=time.perf_counter() - start,
     )
 
@@ -494,26 +625,6 @@ def decided_assignment(agents: Sequence[Agent], sim: SimResult, verdict: Verdict
         live = next(k for k, alive in enumerate(sim.alive) if alive)
         return agents[live].view
     return sim.decisions
-
-
-def commit_times_s(sim: SimResult) -> tuple[float | None, ...]:
-    """Per UAV, when it took its final decision (its last decision change), or None."""
-    times: list[float | None] = [None] * len(sim.decisions)
-    for change in sim.decision_changes:
-        times[change.uav] = change.t_s
-    return tuple(times)
-
-
-def _fly(
-    scenario: Scenario, engagement: Engagement, sim: SimResult, kills: dict[int, float]
-) -> FlightResult:
-    """Fly what each UAV decided, from its own commit; kills apply in flight too."""
-    commit = commit_times_s(sim)
-    decisions = tuple(
-        d if t is not None else None for d, t in zip(sim.decisions, commit, strict=True)
-    )
-    kill_time = [kills.get(k) for k in range(scenario.n_uavs)]
-    return fly_decision(scenario, engagement, decisions, commit, kill_time)
 
 
 def _partition_report(
@@ -590,6 +701,10 @@ def run_json(result: RunResult) -> dict[str, Any]:
             "ttl": config.ttl,
             "routing": config.routing,
             "mtu_bytes": config.mtu_bytes,
+            "static_topology": config.static_topology,
+            "stale_information": config.stale_information,
+            "cuts": list(config.cuts),
+            "jams": list(config.jams),
         },
         "converged": result.converged,
         "end_reason": result.end_reason,
@@ -606,6 +721,7 @@ def run_json(result: RunResult) -> dict[str, Any]:
             "duplicates": counters.duplicates,
             "bytes": counters.bytes_sent,
             "max_frame_bytes": counters.max_frame_bytes,
+            "jammed": counters.jammed,
         },
         "assignment": _teams(problem, result.assignment),
         "unassigned_uavs": [
@@ -639,10 +755,32 @@ def run_json(result: RunResult) -> dict[str, Any]:
             "edges": sim.network.edges,
             "components": [[uid[k] for k in c] for c in sim.network.components],
             "diameter": sim.network.diameter,
+            "link_changes": len(sim.link_changes),
+            "links_up": sum(change.up for change in sim.link_changes),
+            "links_down": sum(not change.up for change in sim.link_changes),
         },
         "simpy_events": sim.simpy_events,
         "dead_timer_events": sim.dead_timer_events,
     }
     if result.flight is not None:
         document["flight"] = result.flight.metrics()
+    if result.outcome is not None:
+        document["outcome"] = result.outcome.as_dict(uid, tid)
+        document["outcome"]["waves"] = [
+            {
+                "cause": wave.cause,
+                "start_s": wave.start_s,
+                "uavs": [uid[k] for k in wave.uavs],
+                "targets": [tid[j] for j in wave.targets],
+                "end_reason": wave.end_reason,
+                "decision_time_s": wave.decision_time_s,
+                "assignment": {
+                    str(tid[j]): sorted(uid[k] for k, own in wave.assignment if own == j)
+                    for j in sorted({j for _, j in wave.assignment})
+                },
+                "transmissions": wave.transmissions,
+                "bytes": wave.bytes_sent,
+            }
+            for wave in result.waves
+        ]
     return document

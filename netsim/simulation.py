@@ -36,6 +36,12 @@ Choices
   stops at ``until_s`` (events at exactly ``until_s`` still run) if it has not, and
   reports ``stalled`` if nothing at all is left to happen before then, e.g. agents
   waiting for messages that were lost and will never be re-sent.
+- **Moving links.** With a ``links`` schedule (``netsim.mobility.MovingLinks``) the run
+  loop sets the network's links to ``links.edges_at(t)`` at every instant of its grid
+  (``links.step_s``) before it runs any event after that instant; the grid has no event
+  of its own, so a run with nothing left to happen still stalls, and a run that
+  converged stops without ticking on. Every link that appears or breaks is a
+  :class:`LinkChange`.
 - **Decision time** is the time of the last change of ``decision`` among the UAVs
   alive at the end (None if none of them ever changed it). A UAV's finish time is
   the last time it *became* finished (an agent that un-finishes loses its time).
@@ -44,16 +50,17 @@ Choices
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from enum import StrEnum
+from typing import Protocol
 
 import networkx as nx
 import numpy as np
 import simpy
 
 from netsim.channel import ChannelConfig
-from netsim.network import Network, TrafficCounters, TransmissionRecord
+from netsim.network import Jammed, Network, TrafficCounters, TransmissionRecord
 from netsim.topology import NetworkSummary, describe_network
 from protocol.base import Action, Agent, Message, Note, SetTimer, Transmit
 
@@ -89,6 +96,34 @@ class DecisionChange:
 
 
 @dataclass(frozen=True)
+class LinkChange:
+    """The link between UAV indices ``a < b`` came up (``up``) or broke at ``t_s``."""
+
+    t_s: float
+    a: int
+    b: int
+    up: bool
+
+
+class LinkSchedule(Protocol):
+    """Links that change over time (``netsim.mobility.MovingLinks``)."""
+
+    step_s: float
+    """Grid of link updates, seconds."""
+
+    @property
+    def changes_over_time(self) -> bool:
+        """False when the links never change: the run loop then keeps no grid."""
+
+    def edges_at(self, t_s: float) -> frozenset[tuple[int, int]]:
+        """The links at ``t_s``, as pairs ``(a, b)`` with ``a < b``."""
+
+
+Decided = Callable[[int, int | None, float], None]
+"""``decided(uav, decision, t_s)``: called whenever a UAV's ``decision`` changes."""
+
+
+@dataclass(frozen=True)
 class SimResult:
     """Everything one run produced.
 
@@ -107,7 +142,8 @@ class SimResult:
     transmissions : per-frame log, empty unless ``log_transmissions`` was set.
     simpy_events : number of SimPy events processed (the cost of the run).
     dead_timer_events : timer expiries that found their timer superseded.
-    network : summary of the communication graph.
+    network : summary of the communication graph at t = 0.
+    link_changes : every link that came up or broke (moving links only), in time order.
     """
 
     converged: bool
@@ -125,19 +161,21 @@ class SimResult:
     simpy_events: int
     dead_timer_events: int
     network: NetworkSummary
+    link_changes: tuple[LinkChange, ...] = ()
 
 
 class _Progress:
     """What hosts report to the run loop: unfinished live UAVs, logs, decision changes."""
 
-    __slots__ = ("changes", "dead_timers", "log", "unfinished")
+    __slots__ = ("changes", "dead_timers", "decided", "log", "unfinished")
 
-    def __init__(self, n_uavs: int) -> None:
+    def __init__(self, n_uavs: int, decided: Decided | None) -> None:
         # A UAV that has not started yet counts as unfinished.
         self.unfinished = n_uavs
         self.log: list[LogEntry] = []
         self.changes: list[DecisionChange] = []
         self.dead_timers = 0
+        self.decided = decided
 
 
 class _Timer:
@@ -236,6 +274,8 @@ class _Host:
         if decision != self._decision:
             self._decision = decision
             self._progress.changes.append(DecisionChange(self._env.now, self.uav, decision))
+            if self._progress.decided is not None:
+                self._progress.decided(self.uav, decision, self._env.now)
         finished = bool(self.agent.finished)
         if finished != self.finished:
             self.finished = finished
@@ -280,6 +320,9 @@ def simulate(
     kills: Mapping[int, float] | None = None,
     *,
     log_transmissions: bool = False,
+    links: LinkSchedule | None = None,
+    jammed: Jammed | None = None,
+    decided: Decided | None = None,
 ) -> SimResult:
     """Run ``agents`` over ``graph`` until they converge or ``until_s`` is reached.
 
@@ -292,6 +335,10 @@ def simulate(
     until_s : simulated-time bound in seconds (finite, > 0); every run ends.
     kills : UAV index -> time in seconds at which that UAV dies.
     log_transmissions : keep a per-frame log in ``SimResult.transmissions``.
+    links : links that change over time (module docstring); None: ``graph`` throughout.
+    jammed : reception filter of jammers (``netsim.network``); None: no jammer.
+    decided : called at every change of a UAV's ``decision`` (``netsim.mobility`` flies
+        a team once it is complete).
 
     Returns
     -------
@@ -315,7 +362,7 @@ def simulate(
             raise ValueError(f"kills: time of UAV {uav} must be finite and >= 0 s, got {t_s}")
 
     env = simpy.Environment()
-    progress = _Progress(n)
+    progress = _Progress(n, decided)
     hosts: list[_Host] = []
     paced = any(hasattr(agent, "on_transmitted") for agent in agents)
     receivers: list = []
@@ -327,6 +374,7 @@ def simulate(
         lambda node, message: receivers[node](message),
         log_transmissions=log_transmissions,
         transmitted=(lambda node: hosts[node].transmitted()) if paced else None,
+        jammed=jammed,
     )
     hosts.extend(_Host(agent, env, network, progress) for agent in agents)
     receivers.extend(host.receive for host in hosts)
@@ -338,11 +386,21 @@ def simulate(
 
     events = 0
     peek, step = env.peek, env.step
+    changes: list[LinkChange] = []
+    grid_s = links.step_s if links is not None and links.changes_over_time else math.inf
+    tick = 0
     while True:
         if progress.unfinished == 0 and network.in_flight == 0:
             reason, end_s = EndReason.CONVERGED, env.now
             break
         next_s = peek()
+        # Grid instants up to the next event (none once nothing is left to happen).
+        while tick * grid_s <= next_s <= until_s:
+            t_s = tick * grid_s
+            added, removed = network.set_links(links.edges_at(t_s))
+            changes.extend(LinkChange(t_s, a, b, True) for a, b in added)
+            changes.extend(LinkChange(t_s, a, b, False) for a, b in removed)
+            tick += 1
         if next_s > until_s:
             reason = EndReason.STALLED if next_s == math.inf else EndReason.TIME_BOUND
             end_s = env.now if reason is EndReason.STALLED else until_s
@@ -368,4 +426,13 @@ def simulate(
         simpy_events=events,
         dead_timer_events=progress.dead_timers,
         network=describe_network(graph),
+        link_changes=tuple(changes),
     )
+
+
+def commit_times_s(sim: SimResult) -> tuple[float | None, ...]:
+    """Per UAV, when it took its final decision (its last decision change), or None."""
+    times: list[float | None] = [None] * len(sim.decisions)
+    for change in sim.decision_changes:
+        times[change.uav] = change.t_s
+    return tuple(times)

@@ -123,6 +123,25 @@ def build_topology(spec: str, positions_m: np.ndarray, rng: np.random.Generator)
     return graph
 
 
+RANGE_TOPOLOGIES = ("disk", "knn")
+"""Spec names whose links follow the UAVs' positions (``netsim.mobility`` moves them)."""
+
+
+def range_edges(spec: str, positions_m: np.ndarray) -> list[tuple[int, int]]:
+    """The links of a range topology spec (``disk:R``, ``knn:K``) at ``positions_m``.
+
+    The same links as :func:`build_topology` (as ``(a, b)`` pairs with ``a < b``), without
+    building a graph: the moving-graph grid calls it every 10 ms. Raises TopologyError for
+    any other spec.
+    """
+    name, _, param = spec.partition(":")
+    if name not in RANGE_TOPOLOGIES:
+        raise _bad_spec(spec, "not a range topology")
+    parse, build = _PARAMETRISED[name]
+    edges = build(parse(spec, param), _validated_positions(positions_m), None)
+    return sorted({(min(a, b), max(a, b)) for a, b in edges})
+
+
 def describe_network(graph: nx.Graph) -> NetworkSummary:
     """Summarise ``graph``: sizes, components, diameter (hops) and connectedness."""
     components = tuple(sorted(tuple(sorted(c)) for c in nx.connected_components(graph)))
@@ -212,7 +231,7 @@ def _distances_m(positions: np.ndarray) -> np.ndarray:
     return np.linalg.norm(positions[:, None, :] - positions[None, :, :], axis=-1)
 
 
-def _k_nearest(k: int, positions: np.ndarray, rng: np.random.Generator) -> list:
+def _k_nearest(k: int, positions: np.ndarray, rng: np.random.Generator | None) -> list:
     n = positions.shape[0]
     k = min(k, n - 1)
     distances = _distances_m(positions)
@@ -222,7 +241,7 @@ def _k_nearest(k: int, positions: np.ndarray, rng: np.random.Generator) -> list:
     return [(i, int(j)) for i in range(n) for j in nearest[i]]
 
 
-def _unit_disk(radius_m: float, positions: np.ndarray, rng: np.random.Generator) -> list:
+def _unit_disk(radius_m: float, positions: np.ndarray, rng: np.random.Generator | None) -> list:
     i, j = np.nonzero(np.triu(_distances_m(positions) <= radius_m, k=1))
     return list(zip(i.tolist(), j.tolist(), strict=True))
 

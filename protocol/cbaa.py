@@ -113,7 +113,7 @@ from __future__ import annotations
 
 import math
 import struct
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -304,6 +304,14 @@ class _Peer:
         self.gone = False
 
 
+def _choices(gain: np.ndarray) -> list[tuple[float, int]]:
+    """Eligible targets (finite gain > 0) as (score, target), best first: score
+    descending, then lower target index."""
+    eligible = np.isfinite(gain) & (np.nan_to_num(gain, nan=0.0) > 0.0)
+    options = [(float(gain[j]), int(j)) for j in np.flatnonzero(eligible)]
+    return sorted(options, key=lambda c: (-c[0], c[1]))
+
+
 class CbaaAgent:
     """One UAV running CBAA over target slots (see the module docstring).
 
@@ -315,6 +323,9 @@ class CbaaAgent:
     config : timing knobs (default :class:`CbaaConfig`).
     mtu_bytes : largest frame (default 1500); a table that does not fit is sent in
         runs of slots.
+    gains : ``gains(t_s)``, the UAV's gain row at time ``t_s``, read whenever it looks
+        for a slot to bid on (fresh information: the simulator's UAVs move while they
+        talk); default: ``problem.gain[uav]`` throughout.
 
     Raises
     ------
@@ -329,6 +340,7 @@ class CbaaAgent:
         config: CbaaConfig | None = None,
         *,
         mtu_bytes: int = 1500,
+        gains: Callable[[float], np.ndarray] | None = None,
     ) -> None:
         if not 0 <= uav < problem.n_uavs:
             raise ValueError(f"uav must be in [0, {problem.n_uavs}), got {uav}")
@@ -336,11 +348,8 @@ class CbaaAgent:
             raise ValueError(f"n_uavs must be below {_NO_WINNER_CODE} for the u16 winner field")
         self.uav = uav
         self.config = config or CbaaConfig()
-        gain = problem.gain[uav]
-        eligible = np.isfinite(gain) & (np.nan_to_num(gain, nan=0.0) > 0.0)
-        # Targets to try, best first: score descending, then lower target index.
-        options = [(float(gain[j]), int(j)) for j in np.flatnonzero(eligible)]
-        self._choices = sorted(options, key=lambda c: (-c[0], c[1]))
+        self._choices = _choices(problem.gain[uav])
+        self._gains = gains
         self._slot_target = slot_targets(problem.required)
         self._slots_of = {
             j: [s for s, t in enumerate(self._slot_target) if t == j]
@@ -469,6 +478,8 @@ class CbaaAgent:
         """Rule 2: if free and still deciding, claim the best slot it can outbid."""
         if self._finished or self._slot is not None:
             return []
+        if self._gains is not None:
+            self._choices = _choices(self._gains(now_s))
         for score, j in self._choices:
             mine = (score, -self.uav)
             for s in self._slots_of[j]:

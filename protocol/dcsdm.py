@@ -576,7 +576,11 @@ def own_record(
         return Invitation(uav, r, target, state.candidates[target][:need], asks)
     if state.phase is Phase.REPLY:
         offers = sorted(j for j, team in state.invitations.items() if uav in team)
-        accepted = min(offers, key=lambda j: (-gain_row[j], j))
+        # A gain can have become NaN since the bid (fresh information: the target slipped
+        # out of reach): such an offer ranks last; a reply accepts one offer all the same.
+        accepted = min(
+            offers, key=lambda j: (-gain_row[j] if math.isfinite(gain_row[j]) else math.inf, j)
+        )
         return Reply(uav, r, accepted, tuple(j for j in offers if j != accepted), asks)
     target = next(j for j, team in state.confirming.items() if uav in team)
     return Confirm(uav, r, target, asks)

@@ -86,8 +86,10 @@ from __future__ import annotations
 
 import bisect
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+
+import numpy as np
 
 from protocol.base import MIN_MTU_BYTES, Action, Message, Note, SetTimer, Transmit
 from protocol.dcsdm import (
@@ -241,6 +243,9 @@ class DcsdmAgent:
     config : knobs (default :class:`DcsdmConfig`).
     shared : the run's :class:`~protocol.gossip.SharedRounds` (default: one of its
         own; sharing changes nothing but the cost).
+    gains : ``gains(t_s)``, the UAV's gain row at time ``t_s``, read whenever it
+        computes a record of its own (fresh information: the simulator's UAVs move
+        while they talk); default: ``problem.gain[uav]`` throughout.
     """
 
     def __init__(
@@ -249,11 +254,13 @@ class DcsdmAgent:
         problem: AllocationProblem,
         config: DcsdmConfig | None = None,
         shared: SharedRounds | None = None,
+        gains: Callable[[float], np.ndarray] | None = None,
     ) -> None:
         self.uav = uav
         self.config = config or DcsdmConfig()
         self._shared = shared if shared is not None else SharedRounds()
         self._gain = problem.gain[uav].copy()
+        self._gains = gains
         self._n_uavs = problem.n_uavs
         self._uav_ids = problem.uav_ids
         self._target_ids = problem.target_ids
@@ -801,7 +808,8 @@ class DcsdmAgent:
                 return [*actions, *self._request_send(), SetTimer("final", self._rto_s())]
             knowledge = self._current()
             self._push_rounds.add(state.round)
-            record = own_record(state, self.uav, self._gain, self._joins_heard)
+            gain = self._gain if self._gains is None else self._gains(now_s)
+            record = own_record(state, self.uav, gain, self._joins_heard)
             if record is not None:
                 self._shared.intern(state.round, state.fingerprint, record)
                 knowledge.known |= 1 << self.uav

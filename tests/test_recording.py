@@ -741,3 +741,50 @@ def test_recording_is_fast_enough_to_batch(recorded):
     # a second (one rr.log per sample would take several).
     assert recorded["paper"].stats.wall_s < 2.0
     assert sum(recorded["paper"].stats.rows.values()) > 5000
+
+
+def test_links_that_come_and_go_are_drawn_when_they_change(tmp_path):
+    """paper at 0.5 s per hop: the graph view's edges follow ``sim.link_changes``."""
+    result = run(RunConfig(scenario="paper", latency="const:0.5", log_transmissions=True))
+    changes = result.sim.link_changes
+    assert changes
+    stats = write_recording(result, result.flight, tmp_path / "moving.rrd")
+    rows: dict[float, set] = {}
+    for chunk in RrdReader(stats.path).stream():
+        if chunk.entity_path != recording.GRAPH or chunk.is_static:
+            continue
+        batch = chunk.to_record_batch()
+        if "GraphEdges:edges" not in batch.schema.names:
+            continue
+        t = batch.column("sim_time").cast(pa.int64()).to_numpy() * 1e-9
+        for i, edges in enumerate(batch.column("GraphEdges:edges").to_pylist()):
+            rows[round(t[i], 6)] = {(e["first"], e["second"]) for e in edges}
+    ids = result.problem.uav_ids
+    expected = {(min(a, b), max(a, b)) for a, b in result.graph.edges}
+    assert rows[0.0] == {(f"U{ids[a]}", f"U{ids[b]}") for a, b in expected}
+    for t_s in sorted({c.t_s for c in changes}):
+        for c in changes:
+            if c.t_s == t_s:
+                (expected.add if c.up else expected.discard)((c.a, c.b))
+        assert rows[round(t_s, 6)] == {(f"U{ids[a]}", f"U{ids[b]}") for a, b in expected}
+
+
+def test_restrike_waves_and_the_outcome_are_in_the_run_log(tmp_path):
+    config = RunConfig(topology="complete", kills=((2, 5.0),), log_transmissions=True)
+    result = run(config)
+    (wave,) = result.waves
+    stats = write_recording(result, result.flight, tmp_path / "restrike.rrd")
+    rows = []
+    for chunk in RrdReader(stats.path).stream():
+        if chunk.entity_path != recording.RUN_EVENTS or chunk.is_static:
+            continue
+        batch = chunk.to_record_batch()
+        t = batch.column("sim_time").cast(pa.int64()).to_numpy() * 1e-9
+        texts = batch.column("TextLog:text").to_pylist()
+        rows += [(t[i], texts[i][0]) for i in range(batch.num_rows)]
+    waves = [(t, text) for t, text in rows if text.startswith("restrike wave")]
+    assert [t for t, _ in waves] == pytest.approx([wave.start_s])
+    assert "UAV 2 (T1) killed at 5.00 s" in waves[0][1] and wave.end_reason in waves[0][1]
+    (mission,) = [(t, text) for t, text in rows if text.startswith("mission:")]
+    assert mission[0] == pytest.approx(result.outcome.mission_time_s, abs=1e-6)
+    assert f"{len(result.outcome.struck)} of 5 targets struck" in mission[1]

@@ -17,6 +17,7 @@ from netsim.cli import main
 from netsim.runner import RunConfig, resolve_scenario, run
 from protocol.dcsdm import solve_reference
 from protocol.problem import AllocationProblem
+from scenarios.builtin import get_scenario
 from scenarios.loader import dump_scenario, load_scenario
 
 
@@ -27,6 +28,8 @@ def _in_a_scratch_directory(tmp_path, monkeypatch):
 
 
 LATENCIES = ("const:0.005", "uniform:0.001:0.02", "exp:0.01", "lognormal:0.01:0.5")
+# The world of t = 0 (links and gains as at the start): what the reference solver decides on.
+STILL = {"static_topology": True, "stale_information": True}
 TOPOLOGIES = ("complete", "line", "ring", "grid", "knn:3", "disk:60", "er:0.5")
 
 
@@ -35,7 +38,12 @@ TOPOLOGIES = ("complete", "line", "ring", "grid", "knn:3", "disk:60", "er:0.5")
 def test_perfect_channel_reaches_the_reference_decision(latency, topology):
     for seed in (1, 2):
         config = RunConfig(
-            scenario=f"random:12x5:{seed}", topology=topology, latency=latency, seed=seed, fly=False
+            scenario=f"random:12x5:{seed}",
+            topology=topology,
+            latency=latency,
+            seed=seed,
+            fly=False,
+            **STILL,
         )
         result = run(config)
         if len(result.sim.network.components) > 1:
@@ -136,7 +144,10 @@ def test_loss_costs_messages_and_decision_time_and_up_to_60_percent_still_conver
     decision time grow with loss, the lost records being asked for and sent again."""
 
     def runs(loss):
-        return [run(RunConfig(scenario="paper", loss=loss, seed=s, fly=False)) for s in range(3)]
+        return [
+            run(RunConfig(scenario="paper", loss=loss, seed=s, fly=False, **STILL))
+            for s in range(3)
+        ]
 
     levels = [runs(p) for p in (0.0, 0.3, 0.6)]
     assert all(r.converged and r.assignment == r.reference for rs in levels for r in rs)
@@ -201,23 +212,34 @@ def test_cli_json_document_has_the_documented_keys(capsys):
     assert isinstance(doc["converged"], bool)
     assert set(doc["messages"]) >= {"originated", "transmissions", "receptions", "dropped", "bytes"}
     assert set(doc["benefit"]) == {"G", "G_opt", "ratio", "eq18"}
-    assert set(doc["network"]) == {"nodes", "edges", "components", "diameter"}
+    assert set(doc["network"]) == {
+        *("nodes", "edges", "components", "diameter"),
+        *("link_changes", "links_up", "links_down"),
+    }
     assigned = [u for team in doc["assignment"].values() for u in team]
     assert sorted(assigned + doc["unassigned_uavs"]) == [1, 2, 3, 4, 5, 6]
     assert all(isinstance(v, str) for v in doc["violations"])
 
 
-def test_cli_export_writes_the_six_files(tmp_path, capsys):
+def test_cli_export_writes_the_seven_files(tmp_path, capsys):
     out = tmp_path / "exp"
     assert main(["run", "--scenario", "swarmA", "--export", str(out)]) == 0
     assert sorted(p.name for p in out.iterdir()) == [
         "decision.json",
         "engagement.csv",
         "metrics.json",
+        "outcome.csv",
         "run.toml",
         "scenario.toml",
         "trajectories.csv",
     ]
+    metrics = json.loads((out / "metrics.json").read_text())
+    outcome = list(csv.DictReader((out / "outcome.csv").open()))
+    assert [int(r["target"]) for r in outcome] == [t.id for t in get_scenario("swarmA").targets]
+    for row in outcome:
+        target = metrics["outcome"]["targets"][row["target"]]
+        assert (row["struck"] == "True") == target["struck"]
+        assert row["strikers"].split() == [str(u) for u in target["strikers"]]
     samples = list(csv.DictReader((out / "trajectories.csv").open()))
     assert set(samples[0]) == {
         "t_s",
@@ -295,7 +317,7 @@ def test_a_slow_multi_hop_network_is_waited_for_not_cut_off():
     """200 ms per hop on paper's 10-hop graph: a round's records need ~2 s to cross it, more than
     the 1 s minimum round timeout. The agents learn the crossing time and wait (a fixed 1 s
     deadline made every such run disagree)."""
-    result = run(RunConfig(scenario="paper", latency="const:0.2", loss=0.3, fly=False))
+    result = run(RunConfig(scenario="paper", latency="const:0.2", loss=0.3, fly=False, **STILL))
     assert result.converged
     assert result.assignment == result.reference
     assert result.sim.decision_time_s > result.sim.network.diameter * 0.2
@@ -348,6 +370,8 @@ def test_export_then_config_repeats_the_run_exactly(tmp_path, capsys):
     options += ["--bitrate", "250000", "--latency", "uniform:0.002:0.01", "--mtu", "256"]
     options += ["--round-timeout", "0.5", "--resend-interval", "0.02", "--until", "60"]
     options += ["--burst", "ge:0.05:0.3:0.9", "--latency-per-link", "--processing", "0.001"]
+    options += ["--cut", "2-3@0.01:0.03", "--jam", "0,0,20@0.02", "--stale-information"]
+    options += ["--static-topology"]
     out = tmp_path / "exp"
     assert main(["run", *options, "--export", str(out), "--no-record", "--json"]) == 0
     first = json.loads(capsys.readouterr().out)

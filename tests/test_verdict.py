@@ -174,7 +174,16 @@ def test_dcsdm_reaches_the_reference_decision_on_slow_radios(bitrate):
 def test_transmissions_hardly_grow_with_latency():
     """Once: 28x more frames at 0.5 s per hop, resends ran on a fixed interval."""
     fast, slow = (
-        run(RunConfig(scenario="paper", latency=f"const:{s}", fly=False)) for s in (0.005, 0.5)
+        run(
+            RunConfig(
+                scenario="paper",
+                latency=f"const:{s}",
+                fly=False,
+                static_topology=True,
+                stale_information=True,
+            )
+        )
+        for s in (0.005, 0.5)
     )
     assert fast.converged and slow.converged and slow.assignment == fast.assignment
     assert slow.sim.counters.transmissions <= 2 * fast.sim.counters.transmissions

@@ -74,6 +74,31 @@ def add_fixed_options(p: argparse.ArgumentParser) -> None:
         "(default %(default)s)",
     )
     p.add_argument(
+        "--static-topology",
+        action="store_true",
+        help="keep a range topology's (disk:R, knn:K) links of t = 0 while the UAVs fly "
+        "(default: the links follow the UAVs, recomputed every 10 ms)",
+    )
+    p.add_argument(
+        "--stale-information",
+        action="store_true",
+        help="every UAV publishes the gains of its t = 0 position (default: of where it "
+        "is when it publishes)",
+    )
+    p.add_argument(
+        "--no-restrike",
+        action="store_true",
+        help="survivors do not re-decide when a striker dies in flight (default: they do, "
+        "in a restrike wave)",
+    )
+    p.add_argument(
+        "--restrike-detection",
+        type=float,
+        default=DEFAULTS.restrike_detection_s,
+        metavar="S",
+        help="seconds a team takes to notice a lost member (default %(default)s)",
+    )
+    p.add_argument(
         "--mtu",
         type=int,
         default=DEFAULTS.mtu_bytes,
@@ -96,6 +121,11 @@ def fixed_options(args: argparse.Namespace) -> dict[str, Any]:
             raise UserError(
                 f"{flag} must be a finite number of seconds >= {MIN_TIMER_S:g}, got {value}"
             )
+    if not (math.isfinite(args.restrike_detection) and args.restrike_detection >= 0):
+        raise UserError(
+            "--restrike-detection must be a finite number of seconds >= 0, "
+            f"got {args.restrike_detection}"
+        )
     if args.mtu < MIN_MTU_BYTES:
         raise UserError(f"--mtu must be at least {MIN_MTU_BYTES} bytes, got {args.mtu}")
     return {
@@ -108,4 +138,8 @@ def fixed_options(args: argparse.Namespace) -> dict[str, Any]:
         "round_timeout_s": args.round_timeout,
         "resend_interval_s": args.resend_interval,
         "mtu_bytes": args.mtu,
+        "static_topology": args.static_topology,
+        "stale_information": args.stale_information,
+        "restrike": not args.no_restrike,
+        "restrike_detection_s": args.restrike_detection,
     }

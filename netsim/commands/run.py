@@ -27,6 +27,7 @@ from typing import Any
 
 from netsim.commands.options import add_fixed_options, fixed_options
 from netsim.errors import UserError
+from netsim.outcome import NOT_CHOSEN
 from netsim.runfile import dump_run
 from netsim.runner import (
     PROTOCOLS,
@@ -49,6 +50,7 @@ EXPORT_FILES = (
     "decision.json",
     "metrics.json",
     "trajectories.csv",
+    "outcome.csv",
 )
 
 
@@ -152,6 +154,22 @@ def add_run_options(p: argparse.ArgumentParser) -> None:
         help="kill UAV (its scenario id, from 1) at time T seconds; repeatable, once per "
         "UAV (default: none)",
     )
+    p.add_argument(
+        "--cut",
+        action="append",
+        default=[],
+        metavar="A-B@T1[:T2]",
+        help="take the link between UAVs A and B (scenario ids) down from T1 to T2 seconds "
+        "(for good without T2); repeatable (default: none)",
+    )
+    p.add_argument(
+        "--jam",
+        action="append",
+        default=[],
+        metavar="X,Y,R@T1[:T2]",
+        help="lose every reception inside the circle of radius R m about (X, Y) m from T1 "
+        "to T2 seconds (for good without T2); repeatable (default: none)",
+    )
     add_fixed_options(p)
 
 
@@ -177,6 +195,8 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
         protocol=args.protocol,
         seed=args.seed,
         kills=kills,
+        cuts=tuple(args.cut),
+        jams=tuple(args.jam),
         **fixed_options(args),
     )
     check_config(config)
@@ -292,7 +312,8 @@ def summary(result: RunResult, d: dict[str, Any]) -> str:
     lines = [
         f"scenario {s.name}: {s.n_uavs} UAVs, {s.n_targets} targets; protocol {d['protocol']}",
         f"network {d['channel']['topology']}: {net['nodes']} nodes, {net['edges']} edges, "
-        f"{comps} component{'s' * (comps != 1)}, {diameter}",
+        f"{comps} component{'s' * (comps != 1)}, {diameter} at t = 0"
+        + (f"; {net['link_changes']} link changes while deciding" if net["link_changes"] else ""),
         "settings: " + (", ".join(non_default_settings(d["config"])) or "all defaults"),
     ]
     kills = d["config"]["kills"]
@@ -330,7 +351,9 @@ def summary(result: RunResult, d: dict[str, Any]) -> str:
         f"benefit: G = {g}, G* = {ben['G_opt']:.2f}, G/G* = {ratio} (Eq. 18: {ben['eq18']:.2f})"
     )
     match = "matches" if d["reference"]["matches"] else "differs from"
-    lines.append(f"reference: {match} the perfect-information decision")
+    lines.append(f"reference: {match} the perfect-information decision of t = 0")
+    if "outcome" in d:
+        lines += outcome_lines(d["outcome"])
     lines.append(f"wall time: {result.wall_s:.2f} s (engagement, simulation, optimum, flight)")
     agreement = d["agreement"]
     if agreement["views"] > 1:
@@ -354,6 +377,36 @@ def summary(result: RunResult, d: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def outcome_lines(outcome: dict[str, Any]) -> list[str]:
+    """The summary's lines on the strike as flown (the JSON ``outcome`` block)."""
+    n = len(outcome["targets"])
+    mission = outcome["mission_time_s"]
+    when = "nothing struck" if mission is None else f"mission time {mission:.2f} s"
+    path = outcome["path_m"]
+    lines = [
+        f"outcome: {outcome['targets_struck']} of {n} targets struck, {when}, realised G = "
+        f"{outcome['realised_G']:.2f}; strikers flew {path['deciding']:.0f} m while deciding, "
+        f"{path['loitering']:.0f} m loitering, {path['striking']:.0f} m striking"
+    ]
+    for wave in outcome["waves"]:
+        chosen = "; ".join(
+            f"T{t}: {', '.join(f'UAV {u}' for u in team)}" for t, team in wave["assignment"].items()
+        )
+        lines.append(
+            f"  restrike at {wave['start_s']:.2f} s ({wave['cause']}): "
+            f"{len(wave['uavs'])} UAVs over {len(wave['targets'])} targets, "
+            f"{wave['end_reason']}; {chosen or 'nobody committed'}"
+        )
+    lost = [
+        (t, v["reason"])
+        for t, v in outcome["targets"].items()
+        if v["reason"] not in ("", NOT_CHOSEN)
+    ]
+    if lost:
+        lines.append("  lost: " + ", ".join(f"T{t} ({why})" for t, why in lost))
+    return lines
+
+
 _UNITS = {"_s": " s", "_bps": " bit/s", "_bytes": " B"}
 
 
@@ -363,6 +416,8 @@ def non_default_settings(config: dict[str, Any]) -> list[str]:
     shown = []
     for name, value in config.items():
         if name in ("scenario", "kills", "fly", "protocol") or value == getattr(defaults, name):
+            continue
+        if isinstance(value, list) and value == list(getattr(defaults, name)):
             continue
         unit = next((u for suffix, u in _UNITS.items() if name.endswith(suffix)), "")
         label = name.removesuffix("_s").removesuffix("_bps").removesuffix("_bytes")
@@ -396,6 +451,21 @@ def export(result: RunResult, document: dict[str, Any], directory: Path) -> None
     _write_json(directory / "metrics.json", document)
     if result.flight is not None:
         _write_csv(directory / "trajectories.csv", result.flight.trajectory_rows())
+    if "outcome" in document:
+        _write_csv(
+            directory / "outcome.csv",
+            [
+                {
+                    "target": int(target),
+                    "struck": t["struck"],
+                    "reason": t["reason"],
+                    "strike_time_s": math.nan if t["strike_time_s"] is None else t["strike_time_s"],
+                    "strikers": " ".join(map(str, t["strikers"])),
+                    "arrived": " ".join(map(str, t["arrived"])),
+                }
+                for target, t in document["outcome"]["targets"].items()
+            ],
+        )
 
 
 def _write_csv(path: Path, rows: list[dict[str, Any]]) -> None:

@@ -1,0 +1,394 @@
+"""What delay costs the strike: the mobility study (README, "What delay costs the strike").
+
+The swarm flies while it talks (``netsim.mobility``), so a slow decision is a strike that
+starts late, from further on, over links that broke and gains that changed. This study
+measures it on the mission as flown (``netsim.outcome``), with mobility on and off.
+
+Parts (each resumable: a finished run is never run again)
+--------------------------------------------------------
+1. **latency**: per-hop latency ``const:L`` for L in :data:`LATENCIES_S`, no loss;
+2. **loss**: reception loss p in :data:`LOSSES` at :data:`LOSS_LATENCY` per hop;
+3. **restrike**: :data:`KILLS` strikers shot down in flight (each of another team, half
+   way between its commit and its team's planned arrival, in the first decision's
+   timeline), restrike waves on and off.
+
+Worlds: ``paper`` and ``random:50x15:SEED`` (a fresh world per seed), DCSDM, seeds
+``0 .. seeds-1``. *Mobility on* is the default run (links follow the UAVs, gains are
+fresh); *off* is ``--static-topology --stale-information``, the swarm of t = 0 (it still
+flies straight until it commits: the flight always did). Parts 1-2 are sweeps
+(:mod:`analysis.sweep`), in ``OUT/latency-on`` etc.; part 3 journals its runs in
+``OUT/restrike.jsonl``.
+
+Columns of the tidy tables (``latency.csv``, ``loss.csv``, ``restrike.csv``)
+---------------------------------------------------------------------------
+``world``, ``mobility`` (on/off), ``latency_s``, ``loss``, ``seed``, ``converged``,
+``end_reason``, ``decision_time_s``, ``transmissions``, ``link_changes``, ``G_ratio``
+(G / G* of the decision on the t = 0 plans), ``realised_G``, ``realised_ratio``
+(realised G / G*: what the flown mission earned, per unit of the best plan of t = 0),
+``targets_struck``, ``targets_lost``, ``mission_time_s``; part 3 adds ``kills``,
+``restrike`` (on/off), ``waves``.
+
+``summary.csv`` has per part, world, mobility and x value the mean of each measure with
+its 95 % Student-t interval over the seeds; ``first_loss.csv`` the smallest latency at
+which some seed lost a target, per world and mobility. ``mobility.png``/``.svg`` draw
+parts 1-2, ``restrike.png``/``.svg`` part 3.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import csv
+import dataclasses
+import json
+import math
+import sys
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from analysis.compare import mean_interval
+from analysis.sweep import (
+    SweepSpec,
+    flatten,
+    journaled,
+    open_executor,
+    read_journal,
+    run_sweep,
+)
+from netsim.runner import RunConfig, run
+
+LATENCIES_S = (0.005, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0)
+"""Per-hop latencies of part 1, seconds: a short-range radio to a congested relay."""
+
+LOSSES = (0.0, 0.2, 0.4, 0.6)
+"""Loss probabilities of part 2."""
+
+LOSS_LATENCY = "const:0.05"
+"""Per-hop latency of part 2."""
+
+KILLS = (1, 2, 3)
+"""Strikers shot down in flight in part 3."""
+
+WORLDS = ("paper", "random:50x15:{seed}")
+"""The study's worlds (``{seed}``: a fresh random world per seed)."""
+
+MOBILITY = {
+    "on": {},
+    "off": {"static_topology": True, "stale_information": True},
+}
+"""RunConfig fields of each mobility setting."""
+
+MEASURES = (
+    "decision_time_s",
+    "transmissions",
+    "link_changes",
+    "G_ratio",
+    "realised_G",
+    "realised_ratio",
+    "targets_struck",
+    "targets_lost",
+    "mission_time_s",
+)
+
+
+def tidy(row: dict[str, Any]) -> dict[str, Any]:
+    """The study's columns (module docstring) of a sweep row or a run document."""
+    get = row.get
+    g_opt = get("benefit.G_opt")
+    realised = get("outcome.realised_G")
+    return {
+        "world": str(get("grid.scenario")).replace("{seed}", "SEED"),
+        "latency_s": float(str(get("grid.latency")).split(":")[1]),
+        "loss": get("grid.loss"),
+        "seed": get("grid.seed"),
+        "converged": get("converged"),
+        "end_reason": get("end_reason"),
+        "decision_time_s": get("decision_time_s"),
+        "transmissions": get("messages.transmissions"),
+        "link_changes": get("network.link_changes"),
+        "G_ratio": get("benefit.ratio"),
+        "realised_G": realised,
+        "realised_ratio": None if not g_opt else realised / g_opt,
+        "targets_struck": get("outcome.targets_struck"),
+        "targets_lost": get("outcome.targets_lost"),
+        "mission_time_s": get("outcome.mission_time_s"),
+    }
+
+
+def _spec(part: str, mobility: str, seeds: int) -> SweepSpec:
+    base = RunConfig(fly=True, **MOBILITY[mobility])
+    common = {"scenario": WORLDS, "seed": tuple(range(seeds)), "base": base}
+    if part == "latency":
+        return SweepSpec(latency=tuple(f"const:{s:g}" for s in LATENCIES_S), loss=(0.0,), **common)
+    return SweepSpec(latency=(LOSS_LATENCY,), loss=LOSSES, **common)
+
+
+def sweep_parts(out: Path, seeds: int, executor: Any, progress: bool) -> dict[str, list[dict]]:
+    """Parts 1-2: four sweeps (part x mobility); returns their tidy rows per part."""
+    tables: dict[str, list[dict]] = {"latency": [], "loss": []}
+    for part in tables:
+        for mobility in MOBILITY:
+            rows = run_sweep(
+                _spec(part, mobility, seeds), out / f"{part}-{mobility}", executor, progress
+            )
+            tables[part] += [{**tidy(r), "mobility": mobility} for r in rows]
+    return tables
+
+
+@dataclasses.dataclass(frozen=True)
+class RestrikeTask:
+    """One run of part 3: a world and seed, how many strikers die, restrikes on or off."""
+
+    world: str
+    seed: int
+    kills: int
+    restrike: bool
+
+    def key(self) -> str:
+        return json.dumps([self.world, self.seed, self.kills, self.restrike])
+
+
+def victims(world: str, seed: int, count: int) -> tuple[tuple[int, float], ...]:
+    """``count`` strikers of different teams, each killed half way between its commit and
+    its team's planned arrival in the undisturbed mission: ((UAV id, time s), ...).
+
+    Teams are taken by descending planned arrival (the late strikes leave a restrike the
+    most time), one member each (the lowest id).
+    """
+    calm = run(RunConfig(scenario=world, seed=seed, restrike=False))
+    flight = calm.flight
+    teams = sorted(flight.targets.values(), key=lambda t: -t.arrival_time_s)
+    chosen = []
+    for team in teams[:count]:
+        k = min(team.members)
+        when = 0.5 * (flight.commit_time_s[k] + team.arrival_time_s)
+        chosen.append((calm.problem.uav_ids[k], round(float(when), 3)))
+    return tuple(chosen)
+
+
+def run_restrike(task: RestrikeTask) -> dict[str, Any]:
+    """One row of part 3 (module docstring)."""
+    world = task.world.replace("{seed}", str(task.seed))
+    kills = victims(world, task.seed, task.kills)
+    config = RunConfig(scenario=world, seed=task.seed, kills=kills, restrike=task.restrike)
+    result = run(config)
+    row = flatten(result.to_json())
+    row.update({"grid.scenario": task.world, "grid.latency": config.latency})
+    row.update({"grid.loss": config.loss, "grid.seed": task.seed})
+    return {
+        **tidy(row),
+        "mobility": "on",
+        "kills": len(kills),
+        "restrike": "on" if task.restrike else "off",
+        "waves": len(result.waves),
+        "key": task.key(),
+    }
+
+
+def restrike_part(out: Path, seeds: int, executor: Any, progress: bool) -> list[dict]:
+    """Part 3, journaled in ``OUT/restrike.jsonl`` (a finished task is never run again)."""
+    tasks = [
+        RestrikeTask(world, seed, kills, restrike)
+        for world in WORLDS
+        for kills in KILLS
+        for seed in range(seeds)
+        for restrike in (True, False)
+    ]
+    journal = out / "restrike.jsonl"
+    done = read_journal(journal, lambda row: row["key"], "restrike")
+    todo = [t for t in tasks if t.key() not in done]
+    runs = journaled(
+        run_restrike,
+        todo,
+        executor,
+        journal,
+        total=len(tasks),
+        desc="restrike",
+        unit="run",
+        progress=progress,
+    )
+    with contextlib.closing(runs):
+        for task, row in runs:
+            done[task.key()] = row
+    return [done[t.key()] for t in tasks]
+
+
+def summarise(
+    rows: Sequence[dict[str, Any]], group: Sequence[str], measures: Iterable[str] = MEASURES
+) -> list[dict[str, Any]]:
+    """Mean and 95 % interval of each measure over the seeds, per ``group`` columns."""
+    cells: dict[tuple, list[dict]] = {}
+    for row in rows:
+        cells.setdefault(tuple(row[c] for c in group), []).append(row)
+    out = []
+    for key, members in cells.items():
+        entry = dict(zip(group, key, strict=True))
+        entry["runs"] = len(members)
+        entry["converged"] = sum(bool(r["converged"]) for r in members)
+        for m in measures:
+            iv = mean_interval([None if r.get(m) is None else float(r[m]) for r in members])
+            mean = math.nan if iv.mean is None else iv.mean
+            low = mean if iv.low is None else iv.low
+            high = mean if iv.high is None else iv.high
+            entry.update({m: mean, f"{m}_low": low, f"{m}_high": high})
+        out.append(entry)
+    return out
+
+
+def first_loss(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Per world and mobility, the smallest latency at which some seed lost a target."""
+    out = []
+    for world in dict.fromkeys(r["world"] for r in rows):
+        for mobility in MOBILITY:
+            mine = [r for r in rows if r["world"] == world and r["mobility"] == mobility]
+            lossy = sorted(r["latency_s"] for r in mine if (r["targets_lost"] or 0) > 0)
+            out.append(
+                {
+                    "world": world,
+                    "mobility": mobility,
+                    "first_loss_latency_s": lossy[0] if lossy else None,
+                    "seeds_losing_there": sum(
+                        1
+                        for r in mine
+                        if lossy and r["latency_s"] == lossy[0] and (r["targets_lost"] or 0) > 0
+                    ),
+                    "seeds": len({r["seed"] for r in mine}),
+                }
+            )
+    return out
+
+
+def write_csv(path: Path, rows: Sequence[dict[str, Any]]) -> None:
+    """A tidy table, columns in first-row order."""
+    columns = list(dict.fromkeys(c for r in rows for c in r))
+    with open(path, "w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=columns)
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+_PANELS = (
+    ("realised_ratio", "realised G / G*"),
+    ("targets_lost", "targets lost"),
+    ("mission_time_s", "mission time (s)"),
+    ("decision_time_s", "decision time (s)"),
+)
+_STYLE = {"on": ("tab:red", "o", "mobility on"), "off": ("tab:blue", "s", "mobility off")}
+
+
+def mobility_figure(summary: Sequence[dict[str, Any]]) -> Any:
+    """Parts 1-2: one row of panels per (part, world), a measure per column, both
+    mobility settings as lines with their 95 % intervals (shaded)."""
+    from matplotlib.figure import Figure
+
+    rows = [
+        (part, world)
+        for part in ("latency", "loss")
+        for world in dict.fromkeys(s["world"] for s in summary if s["part"] == part)
+    ]
+    figure = Figure(figsize=(3.2 * len(_PANELS), 2.7 * len(rows)), layout="constrained")
+    axes = figure.subplots(len(rows), len(_PANELS), squeeze=False)
+    for row_axes, (part, world) in zip(axes, rows, strict=True):
+        x_name = "latency_s" if part == "latency" else "loss"
+        for ax, (measure, label) in zip(row_axes, _PANELS, strict=True):
+            for mobility, (colour, marker, name) in _STYLE.items():
+                cell = sorted(
+                    (
+                        s
+                        for s in summary
+                        if s["part"] == part and s["world"] == world and s["mobility"] == mobility
+                    ),
+                    key=lambda s: s[x_name],
+                )
+                x = np.array([s[x_name] for s in cell], dtype=float)
+                y = np.array([s[measure] for s in cell], dtype=float)
+                low = np.array([s[f"{measure}_low"] for s in cell], dtype=float)
+                high = np.array([s[f"{measure}_high"] for s in cell], dtype=float)
+                ax.plot(x, y, color=colour, marker=marker, label=name, lw=1.5, ms=4)
+                ax.fill_between(x, low, high, color=colour, alpha=0.15, lw=0)
+            if part == "latency":
+                ax.set_xscale("log")
+                ax.set_xlabel("per-hop latency (s)")
+            else:
+                ax.set_xlabel(f"loss probability ({LOSS_LATENCY.split(':')[1]} s per hop)")
+            ax.set_title(f"{world}: {label}", fontsize=9)
+            ax.grid(alpha=0.3)
+    axes[0][0].legend(fontsize=8)
+    return figure
+
+
+def restrike_figure(summary: Sequence[dict[str, Any]]) -> Any:
+    """Part 3: realised G / G* and targets lost against the kills, restrikes on and off."""
+    from matplotlib.figure import Figure
+
+    worlds = list(dict.fromkeys(s["world"] for s in summary))
+    panels = (("realised_ratio", "realised G / G*"), ("targets_lost", "targets lost"))
+    figure = Figure(figsize=(3.4 * len(panels) * len(worlds), 2.9), layout="constrained")
+    axes = figure.subplots(1, len(panels) * len(worlds), squeeze=False)[0]
+    style = {"on": ("tab:green", "restrike waves"), "off": ("tab:gray", "no restrike")}
+    for i, world in enumerate(worlds):
+        for ax, (measure, label) in zip(axes[2 * i : 2 * i + 2], panels, strict=True):
+            for restrike, (colour, name) in style.items():
+                cell = sorted(
+                    (s for s in summary if s["world"] == world and s["restrike"] == restrike),
+                    key=lambda s: s["kills"],
+                )
+                x = np.array([s["kills"] for s in cell], dtype=float)
+                y = np.array([s[measure] for s in cell], dtype=float)
+                err = np.array(
+                    [
+                        [s[measure] - s[f"{measure}_low"] for s in cell],
+                        [s[f"{measure}_high"] - s[measure] for s in cell],
+                    ],
+                    dtype=float,
+                )
+                ax.errorbar(
+                    x, y, yerr=np.nan_to_num(err), color=colour, marker="o", capsize=3, label=name
+                )
+            ax.set_xticks(list(KILLS))
+            ax.set_xlabel("strikers shot down in flight")
+            ax.set_title(f"{world}: {label}", fontsize=9)
+            ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    return figure
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m analysis.mobility [--out DIR] [--seeds N] [--workers W]``."""
+    parser = argparse.ArgumentParser(prog="python -m analysis.mobility", description=__doc__)
+    parser.add_argument("--out", default="runs/mobility", help="output directory")
+    parser.add_argument("--seeds", type=int, default=10, help="seeds per cell (default 10)")
+    parser.add_argument("--workers", type=int, default=None, help="worker processes")
+    args = parser.parse_args(argv)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    progress = sys.stderr.isatty()
+    with open_executor(args.workers) as executor:
+        tables = sweep_parts(out, args.seeds, executor, progress)
+        strikes = restrike_part(out, args.seeds, executor, progress)
+    summary = []
+    for part, rows in tables.items():
+        x_name = "latency_s" if part == "latency" else "loss"
+        write_csv(out / f"{part}.csv", rows)
+        summary += [{"part": part, **s} for s in summarise(rows, ("world", "mobility", x_name))]
+    write_csv(out / "restrike.csv", strikes)
+    restrike_summary = summarise(strikes, ("world", "kills", "restrike"))
+    write_csv(out / "restrike_summary.csv", restrike_summary)
+    write_csv(out / "summary.csv", summary)
+    write_csv(out / "first_loss.csv", first_loss(tables["latency"]))
+    for name, figure in (
+        ("mobility", mobility_figure(summary)),
+        ("restrike", restrike_figure(restrike_summary)),
+    ):
+        for suffix in ("png", "svg"):
+            figure.savefig(out / f"{name}.{suffix}", dpi=150)
+    for row in first_loss(tables["latency"]):
+        print(row)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
