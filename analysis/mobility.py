@@ -60,7 +60,7 @@ from analysis.sweep import (
 )
 from netsim.runner import RunConfig, run
 
-LATENCIES_S = (0.005, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0)
+LATENCIES_S = (0.005, 0.02, 0.05, 0.1, 0.2, 0.35, 0.5, 0.7, 1.0)
 """Per-hop latencies of part 1, seconds: a short-range radio to a congested relay."""
 
 LOSSES = (0.0, 0.2, 0.4, 0.6)
@@ -228,6 +228,7 @@ def summarise(
         entry = dict(zip(group, key, strict=True))
         entry["runs"] = len(members)
         entry["converged"] = sum(bool(r["converged"]) for r in members)
+        entry["converged_share"] = entry["converged"] / len(members)
         for m in measures:
             iv = mean_interval([None if r.get(m) is None else float(r[m]) for r in members])
             mean = math.nan if iv.mean is None else iv.mean
@@ -273,6 +274,7 @@ def write_csv(path: Path, rows: Sequence[dict[str, Any]]) -> None:
 _PANELS = (
     ("realised_ratio", "realised G / G*"),
     ("targets_lost", "targets lost"),
+    ("converged_share", "share of runs converged"),
     ("mission_time_s", "mission time (s)"),
     ("decision_time_s", "decision time (s)"),
 )
@@ -289,7 +291,7 @@ def mobility_figure(summary: Sequence[dict[str, Any]]) -> Any:
         for part in ("latency", "loss")
         for world in dict.fromkeys(s["world"] for s in summary if s["part"] == part)
     ]
-    figure = Figure(figsize=(3.2 * len(_PANELS), 2.7 * len(rows)), layout="constrained")
+    figure = Figure(figsize=(3.0 * len(_PANELS), 2.6 * len(rows)), layout="constrained")
     axes = figure.subplots(len(rows), len(_PANELS), squeeze=False)
     for row_axes, (part, world) in zip(axes, rows, strict=True):
         x_name = "latency_s" if part == "latency" else "loss"
@@ -305,10 +307,11 @@ def mobility_figure(summary: Sequence[dict[str, Any]]) -> Any:
                 )
                 x = np.array([s[x_name] for s in cell], dtype=float)
                 y = np.array([s[measure] for s in cell], dtype=float)
-                low = np.array([s[f"{measure}_low"] for s in cell], dtype=float)
-                high = np.array([s[f"{measure}_high"] for s in cell], dtype=float)
                 ax.plot(x, y, color=colour, marker=marker, label=name, lw=1.5, ms=4)
-                ax.fill_between(x, low, high, color=colour, alpha=0.15, lw=0)
+                if f"{measure}_low" in cell[0]:  # a share has no interval
+                    low = np.array([s[f"{measure}_low"] for s in cell], dtype=float)
+                    high = np.array([s[f"{measure}_high"] for s in cell], dtype=float)
+                    ax.fill_between(x, low, high, color=colour, alpha=0.15, lw=0)
             if part == "latency":
                 ax.set_xscale("log")
                 ax.set_xlabel("per-hop latency (s)")

@@ -135,6 +135,30 @@ def global_benefit(problem: AllocationProblem, f: AssignmentLike) -> float:
     return float(problem.value[struck].sum()) - problem.cost_per_m * path_m
 
 
+def realised_benefit(
+    value: np.ndarray, struck: Sequence[int], cost_per_m: float, flown_path_m: float
+) -> float:
+    """G as flown: ``sum_{j struck} V_j - c * (path the strikers flew)``.
+
+    The same arithmetic as :func:`global_benefit`, on what happened instead of the plan:
+    a target pays its ``V_j`` only if its strike counted (``netsim.outcome`` decides
+    that from the flight), and every striker pays for the path it really flew, from
+    t = 0 (the straight flight while the swarm decided, any loiter, an aborted strike).
+
+    Parameters
+    ----------
+    value : (N_t,) damage incomes V_j.
+    struck : indices of the struck targets.
+    cost_per_m : c.
+    flown_path_m : total path of every UAV that was sent at a target, metres.
+
+    Returns
+    -------
+    The realised benefit.
+    """
+    return float(sum(float(value[j]) for j in struck)) - cost_per_m * flown_path_m
+
+
 def eq18_value(problem: AllocationProblem, f: AssignmentLike) -> float:
     """The paper-literal Eq. 18 objective ``sum_ij a_ij f_ij A_ij``.
 

@@ -13,7 +13,10 @@ best-of-``--repeat``, so compare ratios run to run, not seconds):
    work (``run`` + ``write_recording`` in a warm process);
 5. the network layer against bare SimPy doing the same work (``bench_network.py``).
 
-The long scale runs (1000x100, 2000x200) are ``bench/bench_scale.py``.
+Parts 1-3 measure the transport, so they run in the world of t = 0 (:data:`STILL`: links
+and gains as at the start, what the reference decision is computed on); what the moving
+swarm costs is ``bench/bench_mobility.py``. The long scale runs (1000x100, 2000x200) are
+``bench/bench_scale.py``.
 
 Run: ``python bench/bench_run.py [--repeat 3]``.
 """
@@ -38,6 +41,7 @@ from protocol.dcsdm import PublicState, Record, advance, bid_table, initial_stat
 from protocol.gossip import FRAME_HEADER_BYTES, SECTION_HEADER_BYTES
 
 BITRATES = (1e6, 250e3, 57.6e3)
+STILL = {"static_topology": True, "stale_information": True}
 
 
 def lower_bounds(
@@ -103,7 +107,7 @@ def main() -> None:
         "   bitrate      conv  =ref  decision_s  end_s  lb_s   frames  bytes   lb_bytes  max_frame"
     )
     for bitrate in BITRATES:
-        _, result = best(RunConfig(bitrate_bps=bitrate, fly=False), 1)
+        _, result = best(RunConfig(bitrate_bps=bitrate, fly=False, **STILL), 1)
         c = result.sim.counters
         lb_bytes, lb_s = lower_bounds(result, 0.005, bitrate)
         print(
@@ -116,7 +120,7 @@ def main() -> None:
     print("2. paper, latency per hop: transmissions")
     frames = {}
     for latency in ("const:0.005", "const:0.5"):
-        _, result = best(RunConfig(latency=latency, fly=False), 1)
+        _, result = best(RunConfig(latency=latency, fly=False, **STILL), 1)
         frames[latency] = result.sim.counters.transmissions
         print(
             f"   {latency:<12} converged {result.converged}, decision "
@@ -128,7 +132,7 @@ def main() -> None:
     print("   N     frames      bytes  decision_s  wall_s   cpu_s")
     sizes, volume, cpu = [], [], []
     for n in (25, 50, 100, 200, 400):
-        config = RunConfig(scenario=f"random:{n}x10:0", fly=False)
+        config = RunConfig(scenario=f"random:{n}x10:0", fly=False, **STILL)
         start_cpu = time.process_time()
         wall, result = best(config, 1)
         cpu.append(time.process_time() - start_cpu)

@@ -6,8 +6,9 @@ there are; ``constrained``: many pairs infeasible), any topology, any latency mo
 loss up to 1 (sometimes in bursts), a bitrate down to 57.6 kbit/s, an MTU of 252 or
 1500 bytes, 0-3 UAVs killed during the decision, and one of the protocols; links that
 follow the UAVs or stay as at t = 0, fresh or stale gains, sometimes a cut link or a
-jammer, and one run in four flown as a mission with one more UAV shot down in flight
-(restrike waves). Each run has a wall-clock bound. A run is a failure when it
+jammer, a shared medium (ALOHA, slotted ALOHA or CSMA) on some of the runs with a bitrate,
+and one run in four flown as a mission with one more UAV shot down in flight (restrike
+waves). Each run has a wall-clock bound. A run is a failure when it
 
 * **hangs** (exceeds the wall bound) or **crashes** (raises anything);
 * says **converged** while its decision breaks a structural constraint, or while a
@@ -87,6 +88,9 @@ def draw_config(rng: np.random.Generator) -> RunConfig:
         victim = 1 + (seed >> 6) % n_uavs
         if victim not in {uav for uav, _ in kills}:
             kills.append((victim, 2.0 + (seed >> 8) % 7))
+    # A shared medium needs a bitrate (and reads latency as propagation): half of those runs.
+    mac = ("none", "csma", "none", "aloha", "slotted-aloha")[(seed >> 11) % 5]
+    mac = mac if bitrate_bps is not None else "none"
     cuts = (f"1-2@{0.01 * ((seed >> 9) % 10):g}:0.4",) if n_uavs > 1 and seed % 7 == 0 else ()
     jams = ("0,0,30@0:0.3",) if seed % 11 == 0 else ()
     return RunConfig(
@@ -106,6 +110,7 @@ def draw_config(rng: np.random.Generator) -> RunConfig:
         stale_information=bool((seed >> 3) % 2),
         cuts=cuts,
         jams=jams,
+        mac=mac,
     )
 
 
@@ -129,6 +134,7 @@ def reproducer(config: RunConfig) -> str:
     argv += ["--until", f"{config.until_s:g}"]
     for uav, t_s in config.kills:
         argv += ["--kill", f"{uav}@{t_s:g}"]
+    argv += ["--mac", config.mac] if config.mac != "none" else []
     argv += ["--static-topology"] if config.static_topology else []
     argv += ["--stale-information"] if config.stale_information else []
     for cut in config.cuts:

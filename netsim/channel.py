@@ -49,6 +49,18 @@ One hop, from a node deciding to transmit until a neighbour holds the message::
   (flooded, only the destination delivers) or ``"shortest"`` (hop by hop along a
   shortest path of the static graph).
 
+- **Medium access** (``mac``, default ``"none"``): with ``"none"`` every UAV owns a
+  collision-free transmitter (the model above). ``"aloha"``, ``"slotted-aloha"`` and
+  ``"csma"`` make the radio a shared medium (:mod:`netsim.mac`): transmissions that
+  overlap at a receiver collide there (hidden terminals included), a UAV cannot receive
+  while it transmits, and the MAC decides when a frame goes on the air. They need a
+  finite ``bitrate_bps`` (a frame that takes no time cannot collide), and ``latency``
+  then stands for propagation and processing only: the MAC models the access itself.
+  ``slot_s`` is slotted ALOHA's slot (default: the airtime of an MTU frame) and CSMA's
+  backoff slot (default 20 us, 802.11b); ``difs_s`` (default 50 us) and ``cw_slots``
+  (default 32: backoff of 0-31 slots, 802.11's CWmin, fixed since broadcasts are not
+  acknowledged) are CSMA's.
+
 There is no link-layer retransmission: a lost reception is gone, and protocols that
 must survive loss re-broadcast on their own timers.
 """
@@ -67,6 +79,8 @@ from protocol.base import MIN_MTU_BYTES
 
 Routing = Literal["flood", "shortest"]
 ROUTINGS: tuple[str, ...] = ("flood", "shortest")
+MACS: tuple[str, ...] = ("none", "aloha", "slotted-aloha", "csma")
+"""Medium access models (module docstring, "Medium access")."""
 
 LATENCY_FORMS = "const:S, uniform:LO:HI, exp:MEAN, lognormal:MEDIAN:SIGMA (seconds)"
 BURST_FORM = "ge:P_GB:P_BG:LOSS_BAD"
@@ -242,6 +256,11 @@ class ChannelConfig:
     ttl : hop limit of floods sent with ``hops=None`` (default 16).
     routing : ``"flood"`` (default) or ``"shortest"``, how unicasts travel.
     mtu_bytes : largest frame on the air, bytes (default 1500; at least ``MIN_MTU_BYTES``).
+    mac : medium access, one of :data:`MACS` (default ``"none"``: no contention).
+    slot_s : slotted ALOHA's slot and CSMA's backoff slot, seconds (None: the defaults of
+        the module docstring).
+    difs_s : CSMA's DIFS, seconds (default 50e-6).
+    cw_slots : CSMA's contention window, slots (default 32).
     """
 
     latency: LatencyModel = ConstantLatency(0.005)
@@ -253,6 +272,10 @@ class ChannelConfig:
     ttl: int = 16
     routing: Routing = "flood"
     mtu_bytes: int = 1500
+    mac: str = "none"
+    slot_s: float | None = None
+    difs_s: float = 50e-6
+    cw_slots: int = 32
 
     def __post_init__(self) -> None:
         if not isinstance(self.latency, tuple(_LATENCY_MODELS.values())):
@@ -283,6 +306,38 @@ class ChannelConfig:
             raise ChannelError(
                 f"mtu_bytes must be an integer >= {MIN_MTU_BYTES} bytes, got {self.mtu_bytes!r}"
             )
+        if self.mac not in MACS:
+            raise ChannelError(f"mac must be one of {', '.join(MACS)}, got {self.mac!r}")
+        if self.mac != "none":
+            if self.bitrate_bps is None:
+                raise ChannelError(
+                    f"--mac {self.mac} needs a finite --bitrate: a frame that takes no time on "
+                    "the air cannot collide"
+                )
+            if self.latency_per_link:
+                raise ChannelError(
+                    f"--mac {self.mac} draws the access itself; --latency-per-link would give "
+                    "one frame several arrival instants: leave it out"
+                )
+        if self.slot_s is not None and not (math.isfinite(self.slot_s) and self.slot_s > 0):
+            raise ChannelError(f"slot_s must be a positive number of seconds, got {self.slot_s}")
+        _check_duration("difs_s", self.difs_s)
+        if (
+            isinstance(self.cw_slots, bool)
+            or not isinstance(self.cw_slots, int)
+            or self.cw_slots < 1
+        ):
+            raise ChannelError(f"cw_slots must be an integer >= 1, got {self.cw_slots!r}")
+
+    @property
+    def slot_length_s(self) -> float:
+        """The MAC's slot, seconds (module docstring); needs a bitrate for slotted ALOHA."""
+        if self.slot_s is not None:
+            return self.slot_s
+        if self.mac == "slotted-aloha":
+            assert self.bitrate_bps is not None
+            return 8.0 * self.mtu_bytes / self.bitrate_bps
+        return 20e-6
 
     def loss_process(self, n_nodes: int, rng: np.random.Generator) -> LossProcess:
         """Return a fresh per-run loss process over ``n_nodes`` nodes drawing from ``rng``."""

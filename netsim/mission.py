@@ -41,7 +41,9 @@ the previous wave's decision has ended, whichever is later. At that instant:
   keep their absolute times. Its random draws come from a generator of its own, seeded
   from the run's seed and the wave's number.
 
-Waves are at most as many as the kills in flight, so a mission always ends.
+A loss whose target a wave has offered since it happened (two losses noticed together)
+calls no wave of its own. Waves are at most as many as the kills in flight, so a mission
+always ends.
 
 The mission as flown (:attr:`MissionResult.flight`)
 ---------------------------------------------------
@@ -80,6 +82,10 @@ if TYPE_CHECKING:
 SAMPLE_S = 0.05
 """The flight's sample step, seconds: waves start on this grid."""
 
+MAX_DETECTION_S = 60.0
+"""Longest detection delay a run accepts, seconds: far beyond any heartbeat, and a bound
+on how long a mission's flight can run on after its last strike."""
+
 Decide = Callable[
     [Scenario, Engagement, nx.Graph, np.random.Generator, dict, tuple, tuple], "Decision"
 ]
@@ -95,7 +101,8 @@ class RestrikeRules:
     ----------
     enabled : run restrike waves at all (default True).
     detection_s : seconds from a striker's death to its teammates' noticing it
-        (default 0.5 s: a few missed heartbeats of 0.1 s).
+        (default 0.5 s: a few missed heartbeats of 0.1 s), at most
+        :data:`MAX_DETECTION_S`.
     """
 
     enabled: bool = True
@@ -143,7 +150,14 @@ class _Part:
 
     @property
     def end_s(self) -> float:
+        """When its part ends (arrival, death, window end), on the mission clock."""
         return self.start_s + float(self.flight.end_time_s[self.row])
+
+    @property
+    def commit_s(self) -> float:
+        """When it committed in this part (its death if it never did), mission clock."""
+        commit = float(self.flight.commit_time_s[self.row])
+        return self.start_s + commit if math.isfinite(commit) else self.end_s
 
 
 class _Attack(NamedTuple):
@@ -155,42 +169,68 @@ class _Attack(NamedTuple):
     arrival_s: float
 
 
+class Paths(NamedTuple):
+    """What each UAV flew as a striker, metres, by UAV index (0 for one that never was).
+
+    charged_m : from t = 0 to the end of its last strike (a striker released to reserve
+        by a wave pays for its strike, not for its flight as a reserve afterwards);
+    deciding_m : of that, until its last strike's plan started (straight flight while
+        deciding or waiting, and any earlier, aborted strike);
+    loitering_m : its last strike's loiter.
+    """
+
+    charged_m: np.ndarray
+    deciding_m: np.ndarray
+    loitering_m: np.ndarray
+
+
 @dataclass(frozen=True, eq=False)
 class MissionResult:
-    """The mission as flown (module docstring), its restrike waves and its outcome."""
+    """The mission as flown (module docstring), its restrike waves and its outcome;
+    ``lives`` is how each UAV's process ended (:func:`uav_life`; None: a reserve to the end)."""
 
     flight: FlightResult
     waves: tuple[Wave, ...]
     outcome: Outcome
+    lives: tuple[str | None, ...]
 
 
 def fly_decision_of(
     scenario: Scenario, engagement: Engagement, decision: Decision, kills: Mapping[int, float]
 ) -> FlightResult:
-    """Fly what each UAV of ``decision`` committed to, from its own commit; kills too."""
+    """Fly ``decision.assignment`` (``netsim.runner.decided_assignment``: the common view
+    when the swarm agreed, which leaves out a dead UAV's promise the swarm released, else
+    each UAV's own commitment), each UAV from its own commit; kills too."""
     sim = decision.sim
     commit = commit_times_s(sim)
-    chosen = tuple(d if t is not None else None for d, t in zip(sim.decisions, commit, strict=True))
+    chosen = tuple(
+        d if t is not None else None for d, t in zip(decision.assignment, commit, strict=True)
+    )
     kill_time = [kills.get(k) for k in range(scenario.n_uavs)]
     return fly_decision(scenario, engagement, chosen, commit, kill_time, sample_dt_s=SAMPLE_S)
 
 
 def uav_life(env: simpy.Environment, k: int, mission: Mission):
-    """UAV ``k``'s life (module docstring, "The life of a UAV"); returns how it ended."""
+    """UAV ``k``'s life (module docstring, "The life of a UAV"); returns how it ended:
+    "arrived", "killed", "time limit" (its flight window closed first), or nothing for
+    a reserve that no wave took (its process waits when the mission is over)."""
     while True:
         part = mission.parts[k][-1]
-        called = mission.call_event(k)
+        called = mission.call_event(k)  # a restrike wave takes it: its part there follows
         how = part.flight.outcome[part.row]
         if how == "reserve":
-            # A reserve flies on until a wave takes it; if none does, its process simply
-            # waits when the queue runs dry, and the mission ends.
+            # Flies straight and level on, until a wave takes it.
             yield called
             continue
-        mission.busy += 1
-        fired = yield called | env.timeout(max(part.end_s - env.now, 0.0))
-        mission.busy -= 1
+        # Deciding: straight and level while its swarm talks, until it commits (a UAV
+        # killed before it committed never does, and dies in this phase).
+        fired = yield called | env.timeout(max(part.commit_s - env.now, 0.0))
         if called in fired:
-            continue  # the wave appended our part in it
+            continue
+        # Striking: its team's plan, until it arrives or dies.
+        fired = yield called | env.timeout(max(part.end_s - env.now, 0.0))
+        if called in fired:
+            continue
         if how == "killed":
             mission.lost(k)
         return how
@@ -202,7 +242,8 @@ class Mission:
     Parameters
     ----------
     scenario, engagement : the world at t = 0.
-    first : the first decision; graph, spec : its graph at t = 0 and the topology spec.
+    first : the first decision; graph, spec : its graph at t = 0 and the topology spec;
+    static : the links stay those of t = 0 (``--static-topology``), in every wave too.
     kills : UAV index -> kill time (s); cuts, jams : link faults (absolute times).
     decide : how a wave decides (:data:`Decide`).
     rules : restrike rules; seed : the run's seed (each wave seeds a generator of its own).
@@ -216,6 +257,7 @@ class Mission:
         first: Decision,
         graph: nx.Graph,
         spec: str,
+        static: bool,
         kills: Mapping[int, float],
         cuts: tuple[Cut, ...],
         jams: tuple[Jam, ...],
@@ -226,7 +268,7 @@ class Mission:
     ) -> None:
         self.env = simpy.Environment()
         self.scenario, self.engagement = scenario, engagement
-        self._graph, self._spec = graph, spec
+        self._graph, self._spec, self._static = graph, spec, static
         self._kills, self._cuts, self._jams = dict(kills), cuts, jams
         self._decide, self.rules, self._seed = decide, rules, seed
         self._strike_rules = strike_rules
@@ -241,7 +283,6 @@ class Mission:
         ]
         self._calls: dict[int, simpy.Event] = {}
         self._busy_until_s = first.sim.end_s
-        self.busy = 0
         self.waves: list[Wave] = []
 
     def call_event(self, k: int) -> simpy.Event:
@@ -264,14 +305,20 @@ class Mission:
         return self._kills.get(k, math.inf) > t_s
 
     def _detect(self, k: int, j: int):
-        self.busy += 1
         yield self.env.timeout(self.rules.detection_s)
-        start_s = max(self.env.now, self._busy_until_s)
-        start_s = math.ceil(start_s / SAMPLE_S - 1e-9) * SAMPLE_S
-        yield self.env.timeout(start_s - self.env.now)
+        while True:
+            # After the wave deciding now (if any), on the sample grid; a wave that began
+            # meanwhile (another loss noticed at the same time) moves the start again.
+            start_s = math.ceil(max(self.env.now, self._busy_until_s) / SAMPLE_S - 1e-9)
+            start_s *= SAMPLE_S
+            if start_s > self.env.now:
+                yield self.env.timeout(start_s - self.env.now)
+            if self._busy_until_s <= start_s + 1e-9:
+                break
+        if any(w.start_s >= self._kills[k] and j in w.targets for w in self.waves):
+            return  # a wave since the loss offered its target again: it is handled
         uav, target = self.scenario.uavs[k].id, self.scenario.targets[j].id
         self.restrike(f"UAV {uav} (T{target}) killed at {self._kills[k]:.2f} s", start_s)
-        self.busy -= 1
 
     # --- what the swarm looks like at an instant --------------------------------------
 
@@ -421,8 +468,9 @@ class Mission:
     def _wave_graph(
         self, world: Scenario, uavs: tuple[int, ...], rng: np.random.Generator
     ) -> nx.Graph:
-        """A range topology at the wave's positions; a fixed one's links among ``uavs``."""
-        if self._spec.partition(":")[0] in RANGE_TOPOLOGIES:
+        """A range topology at the wave's positions; a fixed one's (or a static range
+        topology's) links of t = 0 among ``uavs``."""
+        if self._spec.partition(":")[0] in RANGE_TOPOLOGIES and not self._static:
             positions = np.array([u.position_m for u in world.uavs], dtype=float)
             return build_topology(self._spec, positions, rng)
         return nx.relabel_nodes(
@@ -431,55 +479,67 @@ class Mission:
 
     # --- the mission as flown -----------------------------------------------------------
 
-    def stitched(self) -> FlightResult:
-        """The mission as one flight (module docstring, "The mission as flown")."""
+    def stitched(self) -> tuple[FlightResult, Paths]:
+        """The mission as one flight (module docstring, "The mission as flown"), and what
+        its strikers flew (:class:`Paths`)."""
         n = self.scenario.n_uavs
         end_s = max(start + float(flight.t_s[-1]) for start, flight, _, _ in self._flights)
         count = round(end_s / SAMPLE_S) + 1
-        t_s = np.arange(count) * SAMPLE_S
         series = np.full((6, n, count), np.nan)
+        names = ("commit_time_s", "start_time_s", "planned_arrival_s", "arrival_time_s")
         scalars = {
             name: np.full(n, np.nan)
-            for name in (
-                "commit_time_s",
-                "start_time_s",
-                "loiter_s",
-                "planned_arrival_s",
-                "end_time_s",
-                "arrival_time_s",
-                "impact_speed_mps",
-                "miss_m",
-                "path_m",
-            )
+            for name in (*names, "loiter_s", "end_time_s", "impact_speed_mps", "miss_m", "path_m")
         }
         final = np.full((n, 6), np.nan)
         assignment: list[int | None] = [None] * n
         outcome = [""] * n
+        paths = Paths(np.zeros(n), np.zeros(n), np.zeros(n))
         for k in range(n):
             parts = self.parts[k]
-            path = 0.0
+            kill_s = self._kills.get(k, math.inf)
+            flown = 0.0
             for p, part in enumerate(parts):
-                until_s = parts[p + 1].start_s if p + 1 < len(parts) else end_s
-                states, length = self._samples(part, until_s, last=p + 1 == len(parts))
+                last = p + 1 == len(parts)
+                until_s = end_s if last else parts[p + 1].start_s
+                states, length = self._samples(part, min(until_s, kill_s), last)
                 first = round(part.start_s / SAMPLE_S)
                 series[:, k, first : first + states.shape[1]] = states
-                path += length
+                if part.target is not None:
+                    # Everything up to the end of its last strike is what striking cost it;
+                    # before that strike's plan started it flew straight (or an aborted strike).
+                    plan_s = float(part.flight.start_time_s[part.row])
+                    speed = float(part.flight.speed_mps[part.row, 0])
+                    paths.charged_m[k] = flown + length
+                    paths.deciding_m[k] = flown + min(speed * plan_s, length)
+                    paths.loitering_m[k] = min(
+                        speed * float(part.flight.loiter_s[part.row]), length
+                    )
+                flown += length
             part = parts[-1]
             flight, row = part.flight, part.row
-            for name in ("commit_time_s", "start_time_s", "planned_arrival_s", "arrival_time_s"):
+            for name in names:
                 scalars[name][k] = part.start_s + getattr(flight, name)[row]
             for name in ("loiter_s", "impact_speed_mps", "miss_m"):
                 scalars[name][k] = getattr(flight, name)[row]
-            reserve = flight.outcome[row] == "reserve"
-            scalars["end_time_s"][k] = end_s if reserve else part.end_s
-            scalars["path_m"][k] = path
-            final[k] = self._state_at_end(part, end_s) if reserve else flight.final.as_array()[row]
-            assignment[k], outcome[k] = part.target, flight.outcome[row]
-        stitched_targets = {}
-        for attack in self.attacks():
-            stitched_targets[attack.target] = self._target_flight(attack, outcome, scalars)
-        return FlightResult(
-            t_s=t_s,
+            scalars["path_m"][k] = flown
+            how = flight.outcome[row]
+            if how == "reserve":
+                # Straight and level to the end of the mission, or to its death.
+                stop_s = min(end_s, kill_s)
+                how = "killed" if kill_s < end_s else how
+                scalars["end_time_s"][k] = stop_s
+                final[k] = self._state_at_end(part, stop_s)
+            else:
+                scalars["end_time_s"][k] = part.end_s
+                final[k] = flight.final.as_array()[row]
+            assignment[k], outcome[k] = part.target, how
+        stitched_targets = {
+            attack.target: self._target_flight(attack, outcome, scalars)
+            for attack in self.attacks()
+        }
+        flight = FlightResult(
+            t_s=np.arange(count) * SAMPLE_S,
             x_m=series[0],
             y_m=series[1],
             z_m=series[2],
@@ -494,12 +554,14 @@ class Mission:
             targets=stitched_targets,
             **scalars,
         )
+        return flight, paths
 
     def _samples(self, part: _Part, until_s: float, last: bool) -> tuple[np.ndarray, float]:
-        """The (6, m) samples of ``part`` from its start up to (excluding) ``until_s``, and the
-        path it flew until then; a reserve flies on straight past its wave's window."""
+        """The (6, m) samples of ``part`` from its start up to ``until_s`` (included if
+        ``last``), and the path it flew until then; a reserve flies on straight and level
+        past its wave's window."""
         flight, row = part.flight, part.row
-        stop = round((until_s - part.start_s) / SAMPLE_S) + (1 if last else 0)
+        stop = math.floor((until_s - part.start_s) / SAMPLE_S + 1e-9) + (1 if last else 0)
         columns = (
             flight.x_m,
             flight.y_m,
@@ -509,24 +571,24 @@ class Mission:
             flight.pitch_rad,
         )
         states = np.stack([c[row, :stop] for c in columns])
-        if flight.outcome[row] == "reserve" and stop > states.shape[1]:
+        reserve = flight.outcome[row] == "reserve"
+        if reserve and stop > states.shape[1]:
             extra_t = part.start_s + np.arange(states.shape[1], stop) * SAMPLE_S
             extra = np.stack([self._state_at_end(part, t) for t in extra_t], axis=1)
             states = np.concatenate((states, extra), axis=1)
-        if last:
-            if flight.outcome[row] == "reserve":
-                return states, float(flight.path_m[row]) + self._beyond_m(part, until_s)
+        if reserve:
+            beyond = float(part.flight.final.speed_mps[row]) * max(until_s - part.end_s, 0.0)
+            within = float(flight.path_m[row]) if until_s >= part.end_s else None
+            if within is not None:
+                return states, within + beyond
+        elif last:
             return states, float(flight.path_m[row])
-        # Left for a later wave at ``until_s``: the path up to the sample there.
+        # Left for a later wave (or killed as a reserve) at ``until_s``: the path up to the
+        # sample there.
         upto = np.stack([c[row, : stop + 1] for c in columns[:3]])
-        if flight.outcome[row] == "reserve" and stop + 1 > upto.shape[1]:
-            return states[:, :stop], float(flight.path_m[row]) + self._beyond_m(part, until_s)
-        return states[:, :stop], float(np.sum(np.linalg.norm(np.diff(upto, axis=1), axis=0)))
-
-    def _beyond_m(self, part: _Part, t_s: float) -> float:
-        """Straight path a reserve flew past its wave's window, up to ``t_s``."""
-        speed = float(part.flight.final.speed_mps[part.row])
-        return speed * max(t_s - part.end_s, 0.0)
+        return states[:, :stop] if not last else states, float(
+            np.sum(np.linalg.norm(np.diff(upto, axis=1), axis=0))
+        )
 
     def _state_at_end(self, part: _Part, t_s: float) -> np.ndarray:
         """A reserve's state at ``t_s`` past its wave's window (straight and level)."""
@@ -560,6 +622,7 @@ def fly_mission(
     first: Decision,
     graph: nx.Graph,
     spec: str,
+    static: bool,
     kills: Mapping[int, float],
     cuts: tuple[Cut, ...],
     jams: tuple[Jam, ...],
@@ -576,6 +639,7 @@ def fly_mission(
     scenario, engagement : the world at t = 0 and its gains.
     first : the first decision (``netsim.runner.decide``).
     graph, spec : its communication graph at t = 0, and the topology spec.
+    static : the links stay those of t = 0 (``--static-topology``), in every wave too.
     kills : UAV index -> kill time (s); cuts, jams : link faults (absolute times).
     decide : how a restrike wave decides (:data:`Decide`).
     rules : restrike rules; seed : the run's seed.
@@ -593,6 +657,7 @@ def fly_mission(
         first,
         graph,
         spec,
+        static,
         kills,
         cuts,
         jams,
@@ -601,10 +666,9 @@ def fly_mission(
         seed,
         strike_rules,
     )
-    for k in range(scenario.n_uavs):
-        mission.env.process(uav_life(mission.env, k, mission))
+    lives = [mission.env.process(uav_life(mission.env, k, mission)) for k in range(scenario.n_uavs)]
     mission.env.run()
-    flight = mission.stitched()
+    flight, paths = mission.stitched()
     attacks = [(a.target, a.members, mission.flown(a)) for a in mission.attacks()]
     live = [k for k, alive in enumerate(first.sim.alive) if alive]
     outcome = strike_outcome(
@@ -613,8 +677,14 @@ def fly_mission(
         attacks,
         first.motion.reachable(first.sim.end_s, live),
         planned,
+        paths,
         np.array([u.speed_mps for u in scenario.uavs]),
         scenario.detonation_multiple,
         strike_rules,
     )
-    return MissionResult(flight=flight, waves=tuple(mission.waves), outcome=outcome)
+    return MissionResult(
+        flight=flight,
+        waves=tuple(mission.waves),
+        outcome=outcome,
+        lives=tuple(life.value if life.triggered else None for life in lives),
+    )

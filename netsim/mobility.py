@@ -31,7 +31,10 @@ an idle network stays idle (and a stalled run still stalls). A frame's receivers
 the sender's neighbours when it goes on the air; receptions already on their way when a
 link breaks still arrive (the frame was in the air while the link held). Fixed
 topologies (swarmA/B, line, ring, grid, complete, er:P) never move; cuts apply to them
-all the same. ``--static-topology`` keeps the graph of t = 0 for a range topology too.
+all the same. ``--static-topology`` keeps the graph of t = 0 for a range topology too. Cost: one
+recomputation of the range links per 10 ms of simulated time while the swarm decides
+(0.1 ms at 20 UAVs to a few ms at 200, for ``knn:K``'s sort), idle stretches included: a
+decision waiting out long timers pays for them.
 
 Jamming (:class:`Jam`) is a reception filter, not a link change: a reception whose
 receiver is inside a jammed circle while the jammer is on is lost (counted as

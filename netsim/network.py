@@ -25,6 +25,9 @@ The model
 - **Links that change** (``set_links``, from ``netsim.mobility``): a frame goes to the
   sender's neighbours at the instant it goes on the air; receptions already on their way
   when a link breaks still arrive. Shortest-path routes are recomputed on the new graph.
+- **A shared medium** (``channel.mac`` other than ``"none"``, :mod:`netsim.mac`): a
+  node's frames wait in one queue and the MAC puts the head on the air; receptions that
+  overlap at a receiver collide, and a transmitting node hears nothing.
 - **Jamming** (the ``jammed`` filter): after the channel has decided its losses, the
   receptions the filter names are lost too, counted as ``jammed`` (so a jammer leaves
   the channel's own draws, and hence every other reception, as they were).
@@ -58,13 +61,16 @@ relays included), ``relays`` (transmissions by a node other than the origin),
 ``receptions`` (frames that arrived at a live node, duplicates included),
 ``delivered`` (handed to an agent), ``duplicates`` (suppressed copies), ``dropped``
 (receptions lost by the channel), ``jammed`` (receptions lost to a jammer),
-``unroutable``, ``bytes_sent`` and
+``collisions`` (receptions lost to overlapping transmissions, with a MAC), ``deferrals``
+and ``backoff_s`` (CSMA's, :mod:`netsim.mac`), ``unroutable``, ``bytes_sent`` and
 ``max_frame_bytes`` (the largest frame put on the air). Per node, a transmission is
 charged to its sender and a reception (or loss) to its receiver.
 """
 
 from __future__ import annotations
 
+import dataclasses
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, fields
 from typing import NamedTuple
@@ -74,6 +80,7 @@ import numpy as np
 import simpy
 
 from netsim.channel import ChannelConfig, ConstantLatency, DrawBuffer
+from netsim.mac import Mac, Medium, make_mac
 from protocol.base import Message, Transmit
 
 Deliver = Callable[[int, Message], None]
@@ -97,6 +104,9 @@ class TrafficCounters:
     bytes_sent: int = 0
     max_frame_bytes: int = 0
     jammed: int = 0
+    collisions: int = 0
+    deferrals: int = 0
+    backoff_s: float = 0.0
 
     def __add__(self, other: TrafficCounters) -> TrafficCounters:
         summed = {
@@ -121,8 +131,9 @@ class TransmissionRecord:
     kind : class name of the message.
     size_bytes : frame size.
     destination : unicast destination, None for a broadcast.
-    receivers : nodes that will receive it (not lost), in index order.
-    lost : live nodes that should have heard it but lost it.
+    receivers : nodes that received it (not lost), in index order.
+    lost : live nodes that should have heard it but lost it (channel or jammer).
+    collided : on a shared medium, live nodes whose reception of it collided.
     """
 
     t_s: float
@@ -134,6 +145,7 @@ class TransmissionRecord:
     destination: int | None
     receivers: tuple[int, ...]
     lost: tuple[int, ...]
+    collided: tuple[int, ...] = ()
 
 
 class _Packet(NamedTuple):
@@ -207,6 +219,14 @@ class Network:
         self._graph_is_ours = False
         self._jammed = jammed
         self._alive = [True] * n
+        self._mac: Mac | None = None
+        if channel.mac != "none":
+            # The medium reads the live neighbour lists, which links and kills update.
+            self._medium = Medium(self._neighbours)
+            self._mac = make_mac(env, self._medium, self._transmit_head, channel, rng)
+            self._queues: list[deque] = [deque() for _ in range(n)]
+            self._sending = [False] * n
+            self._frames = 0
         self._seen: list[set[int]] = [set() for _ in range(n)]
         self._next_seq = [0] * n
         self._busy_until_s = [0.0] * n
@@ -277,6 +297,10 @@ class Network:
         for neighbour in self._neighbours[node]:
             self._neighbours[neighbour] = tuple(k for k in self._neighbours[neighbour] if k != node)
         self._neighbours[node] = ()
+        if self._mac is not None:
+            self.in_flight -= len(self._queues[node])
+            self._queues[node].clear()
+            self._mac.kill(node)
 
     def set_links(self, edges: frozenset[tuple[int, int]]) -> tuple[list, list]:
         """Make ``edges`` (pairs ``(a, b)``, ``a < b``) the links from now on.
@@ -317,13 +341,21 @@ class Network:
     def counters(self) -> TrafficCounters:
         """Return the network-wide totals."""
         total = TrafficCounters()
-        for tally in self._tally:
-            total = total + tally.snapshot()
+        for snapshot in self.node_counters():
+            total = total + snapshot
         return total
 
     def node_counters(self) -> tuple[TrafficCounters, ...]:
         """Return the counters of every node, by index."""
+        if self._mac is not None:
+            for k, tally in enumerate(self._tally):
+                tally.deferrals = self._mac.deferrals[k]
+                tally.backoff_s = self._mac.backoff_s[k]
         return tuple(tally.snapshot() for tally in self._tally)
+
+    def busy_share(self) -> float | None:
+        """Mean share of the time so far the medium was busy at a node (None: no MAC)."""
+        return None if self._mac is None else self._medium.busy_share(self._env.now)
 
     def transmission_log(self) -> tuple[TransmissionRecord, ...]:
         """Return every frame put on the air so far (empty unless logging is on)."""
@@ -351,6 +383,14 @@ class Network:
 
     def _enqueue(self, node: int, packet: _Packet, hop: int, link_to: int | None) -> None:
         """Hand a frame to ``node``'s transmitter: after processing, when it is free."""
+        if self._mac is not None:
+            self.in_flight += 1  # until it goes on the air
+            if self._processing_s > 0:
+                event = simpy.Timeout(self._env, self._processing_s, (node, packet, hop, link_to))
+                event.callbacks.append(lambda e: self._queue(*e.value))
+            else:
+                self._queue(node, packet, hop, link_to)
+            return
         now = self._env.now
         start_s = now + self._processing_s
         busy = self._busy_until_s[node]
@@ -365,14 +405,65 @@ class Network:
         else:
             self._on_air(node, packet, hop, link_to, airtime_s)
 
+    def _queue(self, node: int, packet: _Packet, hop: int, link_to: int | None) -> None:
+        """A shared medium: the frame joins ``node``'s queue; the MAC sends the head."""
+        if not self._alive[node]:
+            self.in_flight -= 1
+            return
+        self._queues[node].append((packet, hop, link_to))
+        if not self._sending[node]:
+            self._sending[node] = True
+            self._mac.ready(node)
+
+    def _transmit_head(self, node: int) -> float:
+        """The MAC's call: ``node``'s head frame goes on the air now; returns its airtime."""
+        if not self._alive[node] or not self._queues[node]:
+            self._sending[node] = False
+            return 0.0
+        packet, hop, link_to = self._queues[node].popleft()
+        self.in_flight -= 1
+        airtime_s = packet.message.size_bytes * self._airtime_s_per_byte
+        latency_s = self._latency_s()
+        self._frames += 1
+        reached, busy = self._medium.start(node, self._env.now, airtime_s, latency_s, self._frames)
+        for r in busy:
+            self._mac.busy(r)
+        self._on_air(node, packet, hop, link_to, airtime_s, (self._frames, latency_s))
+        done = simpy.Timeout(self._env, airtime_s, (node, reached))
+        done.callbacks.append(self._sent)
+        return airtime_s
+
+    def _sent(self, event: simpy.Event) -> None:
+        """A shared medium: ``node``'s frame has left; the medium frees, the next goes."""
+        node, reached = event.value
+        for r in self._medium.end(reached, self._env.now):
+            self._mac.idle(r)
+        if not self._alive[node]:
+            return
+        self._mac.sent(node)
+        if self._queues[node]:
+            self._mac.ready(node)
+        else:
+            self._sending[node] = False
+
     def _on_air_event(self, event: simpy.Event) -> None:
         self.in_flight -= 1
         self._on_air(*event.value)
 
     def _on_air(
-        self, node: int, packet: _Packet, hop: int, link_to: int | None, airtime_s: float
+        self,
+        node: int,
+        packet: _Packet,
+        hop: int,
+        link_to: int | None,
+        airtime_s: float,
+        shared: tuple[int, float] | None = None,
     ) -> None:
-        """Put a frame on the air: count it, decide losses, schedule its receptions."""
+        """Put a frame on the air: count it, decide losses, schedule its receptions.
+
+        ``shared`` = (frame number, latency) on a shared medium: the receptions are then
+        checked for collisions when they complete.
+        """
         if not self._alive[node]:
             return
         tally = self._tally[node]
@@ -422,6 +513,15 @@ class Network:
         if not received:
             return
         env = self._env
+        if shared is not None:
+            frame, latency_s = shared
+            self.in_flight += 1
+            begin = env.now + latency_s
+            logged = -1 if self._log is None else len(self._log) - 1
+            value = (packet, hop, received, frame, begin, begin + airtime_s, logged)
+            event = simpy.Timeout(env, airtime_s + latency_s, value)
+            event.callbacks.append(self._arrive_shared)
+            return
         if self._latency_per_link:
             # One event per reception, inlined: the simulator's hottest loop.
             self.in_flight += len(received)
@@ -440,10 +540,35 @@ class Network:
         if self._alive[event.value]:
             self._transmitted(event.value)
 
+    def _arrive_shared(self, event: simpy.Event) -> None:
+        """Receptions on a shared medium complete: those that collided are lost."""
+        self.in_flight -= 1
+        packet, hop, receivers, frame, begin, end, logged = event.value
+        survivors, collided = [], []
+        for receiver in receivers:
+            if not self._alive[receiver]:
+                continue
+            if self._medium.collided(receiver, begin, end, frame):
+                self._tally[receiver].collisions += 1
+                collided.append(receiver)
+            else:
+                survivors.append(receiver)
+        if collided and logged >= 0:
+            record = self._log[logged]
+            self._log[logged] = dataclasses.replace(
+                record,
+                receivers=tuple(r for r in record.receivers if r not in collided),
+                collided=tuple(collided),
+            )
+        self._land(packet, hop, survivors)
+
     def _arrive(self, event: simpy.Event) -> None:
         """Receptions complete (in index order): suppress duplicates, relay, deliver."""
         self.in_flight -= 1
-        packet, hop, receivers = event.value
+        self._land(*event.value)
+
+    def _land(self, packet: _Packet, hop: int, receivers: tuple[int, ...] | list[int]) -> None:
+        """Hand completed receptions over: suppress duplicates, relay, deliver."""
         # Locals: this loop runs once per reception, the simulator's hottest path.
         alive, tallies, seen_by = self._alive, self._tally, self._seen
         key, limit, destination, routed = (

@@ -11,8 +11,11 @@ they detonate together). Its strike time is the last of those arrivals; the
 **mission time** is the last strike time.
 
 **Realised G** = sum of V_j over the struck targets - c x (the path every striker flew
-from t = 0: the straight flight while the swarm decided, any overflight and loiter, the
-arc and the dive), whether its strike succeeded or not. Reserves cost nothing, as in G.
+from t = 0 to the end of its last strike: the straight flight while the swarm decided, any
+overflight, loiter or aborted strike, the arc and the dive), whether its strike succeeded
+or not; a striker a restrike wave released to reserve pays no further. Reserves cost
+nothing, as in G (:func:`analysis.objective.realised_benefit` does the arithmetic, beside
+G's).
 
 Why a target was not struck (:attr:`TargetOutcome.reason`), first match wins:
 
@@ -40,6 +43,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from analysis.objective import realised_benefit
 from netsim.engagement import Engagement
 from netsim.flight import FlightResult
 
@@ -159,6 +163,9 @@ class Outcome:
         }
 
 
+StrikerPaths = tuple[np.ndarray, np.ndarray, np.ndarray]
+"""(charged, deciding, loitering) path of every UAV as a striker, metres (``netsim.mission``)."""
+
 Attack = tuple[int, tuple[int, ...], tuple[int, ...]]
 """(target, members, flown): a team sent at a target, and those of its members that flew
 their part to its end (the others left it for a restrike wave, ``netsim.mission``)."""
@@ -198,6 +205,7 @@ def strike_outcome(
     attacks: Sequence[Attack],
     reachable_at_end: np.ndarray,
     planned: frozenset[int],
+    paths: StrikerPaths,
     speeds_mps: np.ndarray,
     detonation_multiple: float,
     rules: StrikeRules | None = None,
@@ -213,6 +221,8 @@ def strike_outcome(
         were when the first decision ended (``out of reach``).
     planned : the targets of the method's reference decision (``dropped`` against
         ``not chosen``).
+    paths : what each UAV flew as a striker (``netsim.mission.Paths``): its charged path
+        and the deciding and loitering parts of it, metres by UAV index.
     speeds_mps : (N_u,) each UAV's speed v0 (Eq. 4's ``b v0``).
     detonation_multiple : b of Eq. 4.
     rules : when a strike counts (default :class:`StrikeRules`).
@@ -251,22 +261,14 @@ def strike_outcome(
             elif j in planned:
                 reason = DROPPED
         targets.append(TargetOutcome(j, strikers, arrived, struck, reason, when))
-    strikers = np.zeros(len(flight.assignment), dtype=bool)
-    for _, members, _ in attacks:
-        strikers[list(members)] = True
-    path = np.where(strikers, flight.path_m, 0.0)
-    # Until its final plan started a striker flew straight at v0 (deciding, waiting,
-    # an aborted strike); loiters are at v0 too. One killed early flew less of them.
-    before = np.nan_to_num(np.where(strikers, flight.start_time_s, 0.0))
-    deciding = np.minimum(speeds_mps * before, path)
-    loitering = np.minimum(speeds_mps * np.where(strikers, flight.loiter_s, 0.0), path - deciding)
-    total = float(path.sum())
-    value = sum(float(engagement.value[t.target]) for t in targets if t.struck)
+    charged, deciding, loitering = (np.asarray(a, dtype=float) for a in paths)
+    total = float(charged.sum())
+    struck = [t.target for t in targets if t.struck]
     strike_times = [t.strike_time_s for t in targets if t.struck]
     return Outcome(
         targets=tuple(targets),
         mission_time_s=max(strike_times) if strike_times else math.nan,
-        realised_G=value - engagement.cost_per_m * total,
+        realised_G=realised_benefit(engagement.value, struck, engagement.cost_per_m, total),
         path_deciding_m=float(deciding.sum()),
         path_loitering_m=float(loitering.sum()),
         path_striking_m=total - float(deciding.sum() + loitering.sum()),

@@ -205,6 +205,7 @@ _BACKGROUND_COLOR = (24, 26, 30)
 _LINK_COLOR = (110, 160, 220, 110)
 _RECEIVED_COLOR = (40, 200, 235, 230)
 _LOST_COLOR = (255, 60, 60, 220)
+_COLLIDED_COLOR = (255, 170, 0, 230)  # a shared medium's collisions, apart from losses
 _SENDER_COLOR = (255, 255, 255, 255)
 _IMPACT_COLOR = (255, 250, 230, 255)
 
@@ -965,6 +966,7 @@ def _log_network(
             for receivers, color in (
                 (record.receivers, _RECEIVED_COLOR),
                 (record.lost, _LOST_COLOR),
+                (record.collided, _COLLIDED_COLOR),
             ):
                 for receiver in receivers:
                     strips.append((pos[row, record.sender], pos[row, receiver]))
@@ -1232,7 +1234,7 @@ def _log_metrics(
     t = np.concatenate(([0.0], frame_t, [end_s]))
     sent = _running_total([len(b) for b in batches])
     received = _running_total([sum(len(r.receivers) for r in b) for b in batches])
-    lost = _running_total([sum(len(r.lost) for r in b) for b in batches])
+    lost = _running_total([sum(len(r.lost) + len(r.collided) for r in b) for b in batches])
     kb = _running_total([sum(r.size_bytes for r in b) / 1000.0 for b in batches])
     rec.static_log(
         FRAMES_SERIES,

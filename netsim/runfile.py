@@ -33,6 +33,10 @@ fields, units in the names::
     jams = ["0,120,50@0.2"]      # as --jam takes them, any number
     restrike = true
     restrike_detection_s = 0.5
+    mac = "csma"                 # none (default), aloha, slotted-aloha, csma
+    slot_s = 2e-05               # absent: the MAC's default
+    difs_s = 5e-05
+    cw_slots = 32
 
 Every key may be left out (its default applies); an unknown key, a wrong type or a
 file that is not TOML is one :class:`RunFileError` naming the key.
@@ -70,6 +74,10 @@ FIELDS: dict[str, tuple[str, tuple[type, ...]]] = {
     "stale_information": ("stale_information", (bool,)),
     "cuts": ("cut", (list,)),
     "jams": ("jam", (list,)),
+    "mac": ("mac", (str,)),
+    "slot_s": ("slot", (int, float)),
+    "difs_s": ("difs", (int, float)),
+    "cw_slots": ("cw", (int,)),
     "restrike": ("no_restrike", (bool,)),
     "restrike_detection_s": ("restrike_detection", (int, float)),
 }

@@ -53,7 +53,7 @@ from netsim.channel import ChannelConfig, parse_burst, parse_latency
 from netsim.engagement import Engagement, compute_engagement
 from netsim.errors import UserError
 from netsim.flight import FlightResult
-from netsim.mission import RestrikeRules, Wave, fly_mission
+from netsim.mission import MAX_DETECTION_S, RestrikeRules, Wave, fly_mission
 from netsim.mobility import Cut, Jam, MovingLinks, SwarmMotion, jam_filter, parse_cut, parse_jam
 from netsim.outcome import Outcome
 from netsim.simulation import SimResult, commit_times_s, simulate
@@ -136,6 +136,9 @@ class RunConfig:
         ``netsim.mission``).
     restrike_detection_s : how long a team takes to notice a lost member, seconds
         (default 0.5: a few missed 0.1 s heartbeats).
+    mac, slot_s, difs_s, cw_slots : medium access (``none`` (default), ``aloha``,
+        ``slotted-aloha``, ``csma``) and its slot, DIFS and contention window
+        (``netsim.channel``, ``netsim.mac``).
     """
 
     scenario: str | Scenario = "paper"
@@ -163,6 +166,10 @@ class RunConfig:
     jams: tuple[str, ...] = ()
     restrike: bool = True
     restrike_detection_s: float = 0.5
+    mac: str = "none"
+    slot_s: float | None = None
+    difs_s: float = 50e-6
+    cw_slots: int = 32
 
     def channel(self) -> ChannelConfig:
         """The channel model this config describes (raises ChannelError on bad values)."""
@@ -176,6 +183,10 @@ class RunConfig:
             ttl=self.ttl,
             routing=self.routing,
             mtu_bytes=self.mtu_bytes,
+            mac=self.mac,
+            slot_s=self.slot_s,
+            difs_s=self.difs_s,
+            cw_slots=self.cw_slots,
         )
 
 
@@ -230,9 +241,9 @@ class RunResult:
     (``problem.uav_ids[k]`` maps one to the other).
 
     ``flight`` is the mission as flown (restrike waves included, ``netsim.mission``),
-    ``outcome`` scores it (``netsim.outcome``), ``waves`` are the restrike waves (all
-    three None or empty unless flown); ``motion`` is where the UAVs were while they
-    made the first decision (``netsim.mobility``).
+    ``outcome`` scores it (``netsim.outcome``), ``waves`` are the restrike waves and
+    ``lives`` how each UAV's process ended (all None or empty unless flown); ``motion``
+    is where the UAVs were while they made the first decision (``netsim.mobility``).
     """
 
     config: RunConfig
@@ -249,6 +260,7 @@ class RunResult:
     flight: FlightResult | None
     outcome: Outcome | None
     waves: tuple[Wave, ...]
+    lives: tuple[str | None, ...]
     motion: SwarmMotion
     wall_s: float
 
@@ -378,9 +390,9 @@ def check_config(config: RunConfig) -> Scenario:
         parse_cut(text, scenario)
     for text in config.jams:
         parse_jam(text)
-    if not (math.isfinite(config.restrike_detection_s) and config.restrike_detection_s >= 0):
+    if not 0 <= config.restrike_detection_s <= MAX_DETECTION_S:
         raise UserError(
-            "--restrike-detection must be a finite number of seconds >= 0, "
+            f"--restrike-detection must be a number of seconds in [0, {MAX_DETECTION_S:g}], "
             f"got {config.restrike_detection_s}"
         )
     return scenario
@@ -539,6 +551,7 @@ def run(config: RunConfig) -> RunResult:
             first,
             graph,
             config.topology or scenario.topology,
+            config.static_topology,
             kills,
             cuts,
             jams,
@@ -562,6 +575,7 @@ def run(config: RunConfig) -> RunResult:
         flight=None if mission is None else mission.flight,
         outcome=None if mission is None else mission.outcome,
         waves=() if mission is None else mission.waves,
+        lives=() if mission is None else mission.lives,
         motion=first.motion,
         wall_s=time.perf_counter() - start,
     )
@@ -678,7 +692,12 @@ def run_json(result: RunResult) -> dict[str, Any]:
     counters = sim.counters
     ev = result.evaluation
     part = result.partition
-    commit = {uid[k]: t for k, t in enumerate(commit_times_s(sim)) if t is not None}
+    # A commit time for each UAV whose last decision is a target (an un-commit is none).
+    commit = {
+        uid[k]: t
+        for k, t in enumerate(commit_times_s(sim))
+        if t is not None and sim.decisions[k] is not None
+    }
     document = {
         "schema_version": SCHEMA_VERSION,
         "netsim_version": __version__,
@@ -701,6 +720,10 @@ def run_json(result: RunResult) -> dict[str, Any]:
             "ttl": config.ttl,
             "routing": config.routing,
             "mtu_bytes": config.mtu_bytes,
+            "mac": config.mac,
+            "slot_s": config.slot_s,
+            "difs_s": config.difs_s,
+            "cw_slots": config.cw_slots,
             "static_topology": config.static_topology,
             "stale_information": config.stale_information,
             "cuts": list(config.cuts),
@@ -722,6 +745,10 @@ def run_json(result: RunResult) -> dict[str, Any]:
             "bytes": counters.bytes_sent,
             "max_frame_bytes": counters.max_frame_bytes,
             "jammed": counters.jammed,
+            "collisions": counters.collisions,
+            "deferrals": counters.deferrals,
+            "backoff_s": counters.backoff_s,
+            "busy_share": sim.busy_share,
         },
         "assignment": _teams(problem, result.assignment),
         "unassigned_uavs": [

@@ -144,6 +144,8 @@ class SimResult:
     dead_timer_events : timer expiries that found their timer superseded.
     network : summary of the communication graph at t = 0.
     link_changes : every link that came up or broke (moving links only), in time order.
+    busy_share : with a shared medium (``netsim.mac``), the mean share of the run a node's
+        medium was busy; None without.
     """
 
     converged: bool
@@ -162,6 +164,7 @@ class SimResult:
     dead_timer_events: int
     network: NetworkSummary
     link_changes: tuple[LinkChange, ...] = ()
+    busy_share: float | None = None
 
 
 class _Progress:
@@ -427,6 +430,7 @@ def simulate(
         dead_timer_events=progress.dead_timers,
         network=describe_network(graph),
         link_changes=tuple(changes),
+        busy_share=network.busy_share(),
     )
 
 

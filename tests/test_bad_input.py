@@ -121,6 +121,13 @@ CASES = [
     ("run --kill 3", "UAV@SECONDS"),
     ("run --kill 3@-1", "UAV@SECONDS"),
     ("run --kill 3@1 --kill 3@2", "--kill names UAV 3 twice"),
+    # --- medium access
+    ("run --mac csma", "--mac csma needs a finite --bitrate"),
+    ("run --mac tdma", "invalid choice: 'tdma'"),
+    ("run --mac aloha --bitrate 1e6 --latency-per-link", "--latency-per-link would give"),
+    ("run --mac slotted-aloha --bitrate 1e6 --slot 0", "slot_s must be a positive number"),
+    ("run --mac csma --bitrate 1e6 --cw 0", "cw_slots must be an integer >= 1"),
+    ("run --mac csma --bitrate 1e6 --difs -1", "difs_s must be a finite number of seconds"),
     # --- link faults
     ("run --cut 1-2", "--cut expects A-B@T1[:T2]"),
     ("run --cut 1-99@0", "no UAV 99"),
@@ -134,6 +141,9 @@ CASES = [
     ("run --jam nan,0,5@0", "centre must be finite"),
     ("run --jam 0,0,5@nan", "0 <= T1 < T2"),
     ("run --config bad_cuts.toml", "[run].cuts items are strings"),
+    ("run --restrike-detection 1e9", "--restrike-detection must be a number of seconds in [0, 60]"),
+    ("run --restrike-detection nan", "--restrike-detection must be a number of seconds in [0, 60]"),
+    ("run --restrike-detection -1", "--restrike-detection must be a number of seconds in [0, 60]"),
     # --- outputs, checked before the run
     ("run --record afile/x.rrd", "afile is a file, not a directory"),
     ("run --export afile/sub", "afile is a file, not a directory"),

@@ -89,6 +89,9 @@ def test_a_wave_takes_its_uavs_in_the_states_they_were_in(restruck):
 def test_every_uav_ends_its_life_and_the_mission_is_repeatable(restruck):
     assert set(restruck.flight.outcome) <= {"arrived", "killed", "reserve", "time limit"}
     assert restruck.flight.outcome[1] == "killed"
+    # Each UAV's SimPy process ended as its flight did; reserves wait to the end.
+    expected = tuple(None if o == "reserve" else o for o in restruck.flight.outcome)
+    assert restruck.lives == expected
     again = run(KILLED)
     assert json.dumps(again.to_json(), sort_keys=True) == json.dumps(
         restruck.to_json(), sort_keys=True
@@ -141,9 +144,12 @@ def test_a_target_no_one_can_reach_any_more_is_out_of_reach(unanswered):
     b = unanswered.scenario.detonation_multiple
     reachable = np.full(unanswered.scenario.n_targets, 20)
 
+    flight = unanswered.flight
+    zero = np.zeros(len(speeds))
+    paths = (flight.path_m, zero, zero)
+
     def score(planned):
-        flight = unanswered.flight
-        return strike_outcome(engagement, flight, attacks, reachable, planned, speeds, b)
+        return strike_outcome(engagement, flight, attacks, reachable, planned, paths, speeds, b)
 
     chosen_not = score(frozenset())
     assert chosen_not.targets[1].reason == "not chosen" and not chosen_not.targets[1].lost
@@ -164,3 +170,24 @@ def test_the_summary_tells_the_mission(capsys):
     assert "restrike at 5.50 s (UAV 2 (T1) killed at 5.00 s): 12 UAVs over 1 targets" in text
     assert main([*argv, "--no-restrike"]) == 0
     assert "lost: T1 (striker killed)" in capsys.readouterr().out
+
+
+def test_found_in_review_a_kill_on_the_grid_a_released_promise_and_two_losses_at_once():
+    # A kill time that rounds a wave's start a few ulp below now (once a negative delay).
+    grid = run(RunConfig(scenario="swarmA", protocol="cbaa", kills=((2, 3.1),)))
+    assert [w.start_s for w in grid.waves] == pytest.approx([3.6])
+    # UAV 16 died 1 ns after committing; the swarm re-formed T2 without it: no wave, and the
+    # mission flies the swarm's decision, not the dead UAV's stale promise.
+    config = RunConfig(
+        scenario="random:20x5:7", topology="disk:150", seed=2, kills=((16, 0.035000001),)
+    )
+    released = run(config)
+    assert released.waves == ()
+    quiet = run(dataclasses.replace(config, restrike=False))
+    assert released.outcome.realised_G == pytest.approx(quiet.outcome.realised_G)
+    k = released.problem.uav_ids.index(16)
+    assert released.flight.assignment[k] is None
+    # Two strikers lost at once: one wave offers both targets, and waves never overlap.
+    both = run(RunConfig(scenario="swarmA", protocol="cbaa", kills=((2, 3.0), (3, 3.0))))
+    (wave,) = both.waves
+    assert len(wave.targets) >= 2

@@ -299,7 +299,9 @@ def test_every_frame_is_drawn_once(recorded, name):
     rec = recorded[name]
     tx = rec.result.sim.transmissions
     times, strips = rec.column(recording.FRAMES, "LineStrips3D:strips")
-    assert sum(len(s) for s in strips) == sum(len(r.receivers) + len(r.lost) for r in tx)
+    assert sum(len(s) for s in strips) == sum(
+        len(r.receivers) + len(r.lost) + len(r.collided) for r in tx
+    )
     lit_ns = sorted({round(t * 1e9) for t, s in zip(times, strips, strict=True) if s})
     assert lit_ns == sorted({round(r.t_s * 1e9) for r in tx if r.receivers or r.lost})
     # Every sender flashes, also one that nobody could hear.
@@ -743,22 +745,31 @@ def test_recording_is_fast_enough_to_batch(recorded):
     assert sum(recorded["paper"].stats.rows.values()) > 5000
 
 
+def recorded_rows(path: Path, entity: str, component: str) -> list[tuple[float, list]]:
+    """(time s, value) of every temporal row of ``entity`` holding ``component``, read back."""
+    rows = []
+    for chunk in RrdReader(path).stream():
+        if chunk.entity_path != entity or chunk.is_static:
+            continue
+        batch = chunk.to_record_batch()
+        if component not in batch.schema.names:
+            continue
+        t = batch.column("sim_time").cast(pa.int64()).to_numpy() * 1e-9
+        values = batch.column(component).to_pylist()
+        rows += [(float(t[i]), values[i]) for i in range(batch.num_rows) if values[i] is not None]
+    return rows
+
+
 def test_links_that_come_and_go_are_drawn_when_they_change(tmp_path):
     """paper at 0.5 s per hop: the graph view's edges follow ``sim.link_changes``."""
     result = run(RunConfig(scenario="paper", latency="const:0.5", log_transmissions=True))
     changes = result.sim.link_changes
     assert changes
     stats = write_recording(result, result.flight, tmp_path / "moving.rrd")
-    rows: dict[float, set] = {}
-    for chunk in RrdReader(stats.path).stream():
-        if chunk.entity_path != recording.GRAPH or chunk.is_static:
-            continue
-        batch = chunk.to_record_batch()
-        if "GraphEdges:edges" not in batch.schema.names:
-            continue
-        t = batch.column("sim_time").cast(pa.int64()).to_numpy() * 1e-9
-        for i, edges in enumerate(batch.column("GraphEdges:edges").to_pylist()):
-            rows[round(t[i], 6)] = {(e["first"], e["second"]) for e in edges}
+    rows = {
+        round(t, 6): {(e["first"], e["second"]) for e in edges}
+        for t, edges in recorded_rows(stats.path, recording.GRAPH, "GraphEdges:edges")
+    }
     ids = result.problem.uav_ids
     expected = {(min(a, b), max(a, b)) for a, b in result.graph.edges}
     assert rows[0.0] == {(f"U{ids[a]}", f"U{ids[b]}") for a, b in expected}
@@ -774,17 +785,31 @@ def test_restrike_waves_and_the_outcome_are_in_the_run_log(tmp_path):
     result = run(config)
     (wave,) = result.waves
     stats = write_recording(result, result.flight, tmp_path / "restrike.rrd")
-    rows = []
-    for chunk in RrdReader(stats.path).stream():
-        if chunk.entity_path != recording.RUN_EVENTS or chunk.is_static:
-            continue
-        batch = chunk.to_record_batch()
-        t = batch.column("sim_time").cast(pa.int64()).to_numpy() * 1e-9
-        texts = batch.column("TextLog:text").to_pylist()
-        rows += [(t[i], texts[i][0]) for i in range(batch.num_rows)]
+    rows = [
+        (t, text[0]) for t, text in recorded_rows(stats.path, recording.RUN_EVENTS, "TextLog:text")
+    ]
     waves = [(t, text) for t, text in rows if text.startswith("restrike wave")]
     assert [t for t, _ in waves] == pytest.approx([wave.start_s])
     assert "UAV 2 (T1) killed at 5.00 s" in waves[0][1] and wave.end_reason in waves[0][1]
     (mission,) = [(t, text) for t, text in rows if text.startswith("mission:")]
     assert mission[0] == pytest.approx(result.outcome.mission_time_s, abs=1e-6)
     assert f"{len(result.outcome.struck)} of 5 targets struck" in mission[1]
+
+
+def test_collisions_on_a_shared_medium_are_drawn_apart_from_losses(tmp_path):
+    config = RunConfig(
+        mac="csma", bitrate_bps=1e6, latency="const:0.0001", loss=0.1, log_transmissions=True
+    )
+    result = run(config)
+    stats = write_recording(result, result.flight, tmp_path / "csma.rrd")
+    rows = recorded_rows(stats.path, recording.FRAMES, "LineStrips3D:colors")
+    colors = [c for _, row in rows for c in row]
+    tx = result.sim.transmissions
+    collided = sum(len(r.collided) for r in tx)
+    assert collided == result.sim.counters.collisions > 0
+    for color, expected in (
+        (recording._COLLIDED_COLOR, collided),
+        (recording._LOST_COLOR, sum(len(r.lost) for r in tx)),
+    ):
+        packed = rr.components.ColorBatch([color]).as_arrow_array()[0].as_py()
+        assert sum(c == packed for c in colors) == expected

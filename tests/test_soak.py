@@ -25,3 +25,4 @@ def test_the_slice_covers_every_protocol_and_kills_and_loss():
     assert {c.scenario.split(":")[0] for c in configs} == {"random", "scarce", "constrained"}
     assert any(c.fly for c in configs) and any(c.static_topology for c in configs)
     assert any(c.stale_information for c in configs) and any(c.cuts for c in configs)
+    assert any(c.mac != "none" for c in configs)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
 import json
 import subprocess
 import sys
@@ -393,3 +394,20 @@ def test_plot_of_a_sweep_without_a_map_or_sizes_says_so(tmp_path, capsys):
     assert cli("plot", str(tmp_path)) == 0
     assert "nothing to draw" in capsys.readouterr().out
     assert not any((tmp_path / "figures").iterdir())
+
+
+def test_a_flown_sweep_has_the_outcome_columns(tmp_path):
+    """Flown, a sweep's rows carry the mission's outcome (realised G, mission time, ...)."""
+    spec = SweepSpec(
+        scenario=("swarmA",),
+        latency=("const:0.005",),
+        loss=(0.0,),
+        seed=(0,),
+        base=RunConfig(fly=True, kills=((2, 3.0),)),
+    )
+    (row,) = run_sweep(spec, tmp_path / "flown", progress=False)
+    result = run(dataclasses.replace(spec.base, scenario="swarmA"))
+    assert row["outcome.realised_G"] == pytest.approx(result.outcome.realised_G)
+    assert row["outcome.targets_struck"] == len(result.outcome.struck)
+    assert row["outcome.mission_time_s"] == pytest.approx(result.outcome.mission_time_s)
+    assert json.loads(row["outcome.waves"]) == result.to_json()["outcome"]["waves"]

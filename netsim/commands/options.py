@@ -11,6 +11,7 @@ import argparse
 import math
 from typing import Any
 
+from netsim.channel import MACS
 from netsim.errors import UserError
 from netsim.runner import RunConfig
 from protocol.base import MIN_MTU_BYTES
@@ -99,6 +100,35 @@ def add_fixed_options(p: argparse.ArgumentParser) -> None:
         help="seconds a team takes to notice a lost member (default %(default)s)",
     )
     p.add_argument(
+        "--mac",
+        default=DEFAULTS.mac,
+        choices=MACS,
+        help="medium access: none (each UAV owns a collision-free radio), aloha, "
+        "slotted-aloha, csma (802.11 DCF broadcast); the last three need --bitrate "
+        "(default %(default)s)",
+    )
+    p.add_argument(
+        "--slot",
+        type=float,
+        metavar="S",
+        help="slotted ALOHA's slot / CSMA's backoff slot, s (default: an MTU frame's "
+        "airtime / 20e-6)",
+    )
+    p.add_argument(
+        "--difs",
+        type=float,
+        default=DEFAULTS.difs_s,
+        metavar="S",
+        help="CSMA's DIFS, s (default %(default)s)",
+    )
+    p.add_argument(
+        "--cw",
+        type=int,
+        default=DEFAULTS.cw_slots,
+        metavar="SLOTS",
+        help="CSMA's contention window, slots (default %(default)s)",
+    )
+    p.add_argument(
         "--mtu",
         type=int,
         default=DEFAULTS.mtu_bytes,
@@ -121,11 +151,6 @@ def fixed_options(args: argparse.Namespace) -> dict[str, Any]:
             raise UserError(
                 f"{flag} must be a finite number of seconds >= {MIN_TIMER_S:g}, got {value}"
             )
-    if not (math.isfinite(args.restrike_detection) and args.restrike_detection >= 0):
-        raise UserError(
-            "--restrike-detection must be a finite number of seconds >= 0, "
-            f"got {args.restrike_detection}"
-        )
     if args.mtu < MIN_MTU_BYTES:
         raise UserError(f"--mtu must be at least {MIN_MTU_BYTES} bytes, got {args.mtu}")
     return {
@@ -140,6 +165,10 @@ def fixed_options(args: argparse.Namespace) -> dict[str, Any]:
         "mtu_bytes": args.mtu,
         "static_topology": args.static_topology,
         "stale_information": args.stale_information,
+        "mac": args.mac,
+        "slot_s": args.slot,
+        "difs_s": args.difs,
+        "cw_slots": args.cw,
         "restrike": not args.no_restrike,
         "restrike_detection_s": args.restrike_detection,
     }

@@ -333,8 +333,9 @@ def summary(result: RunResult, d: dict[str, Any]) -> str:
     lost = f" ({msg['dropped'] / attempts:.0%} of receptions)" if attempts else ""
     lines.append(
         f"messages: {msg['originated']} originated, {msg['transmissions']} transmissions, "
-        f"{msg['receptions']} receptions, {msg['dropped']} dropped{lost}, {msg['bytes']} bytes "
-        f"(largest frame {msg['max_frame_bytes']} B)"
+        f"{msg['receptions']} receptions, {msg['dropped']} dropped{lost}, "
+        + (f"{msg['jammed']} jammed, " if msg["jammed"] else "")
+        + f"{msg['bytes']} bytes (largest frame {msg['max_frame_bytes']} B)"
     )
     lines.append("decision:")
     for target in s.targets:

@@ -1,0 +1,124 @@
+"""The shared medium (``netsim.mac``): ALOHA and CSMA against their models, hidden terminals,
+half duplex, and a protocol run over it."""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import networkx as nx
+import numpy as np
+import pytest
+import simpy
+
+from netsim.channel import ChannelConfig, ChannelError, ConstantLatency
+from netsim.network import Network
+from netsim.runner import RunConfig, run
+from protocol.base import Transmit
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
+from bench_mac import (
+    AIRTIME_S,
+    BITRATE_BPS,
+    Frame,
+    aloha_throughput,
+    bianchi_broadcast,
+    csma_saturation,
+)
+
+
+@pytest.mark.parametrize("load", [0.5, 1.0])
+def test_pure_aloha_reproduces_g_exp_minus_2g(load):
+    s = aloha_throughput("aloha", load, sources=500, frames=80_000, seed=1)
+    assert s == pytest.approx(load * math.exp(-2 * load), rel=0.02)
+
+
+@pytest.mark.parametrize("load", [0.5, 1.0])
+def test_slotted_aloha_reproduces_g_exp_minus_g(load):
+    s = aloha_throughput("slotted-aloha", load, sources=500, frames=80_000, seed=1)
+    assert s == pytest.approx(load * math.exp(-load), rel=0.02)
+
+
+@pytest.mark.parametrize("n", [5, 20])
+def test_saturated_csma_broadcast_follows_bianchi(n):
+    channel = ChannelConfig(bitrate_bps=BITRATE_BPS, mac="csma")
+    s = csma_saturation(n, seconds=8.0, cw=channel.cw_slots, seed=0)
+    expect = bianchi_broadcast(
+        n, channel.cw_slots, channel.slot_length_s, AIRTIME_S, channel.difs_s
+    )
+    assert s == pytest.approx(expect, rel=0.03)
+
+
+def _two_senders(graph: nx.Graph, mac: str, second_at_s: float) -> Network:
+    """Nodes 0 and 2 each send one frame (at 0 and ``second_at_s``); returns the network."""
+    env = simpy.Environment()
+    channel = ChannelConfig(latency=ConstantLatency(0.0), bitrate_bps=BITRATE_BPS, mac=mac)
+    heard: list[tuple[int, int]] = []
+    network = Network(
+        env,
+        graph,
+        channel,
+        np.random.default_rng(0),
+        lambda node, m: heard.append((node, m.uid)),
+        log_transmissions=True,
+    )
+    network.heard = heard  # type: ignore[attr-defined]
+    network.send(0, Transmit(Frame(0), hops=1))
+    later = env.timeout(second_at_s)
+    later.callbacks.append(lambda _e: network.send(2, Transmit(Frame(1), hops=1)))
+    env.run()
+    return network
+
+
+def test_hidden_terminals_collide_at_the_node_between_them():
+    """0 - 1 - 2: 0 and 2 cannot hear each other, so CSMA cannot keep them apart."""
+    net = _two_senders(nx.path_graph(3), "csma", second_at_s=AIRTIME_S / 2)
+    assert net.heard == []  # type: ignore[attr-defined]
+    assert net.node_counters()[1].collisions == 2
+    records = net.transmission_log()
+    assert [r.collided for r in records] == [(1,), (1,)]
+    assert all(r.receivers == () for r in records)
+
+
+def test_carrier_sense_keeps_neighbours_apart_and_aloha_does_not():
+    triangle = nx.complete_graph(3)
+    sensed = _two_senders(triangle, "csma", second_at_s=AIRTIME_S / 2)
+    assert sensed.counters().collisions == 0
+    assert sorted(sensed.heard) == [(0, 1), (1, 0), (1, 1), (2, 0)]  # type: ignore[attr-defined]
+    assert sensed.counters().deferrals >= 1
+    blind = _two_senders(triangle, "aloha", second_at_s=AIRTIME_S / 2)
+    # 1 hears both overlapping; 0 and 2 were transmitting while the other's frame came in.
+    assert blind.heard == []  # type: ignore[attr-defined]
+    assert blind.counters().collisions == 4
+
+
+def test_frames_that_only_touch_do_not_collide():
+    """Back to back (one ends as the next begins), as in slotted ALOHA: both are heard."""
+    net = _two_senders(nx.path_graph(3), "aloha", second_at_s=AIRTIME_S)
+    assert sorted(net.heard) == [(1, 0), (1, 1)]  # type: ignore[attr-defined]
+
+
+def test_a_shared_medium_needs_a_bitrate_and_no_per_link_latency():
+    with pytest.raises(ChannelError, match="needs a finite --bitrate"):
+        ChannelConfig(mac="csma")
+    with pytest.raises(ChannelError, match="latency-per-link"):
+        ChannelConfig(mac="aloha", bitrate_bps=1e6, latency_per_link=True)
+    with pytest.raises(ChannelError, match="mac must be one of"):
+        ChannelConfig(mac="tdma", bitrate_bps=1e6)
+
+
+def test_dcsdm_over_csma_converges_and_counts_its_collisions():
+    config = RunConfig(
+        mac="csma", bitrate_bps=1e6, latency="const:0.0001", fly=False, log_transmissions=True
+    )
+    result = run(config)
+    assert result.converged and result.evaluation.violations == ()
+    counters = result.sim.counters
+    assert counters.collisions == sum(len(r.collided) for r in result.sim.transmissions) > 0
+    assert counters.deferrals > 0 and counters.backoff_s > 0
+    assert 0 < result.sim.busy_share < 1
+    messages = result.to_json()["messages"]
+    assert messages["collisions"] == counters.collisions
+    again = run(config)
+    assert again.sim.counters == counters  # one seeded generator: the same backoffs
