@@ -7,6 +7,7 @@ loss up to 1 (sometimes in bursts), a bitrate down to 57.6 kbit/s, an MTU of 252
 1500 bytes, 0-3 UAVs killed during the decision, and one of the protocols; links that
 follow the UAVs or stay as at t = 0, fresh or stale gains, sometimes a cut link or a
 jammer, a shared medium (ALOHA, slotted ALOHA or CSMA) on some of the runs with a bitrate,
+reception against distance (log-distance path loss, Rayleigh or Nakagami fading) on a quarter,
 and one run in four flown as a mission with one more UAV shot down in flight (restrike
 waves). Each run has a wall-clock bound. A run is a failure when it
 
@@ -91,6 +92,8 @@ def draw_config(rng: np.random.Generator) -> RunConfig:
     # A shared medium needs a bitrate (and reads latency as propagation): half of those runs.
     mac = ("none", "csma", "none", "aloha", "slotted-aloha")[(seed >> 11) % 5]
     mac = mac if bitrate_bps is not None else "none"
+    reception = "logdistance" if (seed >> 13) % 4 == 0 else "disk"
+    fading = ("none", "rayleigh", "nakagami:2")[(seed >> 15) % 3] if reception != "disk" else "none"
     cuts = (f"1-2@{0.01 * ((seed >> 9) % 10):g}:0.4",) if n_uavs > 1 and seed % 7 == 0 else ()
     jams = ("0,0,30@0:0.3",) if seed % 11 == 0 else ()
     return RunConfig(
@@ -111,6 +114,8 @@ def draw_config(rng: np.random.Generator) -> RunConfig:
         cuts=cuts,
         jams=jams,
         mac=mac,
+        reception=reception,
+        fading=fading,
     )
 
 
@@ -135,6 +140,8 @@ def reproducer(config: RunConfig) -> str:
     for uav, t_s in config.kills:
         argv += ["--kill", f"{uav}@{t_s:g}"]
     argv += ["--mac", config.mac] if config.mac != "none" else []
+    argv += ["--reception", config.reception] if config.reception != "disk" else []
+    argv += ["--fading", config.fading] if config.fading != "none" else []
     argv += ["--static-topology"] if config.static_topology else []
     argv += ["--stale-information"] if config.stale_information else []
     for cut in config.cuts:

@@ -61,6 +61,13 @@ One hop, from a node deciding to transmit until a neighbour holds the message::
   (default 32: backoff of 0-31 slots, 802.11's CWmin, fixed since broadcasts are not
   acknowledged) are CSMA's.
 
+- **Reception** (``reception``, default ``"disk"``): a graph neighbour hears a frame unless
+  the loss draw says otherwise. ``"logdistance"`` adds log-distance path loss, fading and an
+  SINR threshold (:mod:`netsim.reception`; ``tx_power_dbm`` 20, ``reference_loss_db`` 40 at
+  1 m, ``path_loss_exponent`` 2.7, ``noise_dbm`` -95, ``sinr_threshold_db`` 10, ``fading``
+  ``none`` / ``rayleigh`` / ``nakagami:M``), and the topology ``radio`` is the unit disk of
+  its range (:attr:`ChannelConfig.radio_range_m`).
+
 There is no link-layer retransmission: a lost reception is gone, and protocols that
 must survive loss re-broadcast on their own timers.
 """
@@ -81,6 +88,8 @@ Routing = Literal["flood", "shortest"]
 ROUTINGS: tuple[str, ...] = ("flood", "shortest")
 MACS: tuple[str, ...] = ("none", "aloha", "slotted-aloha", "csma")
 """Medium access models (module docstring, "Medium access")."""
+RECEPTIONS: tuple[str, ...] = ("disk", "logdistance")
+"""Reception models (module docstring, "Reception")."""
 
 LATENCY_FORMS = "const:S, uniform:LO:HI, exp:MEAN, lognormal:MEDIAN:SIGMA (seconds)"
 BURST_FORM = "ge:P_GB:P_BG:LOSS_BAD"
@@ -261,6 +270,11 @@ class ChannelConfig:
         the module docstring).
     difs_s : CSMA's DIFS, seconds (default 50e-6).
     cw_slots : CSMA's contention window, slots (default 32).
+    reception : ``"disk"`` (default) or ``"logdistance"`` (``netsim.reception``).
+    tx_power_dbm, reference_loss_db, path_loss_exponent, noise_dbm, sinr_threshold_db,
+    fading : the log-distance model's transmit power (dBm, default 20), loss at 1 m (dB,
+        40), exponent (2.7), noise floor (dBm, -95), SINR threshold (dB, 10) and fading
+        (``none``, ``rayleigh``, ``nakagami:M``).
     """
 
     latency: LatencyModel = ConstantLatency(0.005)
@@ -276,6 +290,13 @@ class ChannelConfig:
     slot_s: float | None = None
     difs_s: float = 50e-6
     cw_slots: int = 32
+    reception: str = "disk"
+    tx_power_dbm: float = 20.0
+    reference_loss_db: float = 40.0
+    path_loss_exponent: float = 2.7
+    noise_dbm: float = -95.0
+    sinr_threshold_db: float = 10.0
+    fading: str = "none"
 
     def __post_init__(self) -> None:
         if not isinstance(self.latency, tuple(_LATENCY_MODELS.values())):
@@ -328,6 +349,38 @@ class ChannelConfig:
             or self.cw_slots < 1
         ):
             raise ChannelError(f"cw_slots must be an integer >= 1, got {self.cw_slots!r}")
+        if self.reception not in RECEPTIONS:
+            raise ChannelError(
+                f"reception must be one of {', '.join(RECEPTIONS)}, got {self.reception!r}"
+            )
+        for name in ("tx_power_dbm", "reference_loss_db", "noise_dbm", "sinr_threshold_db"):
+            if not math.isfinite(getattr(self, name)):
+                raise ChannelError(f"{name} must be a finite number, got {getattr(self, name)}")
+        if not (math.isfinite(self.path_loss_exponent) and self.path_loss_exponent > 0):
+            raise ChannelError(
+                f"path_loss_exponent must be a number > 0, got {self.path_loss_exponent}"
+            )
+        kind, has_shape, shape = self.fading.partition(":")
+        ok = kind in ("none", "rayleigh") and not has_shape
+        if kind == "nakagami" and has_shape:
+            try:
+                ok = math.isfinite(float(shape)) and float(shape) >= 0.5
+            except ValueError:
+                ok = False
+        if not ok:
+            raise ChannelError(
+                f"fading must be none, rayleigh or nakagami:M (M >= 0.5), got {self.fading!r}"
+            )
+        if self.fading != "none" and self.reception != "logdistance":
+            raise ChannelError("--fading needs --reception logdistance (a disk does not fade)")
+
+    @property
+    def radio_range_m(self) -> float:
+        """Where the mean SNR of the log-distance model meets the threshold, metres."""
+        margin_db = (
+            self.tx_power_dbm - self.reference_loss_db - self.noise_dbm - self.sinr_threshold_db
+        )
+        return max(1.0, 10.0 ** (margin_db / (10.0 * self.path_loss_exponent)))
 
     @property
     def slot_length_s(self) -> float:

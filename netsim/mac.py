@@ -15,8 +15,10 @@ A reception fails -- a *collision*, counted apart from the channel's losses -- w
 - the receiver itself transmits during it (a radio is half duplex).
 
 A reception the channel loses (``loss``) still occupies the receiver and can make others
-collide: the energy arrives whether or not the frame can be decoded. There is no capture:
-overlapping receptions are all lost.
+collide: the energy arrives whether or not the frame can be decoded. With the disk model
+(``reception = "disk"``) there is no capture: overlapping receptions are all lost; with
+the log-distance model (:mod:`netsim.reception`) a frame is decoded when its SINR over the
+overlapping ones clears the threshold, so a near sender can capture the receiver.
 
 When a frame goes on the air (:class:`Mac` subclasses)
 ------------------------------------------------------
@@ -54,6 +56,7 @@ import numpy as np
 import simpy
 
 from netsim.channel import ChannelConfig
+from netsim.reception import ReceptionModel
 
 TOUCH_S = 1e-12
 """Times this close are one instant (round-off of slot boundaries and airtimes)."""
@@ -67,15 +70,17 @@ class Medium:
 
     Parameters
     ----------
-    neighbours : per node, the nodes within its interference (and sensing) range.
+    neighbours : per node, the live nodes within its interference (and sensing) range:
+        the network's list, which it keeps current as links change and UAVs die.
     """
 
-    def __init__(self, neighbours: Sequence[Sequence[int]]) -> None:
+    def __init__(self, neighbours: list[tuple[int, ...]]) -> None:
         n = len(neighbours)
-        self.neighbours = [tuple(ns) for ns in neighbours]
+        # The network's own list, not a copy: kills and moving links update it in place.
+        self.neighbours = neighbours
         # Per receiver, what reached it (begin, end, frame) and what it sent (begin, end), in
         # the order they began; entries that ended long enough ago are dropped from the front.
-        self._heard: list[deque[tuple[float, float, int]]] = [deque() for _ in range(n)]
+        self._heard: list[deque[tuple[float, float, int, float]]] = [deque() for _ in range(n)]
         self._own: list[deque[tuple[float, float]]] = [deque() for _ in range(n)]
         self.on_air_near = [0] * n  # neighbours transmitting now (carrier sense)
         self._busy_from = [0.0] * n
@@ -83,11 +88,19 @@ class Medium:
         self._longest_s = 0.0
 
     def start(
-        self, node: int, now: float, airtime_s: float, delay_s: float, frame: int
+        self,
+        node: int,
+        now: float,
+        airtime_s: float,
+        delay_s: float,
+        frame: int,
+        powers_mw: Sequence[float] | None = None,
     ) -> tuple[tuple[int, ...], list[int]]:
         """``node`` starts transmitting ``frame`` at ``now`` for ``airtime_s``; it reaches
-        its neighbours ``delay_s`` later. Returns the neighbours it reaches (give them back
-        to :meth:`end`: links can change meanwhile) and those whose medium turned busy."""
+        its neighbours ``delay_s`` later, with ``powers_mw`` (in neighbour order; None: the
+        disk model, where power does not matter). Returns the neighbours it reaches (give
+        them back to :meth:`end`: links can change meanwhile) and those whose medium turned
+        busy."""
         self._longest_s = max(self._longest_s, airtime_s + delay_s)
         begin, end = now + delay_s, now + delay_s + airtime_s
         own = self._own[node]
@@ -97,11 +110,11 @@ class Medium:
         reached = self.neighbours[node]
         busy = []
         horizon = now - self._longest_s
-        for r in reached:
+        for i, r in enumerate(reached):
             heard = self._heard[r]
             while heard and heard[0][1] < horizon:
                 heard.popleft()
-            heard.append((begin, end, frame))
+            heard.append((begin, end, frame, 1.0 if powers_mw is None else powers_mw[i]))
             if self.on_air_near[r] == 0:
                 self._busy_from[r] = now
                 busy.append(r)
@@ -118,16 +131,37 @@ class Medium:
                 idle.append(r)
         return idle
 
-    def collided(self, receiver: int, begin: float, end: float, frame: int) -> bool:
-        """Did anything else reach ``receiver`` during [begin, end], or did it transmit?
+    def verdict(
+        self,
+        receiver: int,
+        begin: float,
+        end: float,
+        frame: int,
+        reception: ReceptionModel | None,
+    ) -> str:
+        """How ``receiver``'s reception of ``frame`` over [begin, end] ended: "ok",
+        "collided" (another transmission reached it meanwhile, or it transmitted) or, with
+        a reception model, "faded" (too weak over noise alone).
 
-        Intervals that only touch (one ends as the next begins, back to back in slots)
-        do not overlap: times closer than :data:`TOUCH_S` count as equal."""
+        With the disk model any overlap collides; with a reception model the frame is
+        decoded if its SINR over the overlapping ones clears the threshold (capture).
+        Intervals that only touch (back to back in slots) do not overlap: times closer than
+        :data:`TOUCH_S` count as equal."""
         lo, hi = begin + TOUCH_S, end - TOUCH_S
-        for b, e, other in self._heard[receiver]:
-            if other != frame and b < hi and e > lo:
-                return True
-        return any(b < hi and e > lo for b, e in self._own[receiver])
+        if any(b < hi and e > lo for b, e in self._own[receiver]):
+            return "collided"
+        signal, interference, overlapped = 0.0, 0.0, False
+        for b, e, other, power in self._heard[receiver]:
+            if other == frame:
+                signal = power
+            elif b < hi and e > lo:
+                overlapped = True
+                interference += power
+        if reception is None:
+            return "collided" if overlapped else "ok"
+        if reception.decodes(signal, interference):
+            return "ok"
+        return "collided" if overlapped and reception.decodes(signal) else "faded"
 
     def busy_share(self, now: float) -> float:
         """Mean over nodes of the share of [0, now] their medium was busy."""

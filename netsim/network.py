@@ -61,7 +61,8 @@ relays included), ``relays`` (transmissions by a node other than the origin),
 ``receptions`` (frames that arrived at a live node, duplicates included),
 ``delivered`` (handed to an agent), ``duplicates`` (suppressed copies), ``dropped``
 (receptions lost by the channel), ``jammed`` (receptions lost to a jammer),
-``collisions`` (receptions lost to overlapping transmissions, with a MAC), ``deferrals``
+``collisions`` (receptions lost to overlapping transmissions, with a MAC), ``faded``
+(receptions too weak to decode, with a reception model), ``deferrals``
 and ``backoff_s`` (CSMA's, :mod:`netsim.mac`), ``unroutable``, ``bytes_sent`` and
 ``max_frame_bytes`` (the largest frame put on the air). Per node, a transmission is
 charged to its sender and a reception (or loss) to its receiver.
@@ -71,7 +72,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, fields
 from typing import NamedTuple
 
@@ -81,12 +82,15 @@ import simpy
 
 from netsim.channel import ChannelConfig, ConstantLatency, DrawBuffer
 from netsim.mac import Mac, Medium, make_mac
+from netsim.reception import ReceptionModel
 from protocol.base import Message, Transmit
 
 Deliver = Callable[[int, Message], None]
 Transmitted = Callable[[int], None]
 Jammed = Callable[[float, tuple[int, ...]], tuple[int, ...]]
 """``jammed(t_s, receivers)``: the receivers (a subset, in order) whose reception is jammed."""
+Positions = Callable[[float, Sequence[int]], np.ndarray]
+"""``positions(t_s, nodes)``: where ``nodes`` are at ``t_s``, shape (len(nodes), 3), metres."""
 
 
 @dataclass(frozen=True)
@@ -105,6 +109,7 @@ class TrafficCounters:
     max_frame_bytes: int = 0
     jammed: int = 0
     collisions: int = 0
+    faded: int = 0
     deferrals: int = 0
     backoff_s: float = 0.0
 
@@ -189,6 +194,8 @@ class Network:
     transmitted : ``transmitted(node)`` is called when a frame ``node`` originated
         has left its transmitter (None: no such signal, and no event for it).
     jammed : reception filter of jammers (module docstring); None: no jammer.
+    positions : ``positions(t_s, nodes)``, (len(nodes), 3) positions in metres; needed by
+        the log-distance reception model (``netsim.reception``).
     """
 
     def __init__(
@@ -202,6 +209,7 @@ class Network:
         log_transmissions: bool = False,
         transmitted: Transmitted | None = None,
         jammed: Jammed | None = None,
+        positions: Positions | None = None,
     ) -> None:
         n = graph.number_of_nodes()
         if set(graph.nodes) != set(range(n)):
@@ -219,6 +227,12 @@ class Network:
         self._graph_is_ours = False
         self._jammed = jammed
         self._alive = [True] * n
+        self._reception: ReceptionModel | None = None
+        self._positions = positions
+        if channel.reception != "disk":
+            if positions is None:
+                raise ValueError("the log-distance reception model needs the UAVs' positions")
+            self._reception = ReceptionModel(channel, rng)
         self._mac: Mac | None = None
         if channel.mac != "none":
             # The medium reads the live neighbour lists, which links and kills update.
@@ -425,13 +439,24 @@ class Network:
         airtime_s = packet.message.size_bytes * self._airtime_s_per_byte
         latency_s = self._latency_s()
         self._frames += 1
-        reached, busy = self._medium.start(node, self._env.now, airtime_s, latency_s, self._frames)
+        powers = self._powers(node, self._neighbours[node])
+        reached, busy = self._medium.start(
+            node, self._env.now, airtime_s, latency_s, self._frames, powers
+        )
         for r in busy:
             self._mac.busy(r)
         self._on_air(node, packet, hop, link_to, airtime_s, (self._frames, latency_s))
         done = simpy.Timeout(self._env, airtime_s, (node, reached))
         done.callbacks.append(self._sent)
         return airtime_s
+
+    def _powers(self, node: int, receivers: Sequence[int]) -> list[float] | None:
+        """Received powers (mW) of a transmission of ``node`` at ``receivers``, now (None
+        without a reception model)."""
+        if self._reception is None or not receivers:
+            return None
+        where = self._positions(self._env.now, [node, *receivers])
+        return self._reception.powers_mw(where[0], where[1:])
 
     def _sent(self, event: simpy.Event) -> None:
         """A shared medium: ``node``'s frame has left; the medium frees, the next goes."""
@@ -488,6 +513,17 @@ class Network:
             received, lost = self._split(node, candidates)
             for receiver in lost:
                 self._tally[receiver].dropped += 1
+        if shared is None and self._reception is not None and received:
+            # No shared medium, so no interference: an SNR test per reception.
+            decodes = self._reception.decodes
+            powers = self._powers(node, received)
+            faded = [r for r, p in zip(received, powers, strict=True) if not decodes(p)]
+            if faded:
+                for receiver in faded:
+                    self._tally[receiver].faded += 1
+                gone = set(faded)
+                received = tuple(r for r in received if r not in gone)
+                lost = (*lost, *faded)
         if self._jammed is not None and received:
             jammed = self._jammed(self._env.now, tuple(received))
             if jammed:
@@ -544,20 +580,25 @@ class Network:
         """Receptions on a shared medium complete: those that collided are lost."""
         self.in_flight -= 1
         packet, hop, receivers, frame, begin, end, logged = event.value
-        survivors, collided = [], []
+        survivors, collided, faded = [], [], []
         for receiver in receivers:
             if not self._alive[receiver]:
                 continue
-            if self._medium.collided(receiver, begin, end, frame):
+            verdict = self._medium.verdict(receiver, begin, end, frame, self._reception)
+            if verdict == "ok":
+                survivors.append(receiver)
+            elif verdict == "collided":
                 self._tally[receiver].collisions += 1
                 collided.append(receiver)
             else:
-                survivors.append(receiver)
-        if collided and logged >= 0:
+                self._tally[receiver].faded += 1
+                faded.append(receiver)
+        if (collided or faded) and logged >= 0:
             record = self._log[logged]
             self._log[logged] = dataclasses.replace(
                 record,
-                receivers=tuple(r for r in record.receivers if r not in collided),
+                receivers=tuple(r for r in record.receivers if r not in collided + faded),
+                lost=(*record.lost, *faded),
                 collided=tuple(collided),
             )
         self._land(packet, hop, survivors)

@@ -37,6 +37,13 @@ fields, units in the names::
     slot_s = 2e-05               # absent: the MAC's default
     difs_s = 5e-05
     cw_slots = 32
+    reception = "logdistance"    # disk (default) or logdistance, with:
+    tx_power_dbm = 20.0
+    reference_loss_db = 40.0
+    path_loss_exponent = 2.7
+    noise_dbm = -95.0
+    sinr_threshold_db = 10.0
+    fading = "rayleigh"          # none, rayleigh, nakagami:M
 
 Every key may be left out (its default applies); an unknown key, a wrong type or a
 file that is not TOML is one :class:`RunFileError` naming the key.
@@ -78,6 +85,13 @@ FIELDS: dict[str, tuple[str, tuple[type, ...]]] = {
     "slot_s": ("slot", (int, float)),
     "difs_s": ("difs", (int, float)),
     "cw_slots": ("cw", (int,)),
+    "reception": ("reception", (str,)),
+    "tx_power_dbm": ("tx_power", (int, float)),
+    "reference_loss_db": ("reference_loss", (int, float)),
+    "path_loss_exponent": ("path_loss_exponent", (int, float)),
+    "noise_dbm": ("noise", (int, float)),
+    "sinr_threshold_db": ("sinr_threshold", (int, float)),
+    "fading": ("fading", (str,)),
     "restrike": ("no_restrike", (bool,)),
     "restrike_detection_s": ("restrike_detection", (int, float)),
 }

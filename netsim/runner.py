@@ -139,6 +139,9 @@ class RunConfig:
     mac, slot_s, difs_s, cw_slots : medium access (``none`` (default), ``aloha``,
         ``slotted-aloha``, ``csma``) and its slot, DIFS and contention window
         (``netsim.channel``, ``netsim.mac``).
+    reception, tx_power_dbm, reference_loss_db, path_loss_exponent, noise_dbm,
+        sinr_threshold_db, fading : the reception model (``disk`` (default) or
+        ``logdistance``, ``netsim.reception``) and its knobs.
     """
 
     scenario: str | Scenario = "paper"
@@ -170,6 +173,13 @@ class RunConfig:
     slot_s: float | None = None
     difs_s: float = 50e-6
     cw_slots: int = 32
+    reception: str = "disk"
+    tx_power_dbm: float = 20.0
+    reference_loss_db: float = 40.0
+    path_loss_exponent: float = 2.7
+    noise_dbm: float = -95.0
+    sinr_threshold_db: float = 10.0
+    fading: str = "none"
 
     def channel(self) -> ChannelConfig:
         """The channel model this config describes (raises ChannelError on bad values)."""
@@ -187,6 +197,13 @@ class RunConfig:
             slot_s=self.slot_s,
             difs_s=self.difs_s,
             cw_slots=self.cw_slots,
+            reception=self.reception,
+            tx_power_dbm=self.tx_power_dbm,
+            reference_loss_db=self.reference_loss_db,
+            path_loss_exponent=self.path_loss_exponent,
+            noise_dbm=self.noise_dbm,
+            sinr_threshold_db=self.sinr_threshold_db,
+            fading=self.fading,
         )
 
 
@@ -385,7 +402,7 @@ def check_config(config: RunConfig) -> Scenario:
             raise UserError(f"--kill names UAV {uav_id} twice (a UAV dies once)")
         seen.add(uav_id)
     positions = np.array([u.position_m for u in scenario.uavs], dtype=float)
-    build_topology(config.topology or scenario.topology, positions, np.random.default_rng(0))
+    build_topology(topology_spec(config, scenario), positions, np.random.default_rng(0))
     for text in config.cuts:
         parse_cut(text, scenario)
     for text in config.jams:
@@ -396,6 +413,17 @@ def check_config(config: RunConfig) -> Scenario:
             f"got {config.restrike_detection_s}"
         )
     return scenario
+
+
+def topology_spec(config: RunConfig, scenario: Scenario) -> str:
+    """The run's topology spec: ``--topology`` or the scenario's own, with ``radio`` read
+    as the unit disk of the log-distance model's range (``netsim.reception``)."""
+    spec = config.topology or scenario.topology
+    if spec != "radio":
+        return spec
+    if config.reception != "logdistance":
+        raise UserError("--topology radio needs --reception logdistance (it is that model's range)")
+    return f"disk:{config.channel().radio_range_m:.6g}"
 
 
 def dcsdm_config(protocol: str, config: RunConfig) -> DcsdmConfig:
@@ -488,7 +516,7 @@ def decide(
     """
     motion = SwarmMotion(scenario, engagement, fresh_information=not config.stale_information)
     links = MovingLinks(
-        config.topology or scenario.topology,
+        topology_spec(config, scenario),
         motion,
         {(min(a, b), max(a, b)) for a, b in graph.edges},
         static=config.static_topology,
@@ -496,6 +524,7 @@ def decide(
     )
     gains = None if config.stale_information else motion.gain_row
     problem = engagement.problem
+    radio = config.reception != "disk"
     agents = build_agents(config.protocol, problem, config, gains)
     sim = simulate(
         agents,
@@ -508,7 +537,8 @@ def decide(
         links=links,
         jammed=jam_filter(jams, motion) if jams else None,
         # Committed teams fly only where their positions matter: moving links, jammers.
-        decided=motion.decided if links.moving or jams else None,
+        decided=motion.decided if links.moving or jams or radio else None,
+        positions=motion.positions_m if radio else None,
     )
     verdict = judge(problem, agents, sim)
     return Decision(motion, agents, sim, verdict, decided_assignment(agents, sim, verdict))
@@ -531,7 +561,7 @@ def run(config: RunConfig) -> RunResult:
     problem = engagement.problem
     rng = np.random.default_rng(config.seed)
     positions = np.array([u.position_m for u in scenario.uavs], dtype=float)
-    graph = build_topology(config.topology or scenario.topology, positions, rng)
+    graph = build_topology(topology_spec(config, scenario), positions, rng)
     index = {u.id: k for k, u in enumerate(scenario.uavs)}
     kills = {index[uav_id]: t_s for uav_id, t_s in config.kills}
     cuts = tuple(parse_cut(text, scenario) for text in config.cuts)
@@ -550,7 +580,7 @@ def run(config: RunConfig) -> RunResult:
             engagement,
             first,
             graph,
-            config.topology or scenario.topology,
+            topology_spec(config, scenario),
             config.static_topology,
             kills,
             cuts,
@@ -710,7 +740,7 @@ def run_json(result: RunResult) -> dict[str, Any]:
         "protocol": config.protocol,
         "seed": config.seed,
         "channel": {
-            "topology": config.topology or result.scenario.topology,
+            "topology": topology_spec(config, result.scenario),
             "latency": config.latency,
             "latency_per_link": config.latency_per_link,
             "processing_s": config.processing_s,
@@ -724,6 +754,13 @@ def run_json(result: RunResult) -> dict[str, Any]:
             "slot_s": config.slot_s,
             "difs_s": config.difs_s,
             "cw_slots": config.cw_slots,
+            "reception": config.reception,
+            "tx_power_dbm": config.tx_power_dbm,
+            "reference_loss_db": config.reference_loss_db,
+            "path_loss_exponent": config.path_loss_exponent,
+            "noise_dbm": config.noise_dbm,
+            "sinr_threshold_db": config.sinr_threshold_db,
+            "fading": config.fading,
             "static_topology": config.static_topology,
             "stale_information": config.stale_information,
             "cuts": list(config.cuts),
@@ -746,6 +783,7 @@ def run_json(result: RunResult) -> dict[str, Any]:
             "max_frame_bytes": counters.max_frame_bytes,
             "jammed": counters.jammed,
             "collisions": counters.collisions,
+            "faded": counters.faded,
             "deferrals": counters.deferrals,
             "backoff_s": counters.backoff_s,
             "busy_share": sim.busy_share,

@@ -60,7 +60,7 @@ import numpy as np
 import simpy
 
 from netsim.channel import ChannelConfig
-from netsim.network import Jammed, Network, TrafficCounters, TransmissionRecord
+from netsim.network import Jammed, Network, Positions, TrafficCounters, TransmissionRecord
 from netsim.topology import NetworkSummary, describe_network
 from protocol.base import Action, Agent, Message, Note, SetTimer, Transmit
 
@@ -326,6 +326,7 @@ def simulate(
     links: LinkSchedule | None = None,
     jammed: Jammed | None = None,
     decided: Decided | None = None,
+    positions: Positions | None = None,
 ) -> SimResult:
     """Run ``agents`` over ``graph`` until they converge or ``until_s`` is reached.
 
@@ -342,6 +343,8 @@ def simulate(
     jammed : reception filter of jammers (``netsim.network``); None: no jammer.
     decided : called at every change of a UAV's ``decision`` (``netsim.mobility`` flies
         a team once it is complete).
+    positions : where the UAVs are (``netsim.network.Positions``), for the log-distance
+        reception model.
 
     Returns
     -------
@@ -378,6 +381,7 @@ def simulate(
         log_transmissions=log_transmissions,
         transmitted=(lambda node: hosts[node].transmitted()) if paced else None,
         jammed=jammed,
+        positions=positions,
     )
     hosts.extend(_Host(agent, env, network, progress) for agent in agents)
     receivers.extend(host.receive for host in hosts)

@@ -128,6 +128,13 @@ CASES = [
     ("run --mac slotted-aloha --bitrate 1e6 --slot 0", "slot_s must be a positive number"),
     ("run --mac csma --bitrate 1e6 --cw 0", "cw_slots must be an integer >= 1"),
     ("run --mac csma --bitrate 1e6 --difs -1", "difs_s must be a finite number of seconds"),
+    # --- reception
+    ("run --fading rayleigh", "--fading needs --reception logdistance"),
+    ("run --topology radio", "--topology radio needs --reception logdistance"),
+    ("run --reception foo", "invalid choice: 'foo'"),
+    ("run --reception logdistance --fading nakagami:x", "fading must be none, rayleigh or"),
+    ("run --reception logdistance --path-loss-exponent 0", "path_loss_exponent must be"),
+    ("run --reception logdistance --noise nan", "noise_dbm must be a finite number"),
     # --- link faults
     ("run --cut 1-2", "--cut expects A-B@T1[:T2]"),
     ("run --cut 1-99@0", "no UAV 99"),

@@ -122,3 +122,25 @@ def test_dcsdm_over_csma_converges_and_counts_its_collisions():
     assert messages["collisions"] == counters.collisions
     again = run(config)
     assert again.sim.counters == counters  # one seeded generator: the same backoffs
+
+
+def test_the_medium_follows_the_links_of_the_moment():
+    """A link cut before two overlapping frames: the far sender no longer reaches the
+    receiver, so it no longer collides there (the medium reads the network's live links)."""
+    env = simpy.Environment()
+    channel = ChannelConfig(latency=ConstantLatency(0.0), bitrate_bps=BITRATE_BPS, mac="aloha")
+    heard: list[tuple[int, int]] = []
+    network = Network(
+        env,
+        nx.complete_graph(3),
+        channel,
+        np.random.default_rng(0),
+        lambda node, m: heard.append((node, m.uid)),
+    )
+    network.set_links(frozenset({(0, 1), (0, 2)}))  # 1-2 cut
+    network.send(0, Transmit(Frame(0), hops=1))
+    later = env.timeout(AIRTIME_S / 2)
+    later.callbacks.append(lambda _e: network.send(2, Transmit(Frame(2), hops=1)))
+    env.run()
+    assert (1, 0) in heard  # 2 cannot reach 1 any more
+    assert network.node_counters()[1].collisions == 0

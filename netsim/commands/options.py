@@ -11,7 +11,7 @@ import argparse
 import math
 from typing import Any
 
-from netsim.channel import MACS
+from netsim.channel import MACS, RECEPTIONS
 from netsim.errors import UserError
 from netsim.runner import RunConfig
 from protocol.base import MIN_MTU_BYTES
@@ -129,6 +129,34 @@ def add_fixed_options(p: argparse.ArgumentParser) -> None:
         help="CSMA's contention window, slots (default %(default)s)",
     )
     p.add_argument(
+        "--reception",
+        default=DEFAULTS.reception,
+        choices=RECEPTIONS,
+        help="disk: a graph neighbour hears every frame the loss draw spares; logdistance: "
+        "path loss, fading and an SINR threshold too (default %(default)s)",
+    )
+    for flag, name, unit in (
+        ("--tx-power", "tx_power_dbm", "dBm"),
+        ("--reference-loss", "reference_loss_db", "dB at 1 m"),
+        ("--path-loss-exponent", "path_loss_exponent", "n"),
+        ("--noise", "noise_dbm", "dBm"),
+        ("--sinr-threshold", "sinr_threshold_db", "dB"),
+    ):
+        p.add_argument(
+            flag,
+            type=float,
+            default=getattr(DEFAULTS, name),
+            metavar=unit.split()[0].upper(),
+            help=f"log-distance model: {name.removesuffix('_db').removesuffix('_dbm')} "
+            f"({unit}; default %(default)s)",
+        )
+    p.add_argument(
+        "--fading",
+        default=DEFAULTS.fading,
+        metavar="none|rayleigh|nakagami:M",
+        help="fading of the log-distance model, per reception (default %(default)s)",
+    )
+    p.add_argument(
         "--mtu",
         type=int,
         default=DEFAULTS.mtu_bytes,
@@ -169,6 +197,13 @@ def fixed_options(args: argparse.Namespace) -> dict[str, Any]:
         "slot_s": args.slot,
         "difs_s": args.difs,
         "cw_slots": args.cw,
+        "reception": args.reception,
+        "tx_power_dbm": args.tx_power,
+        "reference_loss_db": args.reference_loss,
+        "path_loss_exponent": args.path_loss_exponent,
+        "noise_dbm": args.noise,
+        "sinr_threshold_db": args.sinr_threshold,
+        "fading": args.fading,
         "restrike": not args.no_restrike,
         "restrike_detection_s": args.restrike_detection,
     }

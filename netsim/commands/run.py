@@ -334,9 +334,14 @@ def summary(result: RunResult, d: dict[str, Any]) -> str:
     lines.append(
         f"messages: {msg['originated']} originated, {msg['transmissions']} transmissions, "
         f"{msg['receptions']} receptions, {msg['dropped']} dropped{lost}, "
-        + (f"{msg['jammed']} jammed, " if msg["jammed"] else "")
+        + "".join(f"{msg[k]} {k}, " for k in ("jammed", "collisions", "faded") if msg[k])
         + f"{msg['bytes']} bytes (largest frame {msg['max_frame_bytes']} B)"
     )
+    if msg["busy_share"] is not None:
+        lines.append(
+            f"medium: busy {msg['busy_share']:.0%} of the time at a UAV; {msg['deferrals']} "
+            f"deferrals, {msg['backoff_s']:.3f} s of backoff"
+        )
     lines.append("decision:")
     for target in s.targets:
         team = d["assignment"].get(str(target.id), [])
