@@ -217,7 +217,9 @@ def main() -> int:
     parser.add_argument("--runs", type=int, default=2000)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--wall", type=float, default=60.0, help="wall bound per run, s")
+    # 120 s: a broadcast storm under pure ALOHA on a complete graph of 50+ UAVs (every frame
+    # collides, so DCSDM repeats itself until --until) takes up to ~85 s and still ends.
+    parser.add_argument("--wall", type=float, default=120.0, help="wall bound per run, s")
     parser.add_argument(
         "--failures", type=Path, default=Path(__file__).with_name("soak_failures.txt")
     )

@@ -85,7 +85,7 @@ class Medium:
         self.on_air_near = [0] * n  # neighbours transmitting now (carrier sense)
         self._busy_from = [0.0] * n
         self.busy_s = [0.0] * n
-        self._longest_s = 0.0
+        self._longest_s = 0.0  # the longest airtime so far
 
     def start(
         self,
@@ -101,7 +101,9 @@ class Medium:
         disk model, where power does not matter). Returns the neighbours it reaches (give
         them back to :meth:`end`: links can change meanwhile) and those whose medium turned
         busy."""
-        self._longest_s = max(self._longest_s, airtime_s + delay_s)
+        # A reception still to be judged ends after now, so it began after now - the
+        # longest airtime: what ended before that can never overlap one again.
+        self._longest_s = max(self._longest_s, airtime_s)
         begin, end = now + delay_s, now + delay_s + airtime_s
         own = self._own[node]
         while own and own[0][1] < now - self._longest_s:

@@ -518,20 +518,10 @@ class Network:
             decodes = self._reception.decodes
             powers = self._powers(node, received)
             faded = [r for r, p in zip(received, powers, strict=True) if not decodes(p)]
-            if faded:
-                for receiver in faded:
-                    self._tally[receiver].faded += 1
-                gone = set(faded)
-                received = tuple(r for r in received if r not in gone)
-                lost = (*lost, *faded)
+            received, lost = self._drop(received, lost, faded, "faded")
         if self._jammed is not None and received:
             jammed = self._jammed(self._env.now, tuple(received))
-            if jammed:
-                for receiver in jammed:
-                    self._tally[receiver].jammed += 1
-                hit = set(jammed)
-                received = tuple(r for r in received if r not in hit)
-                lost = (*lost, *jammed)
+            received, lost = self._drop(received, lost, jammed, "jammed")
         if self._log is not None:
             self._log.append(
                 TransmissionRecord(
@@ -570,6 +560,18 @@ class Network:
             self.in_flight += 1
             event = simpy.Timeout(env, airtime_s + self._latency_s(), (packet, hop, received))
             event.callbacks.append(self._arrive)
+
+    def _drop(
+        self, received: Sequence[int], lost: Sequence[int], gone: Sequence[int], counter: str
+    ) -> tuple[Sequence[int], Sequence[int]]:
+        """Move the receptions ``gone`` from received to lost, counting them as ``counter``."""
+        if not gone:
+            return received, lost
+        for receiver in gone:
+            tally = self._tally[receiver]
+            setattr(tally, counter, getattr(tally, counter) + 1)
+        out = set(gone)
+        return tuple(r for r in received if r not in out), (*lost, *gone)
 
     def _on_transmitted(self, event: simpy.Event) -> None:
         self.in_flight -= 1
