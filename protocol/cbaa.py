@@ -35,7 +35,10 @@ bid. The rules, as the agent applies them:
 
 Why the bids end at the greedy solution. Entries only ever increase, and a full
 snapshot that shows UAV k on a new slot also shows its old slot taken by a
-stronger bidder, so no table ever lists one UAV on two slots. By induction over
+stronger bidder, so no table ever lists one UAV on two slots. (A table split over
+frames breaks that for a while: a run can show UAV k on its new slot before, or without,
+the run that shows its old slot taken. The view then counts k on its latest slot,
+:func:`filled_assignment`; the missing run repairs the table when it arrives.) By induction over
 the picks of :func:`sequential_greedy` (greedy pick k is locked into every table
 within k * D exchanges, D = diameter of the communication graph), every agent's
 table equals the greedy table after at most ``K * D`` rounds of synchronous
@@ -145,7 +148,10 @@ def slot_targets(required: Sequence[int] | np.ndarray) -> tuple[int, ...]:
 
 
 def filled_assignment(
-    winners: Sequence[int | None], slot_target: Sequence[int], n_uavs: int
+    winners: Sequence[int | None],
+    slot_target: Sequence[int],
+    n_uavs: int,
+    bids: Sequence[float] | None = None,
 ) -> Assignment:
     """The assignment a slot table stands for, dropping partly filled targets.
 
@@ -154,6 +160,12 @@ def filled_assignment(
     winners : winning UAV index per slot (``None``: empty).
     slot_target : target index per slot, as :func:`slot_targets` gives.
     n_uavs : roster size.
+    bids : the winning bid per slot. An agent's table can list one UAV on two slots
+        while it lacks a run of slots (a table split over frames, one of them lost:
+        the run that shows the UAV's old slot taken): given the bids, the UAV counts on
+        the slot of its lowest bid (its latest: a UAV bids again only when outbid, on an
+        option it ranks lower) and its other slots count as empty. Without them such a
+        table is an error.
 
     Returns
     -------
@@ -162,11 +174,17 @@ def filled_assignment(
 
     Raises
     ------
-    ValueError if the lengths differ, a winner is not a UAV index, or a UAV holds
-    two slots.
+    ValueError if the lengths differ, a winner is not a UAV index, or (without
+    ``bids``) a UAV holds two slots.
     """
     if len(winners) != len(slot_target):
         raise ValueError(f"winners has {len(winners)} slots, slot_target {len(slot_target)}")
+    if bids is not None:
+        latest: dict[int, int] = {}
+        for s, k in enumerate(winners):
+            if k is not None and (k not in latest or bids[s] < bids[latest[k]]):
+                latest[k] = s
+        winners = [k if k is None or latest[k] == s else None for s, k in enumerate(winners)]
     full = set(slot_target)
     for k, j in zip(winners, slot_target, strict=True):
         if k is None:
@@ -393,7 +411,7 @@ class CbaaAgent:
     @property
     def view(self) -> tuple[int | None, ...]:
         """The agent's belief about the whole decision: the outcome of its table."""
-        return filled_assignment(self._winners, self._slot_target, self._n_uavs)
+        return filled_assignment(self._winners, self._slot_target, self._n_uavs, self._bids)
 
     @property
     def bids(self) -> tuple[float, ...]:

@@ -10,6 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from netsim.runner import EndReason, RunConfig, run
 from protocol.base import Agent, Note, SetTimer, Transmit
 from protocol.cbaa import (
     SEND_TIMER,
@@ -113,6 +114,31 @@ def test_greedy_fills_slots_in_order_and_partial_targets_are_dropped() -> None:
 def test_filled_assignment_rejects_bad_tables() -> None:
     with pytest.raises(ValueError, match="two slots"):
         filled_assignment((1, 1), (0, 1), 2)
+    # With the bids, a UAV listed twice (a lost run of a split table) counts on its
+    # latest, lowest bid; its other slot is empty.
+    assert filled_assignment((1, 1), (0, 1), 2, bids=(5.0, 3.0)) == (None, 1)
+
+
+def test_found_by_the_soak_a_split_table_missing_a_run_does_not_crash_the_agent() -> None:
+    config = RunConfig(
+        scenario="scarce:49x2:405993",
+        topology="line",
+        protocol="cbaa",
+        latency="lognormal:0.01:0.5",
+        loss=0.353,
+        bitrate_bps=250000,
+        mtu_bytes=252,
+        seed=1814137495,
+        until_s=120,
+        kills=((27, 0.575), (30, 0.303), (36, 0.96)),
+        mac="slotted-aloha",
+        reception="logdistance",
+        fading="rayleigh",
+        static_topology=True,
+        fly=False,
+    )
+    result = run(config)  # raised "UAV index 23 holds two slots"
+    assert result.end_reason in {r.value for r in EndReason}
     with pytest.raises(ValueError, match="slots"):
         filled_assignment((1,), (0, 1), 2)
     with pytest.raises(ValueError, match="UAV index"):
