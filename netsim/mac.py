@@ -61,7 +61,7 @@ from netsim.reception import ReceptionModel
 TOUCH_S = 1e-12
 """Times this close are one instant (round-off of slot boundaries and airtimes)."""
 
-Transmit = Callable[[int], float]
+PutOnAir = Callable[[int], float]
 """``transmit(node)``: put ``node``'s head frame on the air now; returns its airtime (s)."""
 
 
@@ -190,7 +190,7 @@ class Mac:
         self,
         env: simpy.Environment,
         medium: Medium,
-        transmit: Transmit,
+        transmit: PutOnAir,
         channel: ChannelConfig,
         rng: np.random.Generator,
     ) -> None:
@@ -244,7 +244,7 @@ class Csma(Mac):
         self,
         env: simpy.Environment,
         medium: Medium,
-        transmit: Transmit,
+        transmit: PutOnAir,
         channel: ChannelConfig,
         rng: np.random.Generator,
     ) -> None:
@@ -344,7 +344,7 @@ class Csma(Mac):
 def make_mac(
     env: simpy.Environment,
     medium: Medium,
-    transmit: Transmit,
+    transmit: PutOnAir,
     channel: ChannelConfig,
     rng: np.random.Generator,
 ) -> Mac:

@@ -11,7 +11,9 @@ Choices
 - **Hosts are callbacks, not SimPy processes.** An agent is itself a callback-driven
   state machine, so a process per UAV would only add an inbox and two context
   switches per message; as callbacks, one delivered message costs exactly the one
-  reception event the network already schedules.
+  reception event the network already schedules. (A UAV's life -- fly, commit,
+  strike or die -- is a SimPy process, in ``netsim.mission``; it sees a decision
+  through the commits this loop produces.)
 - **Timers** are ``simpy.Timeout`` events, at most one queued per key. Re-arming a
   key to a later time only moves its deadline: when the queued event fires early it
   queues itself again for the rest, so the event queue never fills with dead
