@@ -9,7 +9,8 @@ Prints, in one run:
 2. **CSMA**: saturated broadcast on a complete graph of n UAVs (every UAV always has a
    frame) against Bianchi's model (IEEE JSAC 2000) with a fixed window (m = 0: broadcasts
    are not acknowledged, so the window never doubles): tau = 2 / (W + 1), and both a
-   success and a collision occupy the channel for airtime + DIFS.
+   success and a collision occupy the channel for airtime + DIFS. And a lone flood along a
+   line: each hop costs airtime + DIFS + a mean backoff of (W - 1) / 2 slots.
 3. **Cost**: the network layer under ``--mac csma`` floods against bare SimPy
    (``bench_network.py``), frames per second over frames per second; and ``paper`` decided
    under CSMA against the same run without a MAC, wall time (goals: >= 0.25x and <= 3x).
@@ -99,6 +100,39 @@ def csma_saturation(n: int, seconds: float, cw: int, seed: int) -> float:
     return len(received) * AIRTIME_S / seconds
 
 
+def line_flood_hop_delays(hops: int, floods: int, seed: int) -> np.ndarray:
+    """Per-hop delays (s) of ``floods`` floods, one at a time, along a line of ``hops`` hops
+    under CSMA: every hop's reception instant minus the previous hop's."""
+    graph = nx.path_graph(hops + 1)
+    env = simpy.Environment()
+    rng = np.random.default_rng(seed)
+    channel = ChannelConfig(latency=ConstantLatency(0.0), bitrate_bps=BITRATE_BPS, mac="csma")
+    heard: dict[tuple[int, int], float] = {}
+    network = Network(
+        env, graph, channel, rng, lambda node, m: heard.setdefault((m.uid, node), env.now)
+    )
+    gap_s = 2.0 * hops * (AIRTIME_S + channel.difs_s + channel.cw_slots * channel.slot_length_s)
+    for uid in range(floods):
+        event = env.timeout(uid * gap_s)
+        event.callbacks.append(
+            lambda _e, uid=uid: network.send(0, Transmit(Frame(uid), hops=hops + 1))
+        )
+    env.run()
+    delays = [
+        heard[(uid, node)] - heard[(uid, node - 1)]
+        for uid in range(floods)
+        for node in range(2, hops + 1)
+    ]
+    return np.array(delays)
+
+
+def line_hop_delay_s(channel: ChannelConfig) -> float:
+    """Expected hop of a lone flood on a line under CSMA: the relay finds the medium busy
+    until the frame it relays has ended, so it waits DIFS and a backoff of U{0..W-1} slots,
+    then sends for one airtime."""
+    return AIRTIME_S + channel.difs_s + (channel.cw_slots - 1) / 2 * channel.slot_length_s
+
+
 def bianchi_broadcast(n: int, cw: int, slot_s: float, airtime_s: float, difs_s: float) -> float:
     """Bianchi's saturation throughput with a fixed window ``cw`` (no retries, no ACK)."""
     tau = 2.0 / (cw + 1)
@@ -135,6 +169,13 @@ def main() -> None:
             n, channel.cw_slots, channel.slot_length_s, AIRTIME_S, channel.difs_s
         )
         print(f"   {n:>4} {s:>7.4f} {expect:>8.4f} {s / expect - 1:>+7.1%}")
+
+    delays = line_flood_hop_delays(30, 50, seed=0)
+    expect = line_hop_delay_s(channel)
+    print(
+        f"   a lone flood along a 30-hop line: {1e6 * delays.mean():.1f} us per hop against "
+        f"{1e6 * expect:.1f} us (airtime + DIFS + mean backoff), every hop delivered"
+    )
 
     print("3. cost of the shared medium")
     graph = connected_graph(60, 6.0, seed=1)

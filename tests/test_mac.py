@@ -25,6 +25,8 @@ from bench_mac import (
     aloha_throughput,
     bianchi_broadcast,
     csma_saturation,
+    line_flood_hop_delays,
+    line_hop_delay_s,
 )
 
 
@@ -144,3 +146,16 @@ def test_the_medium_follows_the_links_of_the_moment():
     env.run()
     assert (1, 0) in heard  # 2 cannot reach 1 any more
     assert network.node_counters()[1].collisions == 0
+
+
+def test_a_lone_flood_along_a_line_pays_difs_and_a_mean_backoff_per_hop():
+    """Each relay finds the medium busy until the frame it relays ends: DIFS, then a
+    backoff of U{0..31} slots, then one airtime; nothing collides, every hop delivers."""
+    delays = line_flood_hop_delays(30, 20, seed=0)
+    assert len(delays) == 20 * 29
+    channel = ChannelConfig(bitrate_bps=BITRATE_BPS, mac="csma")
+    assert delays.mean() == pytest.approx(line_hop_delay_s(channel), rel=0.02)
+    assert delays.min() >= AIRTIME_S + channel.difs_s - 1e-12
+    slots = (delays - AIRTIME_S - channel.difs_s) / channel.slot_length_s
+    assert np.allclose(slots, np.round(slots), atol=1e-6)  # whole slots of backoff
+    assert slots.max() <= channel.cw_slots - 1 + 1e-6
