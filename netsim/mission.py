@@ -576,19 +576,15 @@ class Mission:
             extra_t = part.start_s + np.arange(states.shape[1], stop) * SAMPLE_S
             extra = np.stack([self._state_at_end(part, t) for t in extra_t], axis=1)
             states = np.concatenate((states, extra), axis=1)
-        if reserve:
-            beyond = float(part.flight.final.speed_mps[row]) * max(until_s - part.end_s, 0.0)
-            within = float(flight.path_m[row]) if until_s >= part.end_s else None
-            if within is not None:
-                return states, within + beyond
-        elif last:
+        if reserve and until_s >= part.end_s:
+            # Past its wave's window a reserve flies straight on at its speed.
+            speed = float(flight.final.speed_mps[row])
+            return states, float(flight.path_m[row]) + speed * (until_s - part.end_s)
+        if last:
             return states, float(flight.path_m[row])
-        # Left for a later wave (or killed as a reserve) at ``until_s``: the path up to the
-        # sample there.
+        # Left for a later wave at ``until_s``: the path up to the sample there.
         upto = np.stack([c[row, : stop + 1] for c in columns[:3]])
-        return states[:, :stop] if not last else states, float(
-            np.sum(np.linalg.norm(np.diff(upto, axis=1), axis=0))
-        )
+        return states, float(np.sum(np.linalg.norm(np.diff(upto, axis=1), axis=0)))
 
     def _state_at_end(self, part: _Part, t_s: float) -> np.ndarray:
         """A reserve's state at ``t_s`` past its wave's window (straight and level)."""
