@@ -9,8 +9,10 @@ Prints, in one run:
 2. **CSMA**: saturated broadcast on a complete graph of n UAVs (every UAV always has a
    frame) against Bianchi's model (IEEE JSAC 2000) with a fixed window (m = 0: broadcasts
    are not acknowledged, so the window never doubles): tau = 2 / (W + 1), and both a
-   success and a collision occupy the channel for airtime + DIFS. And a lone flood along a
-   line: each hop costs airtime + DIFS + a mean backoff of (W - 1) / 2 slots.
+   success and a collision occupy the channel for airtime + DIFS. A lone flood along a
+   line: each hop costs airtime + DIFS + a mean backoff of (W - 1) / 2 slots. Two-hop
+   floods on a grid: the delivered share and the delay of the nodes one relay reaches
+   and of those two hidden relays reach, against their exact model.
 3. **Cost**: the network layer under ``--mac csma`` floods against bare SimPy
    (``bench_network.py``), frames per second over frames per second; and ``paper`` decided
    under CSMA against the same run without a MAC, wall time (goals: >= 0.25x and <= 3x).
@@ -24,12 +26,14 @@ import argparse
 import itertools
 import math
 import time
+from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import networkx as nx
 import numpy as np
 import simpy
-from bench_network import connected_graph, time_bare_flood, time_network
+from bench_network import PERIOD_S, Ping, connected_graph, time_bare_flood, time_network
 
 from netsim.channel import ChannelConfig, ConstantLatency
 from netsim.network import Network
@@ -133,6 +137,88 @@ def line_hop_delay_s(channel: ChannelConfig) -> float:
     return AIRTIME_S + channel.difs_s + (channel.cw_slots - 1) / 2 * channel.slot_length_s
 
 
+GRID_FRAME_BYTES = 50
+"""Frames of the grid check: 400 us at 1 Mbit/s, 20 slots, shorter than the window."""
+
+
+def grid_two_hop_floods(floods: int, seed: int) -> dict[str, tuple[float, float]]:
+    """Two-hop floods from the centre of a 5 x 5 grid (4-neighbour links) under CSMA.
+
+    Returns, per class of node -- ``ring1`` (one hop), ``straight`` (two hops along an
+    axis: one relay reaches it), ``diagonal`` (two hops diagonally: reached by two relays
+    that cannot hear each other) -- the share of (flood, node) pairs delivered and the
+    mean delay (s) from the flood's start to its first copy, over delivered pairs.
+    """
+    side = 5
+    graph = nx.convert_node_labels_to_integers(nx.grid_2d_graph(side, side), ordering="sorted")
+    centre = (side * side) // 2
+    xy = {k: divmod(k, side) for k in graph}
+    cx, cy = xy[centre]
+    classes: dict[str, list[int]] = {"ring1": [], "straight": [], "diagonal": []}
+    for k, (x, y) in xy.items():
+        dx, dy = abs(x - cx), abs(y - cy)
+        if dx + dy == 1:
+            classes["ring1"].append(k)
+        elif dx + dy == 2:
+            classes["diagonal" if dx == dy else "straight"].append(k)
+    env = simpy.Environment()
+    channel = ChannelConfig(latency=ConstantLatency(0.0), bitrate_bps=BITRATE_BPS, mac="csma")
+    heard: dict[tuple[int, int], float] = {}
+    network = Network(
+        env,
+        graph,
+        channel,
+        np.random.default_rng(seed),
+        lambda node, m: heard.setdefault((m.uid, node), env.now),
+    )
+    gap_s = 10 * (8 * GRID_FRAME_BYTES / BITRATE_BPS + channel.cw_slots * channel.slot_length_s)
+    # Flood u starts at (u + 1) gaps: at t = 0 a medium counts as just fallen idle
+    # (netsim.mac.Csma), so a frame sent then would back off.
+    for uid in range(floods):
+        event = env.timeout((uid + 1) * gap_s)
+        event.callbacks.append(
+            lambda _e, uid=uid: network.send(centre, Transmit(Frame(uid, GRID_FRAME_BYTES), hops=2))
+        )
+    env.run()
+    out = {}
+    for name, nodes in classes.items():
+        delays = [
+            heard[(uid, k)] - (uid + 1) * gap_s
+            for uid in range(floods)
+            for k in nodes
+            if (uid, k) in heard
+        ]
+        out[name] = (len(delays) / (floods * len(nodes)), float(np.mean(delays)))
+    return out
+
+
+def grid_two_hop_model(channel: ChannelConfig, frame_bytes: int) -> dict[str, tuple[float, float]]:
+    """The exact model of :func:`grid_two_hop_floods`: (delivery share, mean delay s).
+
+    The centre's frame reaches ring 1 after one airtime ``T``. Each ring-1 relay then
+    waits DIFS and a backoff of B ~ U{0..W-1} slots of length s (its medium turned busy
+    with the frame it relays), independently: ring-1 nodes are two hops apart and cannot
+    hear each other. A straight node hears one relay: delivered, after
+    ``2T + DIFS + E[B] s``. A diagonal node hears two relays, hidden from each other, and
+    decodes one only when they do not overlap, |B1 - B2| s >= T (back to back is
+    fine); its first copy then comes after ``2T + DIFS + min(B1, B2) s``. Over the W^2
+    equally likely pairs this is exact; with T = a whole slots the delivered share is
+    (W - a)(W - a + 1) / W^2.
+    """
+    airtime_s = 8 * frame_bytes / channel.bitrate_bps
+    slot_s, w = channel.slot_length_s, channel.cw_slots
+    hop_s = airtime_s + channel.difs_s
+    b = np.arange(w)
+    b1, b2 = np.meshgrid(b, b)
+    apart = np.abs(b1 - b2) * slot_s >= airtime_s - 1e-12
+    first = np.minimum(b1, b2)[apart]
+    return {
+        "ring1": (1.0, airtime_s),
+        "straight": (1.0, airtime_s + hop_s + (w - 1) / 2 * slot_s),
+        "diagonal": (apart.mean(), airtime_s + hop_s + first.mean() * slot_s),
+    }
+
+
 def bianchi_broadcast(n: int, cw: int, slot_s: float, airtime_s: float, difs_s: float) -> float:
     """Bianchi's saturation throughput with a fixed window ``cw`` (no retries, no ACK)."""
     tau = 2.0 / (cw + 1)
@@ -140,6 +226,141 @@ def bianchi_broadcast(n: int, cw: int, slot_s: float, airtime_s: float, difs_s: 
     success = n * tau * (1.0 - tau) ** (n - 1) / busy
     occupied = airtime_s + difs_s  # a success and a collision alike
     return success * busy * airtime_s / ((1.0 - busy) * slot_s + busy * occupied)
+
+
+def time_bare_csma_flood(
+    graph: nx.Graph, floods: int, channel: ChannelConfig
+) -> tuple[float, int, int, int]:
+    """``bench_network``'s flood workload in bare SimPy, on a CSMA skeleton with the event
+    structure of ``--mac csma``: a frame that finds the medium idle goes at once; one
+    that finds it busy waits until it falls idle, then a backoff timer of DIFS +
+    U{0..W-1} slots (and waits again if the medium is busy when it expires); on the air,
+    an end-of-airtime event (carrier sense falls) and one reception event. A reception
+    collides when another overlaps it at its receiver or the receiver transmits
+    meanwhile. No freezing, no post-backoff, no counters, no agents: the least a MAC with
+    collisions costs in SimPy.
+
+    Returns (wall seconds, frames, deliveries, events).
+    """
+    env = simpy.Environment()
+    n = graph.number_of_nodes()
+    neighbours = [tuple(sorted(graph.adj[v])) for v in range(n)]
+    rng = np.random.default_rng(0)
+    airtime_s = 8 * Ping(0).size_bytes / channel.bitrate_bps
+    latency_s = channel.latency.latency_s
+    slot_s, difs_s, window = channel.slot_length_s, channel.difs_s, channel.cw_slots
+    draws: list[int] = []
+    queues: list[deque[int]] = [deque() for _ in range(n)]
+    sending = [False] * n
+    transmitting = [False] * n
+    sensed = [0] * n  # neighbours on the air
+    # Per receiver, its receptions in progress: [receiver, still clean] (the same list
+    # objects the frame's arrival reads).
+    receiving: list[list[list]] = [[] for _ in range(n)]
+    seen: list[set[int]] = [set() for _ in range(n)]
+    deferred = [False] * n  # waits for its medium to fall idle
+    counts = [0, 0, 0]  # frames, deliveries, events
+
+    def handle(node: int, key: int) -> None:
+        """A delivery is handed to someone: the network's host and agent, here nobody."""
+
+    def backoff(node: int) -> None:
+        if not draws:
+            draws.extend(rng.integers(0, window, 1024).tolist())
+        counts[2] += 1
+        env.timeout(difs_s + draws.pop() * slot_s, node).callbacks.append(expire)
+
+    def ready(node: int) -> None:
+        if sensed[node]:
+            deferred[node] = True
+        else:
+            transmit(node)
+
+    def enqueue(node: int, key: int) -> None:
+        queues[node].append(key)
+        if not sending[node]:
+            sending[node] = True
+            ready(node)
+
+    def expire(event: simpy.Event) -> None:
+        ready(event.value)
+
+    def transmit(node: int) -> None:
+        key = queues[node].popleft()
+        counts[0] += 1
+        transmitting[node] = True
+        for record in receiving[node]:
+            record[1] = False  # half duplex
+        records = []
+        for r in neighbours[node]:
+            sensed[r] += 1
+            ongoing = receiving[r]
+            record = [r, not ongoing and not transmitting[r]]
+            for other in ongoing:
+                other[1] = False
+            ongoing.append(record)
+            records.append(record)
+        counts[2] += 2
+        env.timeout(airtime_s, (node, records)).callbacks.append(ended)
+        env.timeout(airtime_s + latency_s, (key, records)).callbacks.append(arrive)
+
+    def ended(event: simpy.Event) -> None:
+        node, records = event.value
+        transmitting[node] = False
+        for record in records:
+            r = record[0]
+            sensed[r] -= 1
+            # Records equal in value are interchangeable: both are no longer clean.
+            receiving[r].remove(record)
+            if deferred[r] and not sensed[r]:
+                deferred[r] = False
+                backoff(r)
+        if queues[node]:
+            ready(node)
+        else:
+            sending[node] = False
+
+    def arrive(event: simpy.Event) -> None:
+        key, records = event.value
+        for r, clean in records:
+            if clean and key not in seen[r]:
+                seen[r].add(key)
+                counts[1] += 1
+                enqueue(r, key)
+                handle(r, key)
+
+    def originate(event: simpy.Event) -> None:
+        node, k = event.value
+        key = k * n + node
+        seen[node].add(key)
+        enqueue(node, key)
+        if k + 1 < floods:
+            counts[2] += 1
+            env.timeout(PERIOD_S, (node, k + 1)).callbacks.append(originate)
+
+    for node in range(n):
+        counts[2] += 1
+        env.timeout(0.0, (node, 0)).callbacks.append(originate)
+    start = time.perf_counter()
+    env.run()
+    return time.perf_counter() - start, counts[0], counts[1], counts[2]
+
+
+def count_events(work: Callable[[], object]) -> int:
+    """How many events ``work()`` schedules in SimPy (every environment's, counted)."""
+    schedule = simpy.Environment.schedule
+    calls = [0]
+
+    def counted(self: simpy.Environment, *args: object, **kwargs: object) -> None:
+        calls[0] += 1
+        schedule(self, *args, **kwargs)
+
+    simpy.Environment.schedule = counted
+    try:
+        work()
+    finally:
+        simpy.Environment.schedule = schedule
+    return calls[0]
 
 
 def main() -> None:
@@ -177,18 +398,43 @@ def main() -> None:
         f"{1e6 * expect:.1f} us (airtime + DIFS + mean backoff), every hop delivered"
     )
 
+    floods = 2000
+    grid = grid_two_hop_floods(floods, seed=0)
+    model = grid_two_hop_model(channel, GRID_FRAME_BYTES)
+    print(
+        f"   two-hop floods from the centre of a 5x5 grid ({floods} floods, "
+        f"{GRID_FRAME_BYTES}-byte frames): delivered share and mean delay, against the model"
+    )
+    for name, (share, delay_s) in grid.items():
+        share_m, delay_m = model[name]
+        print(
+            f"   {name:<9} {share:>6.3f} ({share_m:.3f})  {1e6 * delay_s:>7.1f} us "
+            f"({1e6 * delay_m:.1f} us)"
+        )
     print("3. cost of the shared medium")
     graph = connected_graph(60, 6.0, seed=1)
     csma = ChannelConfig(latency=ConstantLatency(1e-4), bitrate_bps=BITRATE_BPS, mac="csma")
-    ours = bare = math.inf
+    ours = bare = skeleton = math.inf
     for _ in range(args.repeat):
         seconds, frames, _ = time_network(graph, csma, 20)
         ours = min(ours, seconds / frames)
-        seconds, frames, _ = time_bare_flood(graph, 20, per_link=False, draw=False)
-        bare = min(bare, seconds / frames)
+        seconds, bare_frames, _ = time_bare_flood(graph, 20, per_link=False, draw=False)
+        bare = min(bare, seconds / bare_frames)
+        seconds, skeleton_frames, _, skeleton_events = time_bare_csma_flood(graph, 20, csma)
+        skeleton = min(skeleton, seconds / skeleton_frames)
+    events = count_events(lambda: time_network(graph, csma, 20))
     print(
-        f"   floods under csma: {ours / bare:.2f}x bare SimPy's time per frame, "
-        f"{bare / ours:.2f}x its rate (goal >= 0.25x)"
+        f"   floods under csma: {frames} frames, {events / frames:.2f} SimPy events per frame, "
+        f"{1e6 * ours:.1f} us per frame"
+    )
+    print(
+        f"   bare-SimPy CSMA skeleton, same floods: {skeleton_frames} frames, "
+        f"{skeleton_events / skeleton_frames:.2f} events per frame, {1e6 * skeleton:.1f} us "
+        f"per frame: csma keeps {skeleton / ours:.2f}x its rate (goal >= 0.25x)"
+    )
+    print(
+        f"   bare-SimPy flood without a MAC: 1 event per frame, {1e6 * bare:.1f} us per frame: "
+        f"csma keeps {bare / ours:.2f}x its rate"
     )
     walls = {}
     for mac in ("none", "csma"):

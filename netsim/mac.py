@@ -35,7 +35,10 @@ queue goes on the air, and the next one waits until it has left.
   which counts down only while the medium has been idle for DIFS and freezes while it is
   busy; the slot that ends the DIFS after a busy stretch counts down one (the standard's
   rule, and the step of Bianchi's model, against which it is validated). After its own
-  transmission a UAV draws a fresh backoff for its next frame (post-backoff). Broadcasts
+  transmission a UAV draws a fresh backoff for its next frame (post-backoff). At t = 0
+  every medium counts as having just fallen idle, so UAVs that all send their first frame
+  at t = 0 draw backoffs rather than all colliding in the first slot (as the start-up
+  jitter of real radios would have them). Broadcasts
   are not acknowledged, so the window never grows and nothing is retried.
 
 Every draw (the backoffs) comes from the run's generator, in event order.
@@ -72,16 +75,27 @@ class Medium:
     ----------
     neighbours : per node, the live nodes within its interference (and sensing) range:
         the network's list, which it keeps current as links change and UAVs die.
+    powers : whether receptions are judged on their powers (a reception model's SINR),
+        which needs every reception that overlapped one until it ends; without, the marks
+        made when a transmission begins are all the judging there is.
     """
 
-    def __init__(self, neighbours: list[tuple[int, ...]]) -> None:
+    def __init__(self, neighbours: list[tuple[int, ...]], powers: bool = False) -> None:
         n = len(neighbours)
+        self._powers = powers
         # The network's own list, not a copy: kills and moving links update it in place.
         self.neighbours = neighbours
-        # Per receiver, what reached it (begin, end, frame) and what it sent (begin, end), in
-        # the order they began; entries that ended long enough ago are dropped from the front.
-        self._heard: list[deque[tuple[float, float, int, float]]] = [deque() for _ in range(n)]
+        # Per receiver, what reached it (begin, end, frame, power, reception) and what it
+        # sent (begin, end), in the order they began; entries that ended long enough ago
+        # are dropped from the front. A reception is a one-item list: whether it is still
+        # clean (nothing overlapped it yet), so that the disk model's verdict is a lookup.
+        self._heard: list[deque[tuple[float, float, int, float, list[bool]]]] = [
+            deque() for _ in range(n)
+        ]
         self._own: list[deque[tuple[float, float]]] = [deque() for _ in range(n)]
+        # When each node's latest transmission ends: a node sends one frame at a time, so
+        # only its latest can still be on the air when a reception of it begins.
+        self._sending_until = [-math.inf] * n
         self.on_air_near = [0] * n  # neighbours transmitting now (carrier sense)
         self._busy_from = [0.0] * n
         self.busy_s = [0.0] * n
@@ -95,33 +109,53 @@ class Medium:
         delay_s: float,
         frame: int,
         powers_mw: Sequence[float] | None = None,
-    ) -> tuple[tuple[int, ...], list[int]]:
+    ) -> tuple[tuple[int, ...], list[int], list[list[bool]]]:
         """``node`` starts transmitting ``frame`` at ``now`` for ``airtime_s``; it reaches
         its neighbours ``delay_s`` later, with ``powers_mw`` (in neighbour order; None: the
-        disk model, where power does not matter). Returns the neighbours it reaches (give
-        them back to :meth:`end`: links can change meanwhile) and those whose medium turned
-        busy."""
-        # A reception still to be judged ends after now, so it began after now - the
-        # longest airtime: what ended before that can never overlap one again.
+        disk model, where power does not matter).
+
+        Returns the neighbours it reaches (give them back to :meth:`end`: links can change
+        meanwhile), those whose medium turned busy, and a reception per neighbour reached,
+        in order, to hand to :meth:`verdict` when it completes. Every overlap is marked
+        when the later of the two begins, so a reception is judged once it has ended."""
+        # What ended before now cannot overlap a reception that begins now or later; on
+        # powers, a reception still to be judged ends after now, so it began after now -
+        # the longest airtime, and what ended before that can never count again.
         self._longest_s = max(self._longest_s, airtime_s)
+        horizon = now - self._longest_s if self._powers else now
         begin, end = now + delay_s, now + delay_s + airtime_s
         own = self._own[node]
-        while own and own[0][1] < now - self._longest_s:
+        while own and own[0][1] < horizon:
             own.popleft()
         own.append((now, now + airtime_s))
+        self._sending_until[node] = now + airtime_s
+        # Half duplex: what the sender is receiving meanwhile is lost.
+        lo, hi = now + TOUCH_S, now + airtime_s - TOUCH_S
+        for b, e, _, _, clean in self._heard[node]:
+            if b < hi and e > lo:
+                clean[0] = False
+        lo, hi = begin + TOUCH_S, end - TOUCH_S
         reached = self.neighbours[node]
         busy = []
-        horizon = now - self._longest_s
+        receptions = []
+        on_air_near, all_heard, sending_until = self.on_air_near, self._heard, self._sending_until
         for i, r in enumerate(reached):
-            heard = self._heard[r]
+            heard = all_heard[r]
             while heard and heard[0][1] < horizon:
                 heard.popleft()
-            heard.append((begin, end, frame, 1.0 if powers_mw is None else powers_mw[i]))
-            if self.on_air_near[r] == 0:
+            # The receiver's own transmissions began by now, before this reception: only
+            # its latest can overlap it (later ones mark it when they begin, above).
+            clean = [sending_until[r] <= lo]
+            for b, e, _, _, other in heard:
+                if b < hi and e > lo:
+                    other[0] = clean[0] = False
+            heard.append((begin, end, frame, 1.0 if powers_mw is None else powers_mw[i], clean))
+            receptions.append(clean)
+            if on_air_near[r] == 0:
                 self._busy_from[r] = now
                 busy.append(r)
-            self.on_air_near[r] += 1
-        return reached, busy
+            on_air_near[r] += 1
+        return reached, busy, receptions
 
     def end(self, reached: Sequence[int], now: float) -> list[int]:
         """A transmission that reached ``reached`` ended; returns whose medium fell idle."""
@@ -136,31 +170,32 @@ class Medium:
     def verdict(
         self,
         receiver: int,
-        begin: float,
-        end: float,
         frame: int,
+        clean: list[bool],
         reception: ReceptionModel | None,
     ) -> str:
-        """How ``receiver``'s reception of ``frame`` over [begin, end] ended: "ok",
-        "collided" (another transmission reached it meanwhile, or it transmitted) or, with
-        a reception model, "faded" (too weak over noise alone).
+        """How ``receiver``'s reception ``clean`` of ``frame`` (from :meth:`start`) ended,
+        once it has: "ok", "collided" (another transmission reached it meanwhile, or it
+        transmitted) or, with a reception model, "faded" (too weak over noise alone).
 
         With the disk model any overlap collides; with a reception model the frame is
-        decoded if its SINR over the overlapping ones clears the threshold (capture).
-        Intervals that only touch (back to back in slots) do not overlap: times closer than
-        :data:`TOUCH_S` count as equal."""
-        lo, hi = begin + TOUCH_S, end - TOUCH_S
+        decoded if its SINR over the overlapping ones clears the threshold (capture), and
+        a transmission of the receiver's own always collides. Intervals that only touch
+        (back to back in slots) do not overlap: times closer than :data:`TOUCH_S` count
+        as equal."""
+        if reception is None:
+            return "ok" if clean[0] else "collided"
+        signal, interference, overlapped = 0.0, 0.0, False
+        heard = self._heard[receiver]
+        mine = next(entry for entry in heard if entry[2] == frame)
+        lo, hi = mine[0] + TOUCH_S, mine[1] - TOUCH_S
         if any(b < hi and e > lo for b, e in self._own[receiver]):
             return "collided"
-        signal, interference, overlapped = 0.0, 0.0, False
-        for b, e, other, power in self._heard[receiver]:
-            if other == frame:
-                signal = power
-            elif b < hi and e > lo:
+        signal = mine[3]
+        for b, e, other, power, _ in heard:
+            if other != frame and b < hi and e > lo:
                 overlapped = True
                 interference += power
-        if reception is None:
-            return "collided" if overlapped else "ok"
         if reception.decodes(signal, interference):
             return "ok"
         return "collided" if overlapped and reception.decodes(signal) else "faded"
@@ -256,15 +291,24 @@ class Csma(Mac):
         self._count_from: list[float | None] = [None] * n
         self._idle_since = [0.0] * n
         self._generation = [0] * n
+        # When the node's live timer fires (None: none pending). A freeze leaves the timer
+        # in place and a resume that ends later re-arms it when it fires, so a count down
+        # frozen k times costs one event per firing, not one per freeze.
+        self._timer_due: list[float | None] = [None] * n
         self._frozen = [False] * n  # its count down was frozen by a busy medium
 
     def ready(self, node: int) -> None:
         self._waiting[node] = True
+        self._settle(node)
         idle = self.medium.on_air_near[node] == 0
         if not idle:
             self.deferrals[node] += 1
         if self._left[node] is not None:
-            return  # a count down is running or frozen: the frame goes when it ends
+            # A count down is running or frozen: the frame goes when it ends.
+            start = self._count_from[node]
+            if start is not None and self._timer_due[node] is None:
+                self._arm(node, start + (self._left[node] or 0) * self.slot_s)
+            return
         if idle and self.env.now - self._idle_since[node] >= self.difs_s:
             self._go(node)
             return
@@ -276,27 +320,61 @@ class Csma(Mac):
         """Count the pending backoff down, from DIFS after the medium fell idle."""
         start = max(self._idle_since[node] + self.difs_s, self.env.now)
         self._count_from[node] = start
+        if not self._waiting[node]:
+            return  # a post-backoff alone needs no timer (see _settle)
+        pending = self._timer_due[node]
+        due = start + (self._left[node] or 0) * self.slot_s
+        if pending is None or pending > due + TOUCH_S:
+            self._arm(node, due)
+
+    def _settle(self, node: int) -> None:
+        """End a count down that ran out while no frame waited.
+
+        Such a count down (a post-backoff) has no timer: nothing happens when it ends, so
+        the node learns it has ended only when it next looks, here."""
+        start = self._count_from[node]
+        if start is None or self._timer_due[node] is not None:
+            return
+        due = start + (self._left[node] or 0) * self.slot_s
+        if due - self.env.now <= TOUCH_S:
+            self.backoff_s[node] += due - start
+            self._left[node] = self._count_from[node] = None
+
+    def _arm(self, node: int, due: float) -> None:
         self._generation[node] += 1
-        due = start + (self._left[node] or 0) * self.slot_s - self.env.now
-        event = simpy.Timeout(self.env, due, (node, self._generation[node]))
+        self._timer_due[node] = due
+        event = simpy.Timeout(
+            self.env, max(due - self.env.now, 0.0), (node, self._generation[node])
+        )
         event.callbacks.append(self._expire)
 
     def _expire(self, event: simpy.Event) -> None:
         node, generation = event.value
         if generation != self._generation[node]:
             return
-        self.backoff_s[node] += self.env.now - (self._count_from[node] or self.env.now)
+        self._timer_due[node] = None
+        start = self._count_from[node]
+        if start is None:
+            return  # frozen: the resume arms a timer
+        due = start + (self._left[node] or 0) * self.slot_s
+        if due - self.env.now > TOUCH_S:
+            self._arm(node, due)  # frozen and resumed since it was armed
+            return
+        self.backoff_s[node] += self.env.now - start
         self._left[node] = self._count_from[node] = None
         if self._waiting[node]:
             self._go(node)
 
     def _go(self, node: int) -> None:
         self._waiting[node] = False
-        self._left[node] = self._count_from[node] = None
+        self._left[node] = self._count_from[node] = self._timer_due[node] = None
         self._generation[node] += 1
         self._transmit(node)
 
     def busy(self, node: int) -> None:
+        if self._left[node] is None:
+            return  # no count down to freeze
+        self._settle(node)
         start = self._count_from[node]
         if start is None:
             return
@@ -311,7 +389,6 @@ class Csma(Mac):
             self._left[node] = max((self._left[node] or 0) - done, 0)
             self.backoff_s[node] += elapsed
         self._count_from[node] = None
-        self._generation[node] += 1
         self._frozen[node] = True
         if self._waiting[node]:
             self.deferrals[node] += 1
@@ -336,7 +413,7 @@ class Csma(Mac):
 
     def kill(self, node: int) -> None:
         self._waiting[node] = False
-        self._left[node] = self._count_from[node] = None
+        self._left[node] = self._count_from[node] = self._timer_due[node] = None
         self._generation[node] += 1
         self._frozen[node] = False
 

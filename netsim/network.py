@@ -236,7 +236,7 @@ class Network:
         self._mac: Mac | None = None
         if channel.mac != "none":
             # The medium reads the live neighbour lists, which links and kills update.
-            self._medium = Medium(self._neighbours)
+            self._medium = Medium(self._neighbours, powers=self._reception is not None)
             self._mac = make_mac(env, self._medium, self._transmit_head, channel, rng)
             self._queues: list[deque] = [deque() for _ in range(n)]
             self._sending = [False] * n
@@ -439,13 +439,15 @@ class Network:
         airtime_s = packet.message.size_bytes * self._airtime_s_per_byte
         latency_s = self._latency_s()
         self._frames += 1
-        powers = self._powers(node, self._neighbours[node])
-        reached, busy = self._medium.start(
+        powers = None if self._reception is None else self._powers(node, self._neighbours[node])
+        reached, busy, receptions = self._medium.start(
             node, self._env.now, airtime_s, latency_s, self._frames, powers
         )
         for r in busy:
             self._mac.busy(r)
-        self._on_air(node, packet, hop, link_to, airtime_s, (self._frames, latency_s))
+        self._on_air(
+            node, packet, hop, link_to, airtime_s, (self._frames, latency_s, reached, receptions)
+        )
         done = simpy.Timeout(self._env, airtime_s, (node, reached))
         done.callbacks.append(self._sent)
         return airtime_s
@@ -482,12 +484,13 @@ class Network:
         hop: int,
         link_to: int | None,
         airtime_s: float,
-        shared: tuple[int, float] | None = None,
+        shared: tuple[int, float, tuple[int, ...], list[list[bool]]] | None = None,
     ) -> None:
         """Put a frame on the air: count it, decide losses, schedule its receptions.
 
-        ``shared`` = (frame number, latency) on a shared medium: the receptions are then
-        checked for collisions when they complete.
+        ``shared`` = (frame number, latency, the neighbours reached, the medium's
+        reception of each) on a shared medium: the receptions are then judged when they
+        complete.
         """
         if not self._alive[node]:
             return
@@ -540,11 +543,14 @@ class Network:
             return
         env = self._env
         if shared is not None:
-            frame, latency_s = shared
+            frame, latency_s, reached, receptions = shared
+            # Receptions in the order of ``received``: all reached, unless some were lost.
+            if received is not reached:
+                clean = dict(zip(reached, receptions, strict=True))
+                receptions = [clean[r] for r in received]
             self.in_flight += 1
-            begin = env.now + latency_s
             logged = -1 if self._log is None else len(self._log) - 1
-            value = (packet, hop, received, frame, begin, begin + airtime_s, logged)
+            value = (packet, hop, received, frame, receptions, logged)
             event = simpy.Timeout(env, airtime_s + latency_s, value)
             event.callbacks.append(self._arrive_shared)
             return
@@ -581,12 +587,24 @@ class Network:
     def _arrive_shared(self, event: simpy.Event) -> None:
         """Receptions on a shared medium complete: those that collided are lost."""
         self.in_flight -= 1
-        packet, hop, receivers, frame, begin, end, logged = event.value
+        packet, hop, receivers, frame, receptions, logged = event.value
+        alive = self._alive
+        if self._reception is None and logged < 0:
+            # The disk model without a log, the common case: the medium marked each overlap.
+            survivors = []
+            for receiver, clean in zip(receivers, receptions, strict=True):
+                if alive[receiver]:
+                    if clean[0]:
+                        survivors.append(receiver)
+                    else:
+                        self._tally[receiver].collisions += 1
+            self._land(packet, hop, survivors)
+            return
         survivors, collided, faded = [], [], []
-        for receiver in receivers:
-            if not self._alive[receiver]:
+        for receiver, clean in zip(receivers, receptions, strict=True):
+            if not alive[receiver]:
                 continue
-            verdict = self._medium.verdict(receiver, begin, end, frame, self._reception)
+            verdict = self._medium.verdict(receiver, frame, clean, self._reception)
             if verdict == "ok":
                 survivors.append(receiver)
             elif verdict == "collided":

@@ -21,10 +21,13 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
 from bench_mac import (
     AIRTIME_S,
     BITRATE_BPS,
+    GRID_FRAME_BYTES,
     Frame,
     aloha_throughput,
     bianchi_broadcast,
     csma_saturation,
+    grid_two_hop_floods,
+    grid_two_hop_model,
     line_flood_hop_delays,
     line_hop_delay_s,
 )
@@ -159,3 +162,20 @@ def test_a_lone_flood_along_a_line_pays_difs_and_a_mean_backoff_per_hop():
     slots = (delays - AIRTIME_S - channel.difs_s) / channel.slot_length_s
     assert np.allclose(slots, np.round(slots), atol=1e-6)  # whole slots of backoff
     assert slots.max() <= channel.cw_slots - 1 + 1e-6
+
+
+def test_two_hop_floods_on_a_grid_follow_the_hidden_relay_model():
+    """A node two relays reach, which cannot hear each other, decodes a copy only when
+    their backoffs keep them a frame apart: the exact model's share (0.152) and delay,
+    while a node one relay reaches always decodes."""
+    floods = 1000
+    measured = grid_two_hop_floods(floods, seed=3)
+    model = grid_two_hop_model(ChannelConfig(bitrate_bps=BITRATE_BPS, mac="csma"), GRID_FRAME_BYTES)
+    for name in ("ring1", "straight"):
+        assert measured[name][0] == 1.0
+        assert measured[name][1] == pytest.approx(model[name][1], rel=0.02)
+    share, delay_s = measured["diagonal"]
+    # 4000 pairs, correlated in twos through their shared relay: sd about 0.008.
+    assert share == pytest.approx(model["diagonal"][0], abs=0.03)
+    assert 0.1 < share < 0.25  # most diagonal receptions collide: hidden terminals
+    assert delay_s == pytest.approx(model["diagonal"][1], rel=0.03)
