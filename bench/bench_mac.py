@@ -9,7 +9,9 @@ Prints, in one run:
 2. **CSMA**: saturated broadcast on a complete graph of n UAVs (every UAV always has a
    frame) against Bianchi's model (IEEE JSAC 2000) with a fixed window (m = 0: broadcasts
    are not acknowledged, so the window never doubles): tau = 2 / (W + 1), and both a
-   success and a collision occupy the channel for airtime + DIFS. A lone flood along a
+   success and a collision occupy the channel for airtime + DIFS. Saturated unicast
+   (acknowledged, binary exponential backoff, retry limit) against Bianchi's model in its
+   finite-retry form. A lone flood along a
    line: each hop costs airtime + DIFS + a mean backoff of (W - 1) / 2 slots. Two-hop
    floods on a grid: the delivered share and the delay of the nodes one relay reaches
    and of those two hidden relays reach, against their exact model.
@@ -102,6 +104,83 @@ def csma_saturation(n: int, seconds: float, cw: int, seed: int) -> float:
             network.send(k, Transmit(Frame(next(uid)), hops=1))
     env.run(until=seconds)
     return len(received) * AIRTIME_S / seconds
+
+
+def csma_unicast_saturation(
+    n: int, seconds: float, seed: int, **knobs: object
+) -> tuple[float, float]:
+    """``n`` saturated CSMA unicast senders on a complete graph (UAV k to k + 1 mod n,
+    acknowledged, ``routing="shortest"``) over ``seconds``: (throughput S in frame
+    times of delivered frames per second, share of frames given up). ``knobs`` go to
+    ChannelConfig (``retry_limit``, ``cw_max_slots``, ...)."""
+    graph = nx.complete_graph(n)
+    env = simpy.Environment()
+    channel = ChannelConfig(
+        latency=ConstantLatency(0.0),
+        bitrate_bps=BITRATE_BPS,
+        mac="csma",
+        routing="shortest",
+        **knobs,
+    )
+    received: set[int] = set()
+    network = Network(
+        env, graph, channel, np.random.default_rng(seed), lambda _node, m: received.add(m.uid)
+    )
+    uid = itertools.count()
+    per_uav = math.ceil(seconds / AIRTIME_S) + 1  # more than it can send: saturated
+    for k in range(n):
+        for _ in range(per_uav):
+            network.send(k, Transmit(Frame(next(uid)), hops=1, destination=(k + 1) % n))
+    env.run(until=seconds)
+    counters = network.counters()
+    finished = len(received) + counters.unacked
+    return len(received) * AIRTIME_S / seconds, counters.unacked / max(finished, 1)
+
+
+def bianchi_unicast(n: int, channel: ChannelConfig, airtime_s: float) -> tuple[float, float]:
+    """Bianchi's saturation throughput of basic-access DCF with binary exponential
+    backoff and a retry limit (the finite-retry form of his chain): returns (S, the share
+    of frames given up, p^(R+1)).
+
+    A frame's attempt k (k = 0 .. R) draws from a window W_k = min(W 2^k, W_max); per
+    frame the expected attempts are sum p^k and the expected backoff slots plus attempt
+    slots sum p^k (W_k + 1) / 2, whose ratio is tau, the chance a UAV sends in a slot;
+    p = 1 - (1 - tau)^(n - 1), solved by bisection. A success holds the channel for
+    T + SIFS + ACK + DIFS, a collision for T + SIFS + ACK + slot (the ACK timeout, after
+    which the colliders count again; the others may start after DIFS, a head start the
+    model ignores).
+    """
+    w, w_max, retries = channel.cw_slots, channel.cw_max_slots, channel.retry_limit
+    slot_s = channel.slot_length_s
+    windows = [min(w << k, w_max) for k in range(retries + 1)]
+
+    def tau_of(p: float) -> float:
+        attempts = sum(p**k for k in range(retries + 1))
+        slots = sum(p**k * (wk + 1) / 2 for k, wk in enumerate(windows))
+        return attempts / slots
+
+    low, high = 0.0, 1.0
+    for _ in range(100):
+        tau = (low + high) / 2
+        p = 1.0 - (1.0 - tau) ** (n - 1)
+        if tau_of(p) > tau:
+            low = tau
+        else:
+            high = tau
+    tau = (low + high) / 2
+    p = 1.0 - (1.0 - tau) ** (n - 1)
+    ack_s = 8 * channel.ack_bytes / channel.bitrate_bps
+    success_s = airtime_s + channel.sifs_s + ack_s + channel.difs_s
+    collision_s = airtime_s + channel.sifs_s + ack_s + slot_s
+    busy = 1.0 - (1.0 - tau) ** n
+    success = n * tau * (1.0 - tau) ** (n - 1) / busy
+    s = (
+        success
+        * busy
+        * airtime_s
+        / ((1.0 - busy) * slot_s + busy * success * success_s + busy * (1 - success) * collision_s)
+    )
+    return s, p ** (retries + 1)
 
 
 def line_flood_hop_delays(hops: int, floods: int, seed: int) -> np.ndarray:
@@ -391,6 +470,18 @@ def main() -> None:
         )
         print(f"   {n:>4} {s:>7.4f} {expect:>8.4f} {s / expect - 1:>+7.1%}")
 
+    print(
+        f"   unicast (ACK, retry limit {channel.retry_limit}, window {channel.cw_slots}.."
+        f"{channel.cw_max_slots}), saturated, against Bianchi with that retry limit"
+    )
+    print(f"   {'n':>4} {'S':>7} {'Bianchi':>8} {'error':>7} {'given up':>9} {'model':>9}")
+    for n in (2, 5, 10, 20, 50):
+        s, given_up = csma_unicast_saturation(n, args.seconds, seed=0)
+        expect, expect_given_up = bianchi_unicast(n, channel, AIRTIME_S)
+        print(
+            f"   {n:>4} {s:>7.4f} {expect:>8.4f} {s / expect - 1:>+7.1%} {given_up:>9.2e} "
+            f"{expect_given_up:>9.2e}"
+        )
     delays = line_flood_hop_delays(30, 50, seed=0)
     expect = line_hop_delay_s(channel)
     print(

@@ -58,8 +58,13 @@ One hop, from a node deciding to transmit until a neighbour holds the message::
   then stands for propagation and processing only: the MAC models the access itself.
   ``slot_s`` is slotted ALOHA's slot (default: the airtime of an MTU frame) and CSMA's
   backoff slot (default 20 us, 802.11b); ``difs_s`` (default 50 us) and ``cw_slots``
-  (default 32: backoff of 0-31 slots, 802.11's CWmin, fixed since broadcasts are not
-  acknowledged) are CSMA's.
+  (default 32: backoff of 0-31 slots, 802.11's CWmin) are CSMA's. Broadcasts are not
+  acknowledged, so their window stays at ``cw_slots``. A link-layer unicast (a hop of
+  ``routing="shortest"``) is, as in 802.11 DCF: ``sifs_s`` (default 10 us) after its
+  receiver has decoded it, the receiver sends an ACK of ``ack_bytes`` (default 14, at
+  the channel's bitrate); a sender that has not decoded the ACK by its timeout doubles
+  its window, up to ``cw_max_slots`` (default 1024), and sends the frame again, at most
+  ``retry_limit`` times (default 7, 802.11's short retry limit) before it gives it up.
 
 - **Reception** (``reception``, default ``"disk"``): a graph neighbour hears a frame unless
   the loss draw says otherwise. ``"logdistance"`` adds log-distance path loss, fading and an
@@ -68,8 +73,9 @@ One hop, from a node deciding to transmit until a neighbour holds the message::
   ``none`` / ``rayleigh`` / ``nakagami:M``), and the topology ``radio`` is the unit disk of
   its range (:attr:`ChannelConfig.radio_range_m`).
 
-There is no link-layer retransmission: a lost reception is gone, and protocols that
-must survive loss re-broadcast on their own timers.
+Without a shared medium there is no link-layer retransmission, and with one only a
+unicast is retried (above): a lost broadcast reception is gone, and protocols that must
+survive loss re-broadcast on their own timers.
 """
 
 from __future__ import annotations
@@ -270,6 +276,10 @@ class ChannelConfig:
         the module docstring).
     difs_s : CSMA's DIFS, seconds (default 50e-6).
     cw_slots : CSMA's contention window, slots (default 32).
+    sifs_s : CSMA's SIFS, the gap before an ACK, seconds (default 10e-6; below DIFS).
+    ack_bytes : a CSMA ACK frame, bytes (default 14).
+    retry_limit : CSMA's retransmissions of an unacknowledged unicast (default 7).
+    cw_max_slots : CSMA's largest contention window, slots (default 1024; >= cw_slots).
     reception : ``"disk"`` (default) or ``"logdistance"`` (``netsim.reception``).
     tx_power_dbm, reference_loss_db, path_loss_exponent, noise_dbm, sinr_threshold_db,
     fading : the log-distance model's transmit power (dBm, default 20), loss at 1 m (dB,
@@ -290,6 +300,10 @@ class ChannelConfig:
     slot_s: float | None = None
     difs_s: float = 50e-6
     cw_slots: int = 32
+    sifs_s: float = 10e-6
+    ack_bytes: int = 14
+    retry_limit: int = 7
+    cw_max_slots: int = 1024
     reception: str = "disk"
     tx_power_dbm: float = 20.0
     reference_loss_db: float = 40.0
@@ -349,6 +363,16 @@ class ChannelConfig:
             or self.cw_slots < 1
         ):
             raise ChannelError(f"cw_slots must be an integer >= 1, got {self.cw_slots!r}")
+        _check_duration("sifs_s", self.sifs_s)
+        if self.sifs_s >= self.difs_s:
+            raise ChannelError(
+                f"sifs_s must be shorter than difs_s ({self.difs_s:g} s), got {self.sifs_s:g}: "
+                "an ACK must win the medium before anyone's DIFS ends"
+            )
+        for name, low in (("ack_bytes", 1), ("retry_limit", 0), ("cw_max_slots", self.cw_slots)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < low:
+                raise ChannelError(f"{name} must be an integer >= {low}, got {value!r}")
         if self.reception not in RECEPTIONS:
             raise ChannelError(
                 f"reception must be one of {', '.join(RECEPTIONS)}, got {self.reception!r}"

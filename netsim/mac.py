@@ -38,15 +38,33 @@ queue goes on the air, and the next one waits until it has left.
   transmission a UAV draws a fresh backoff for its next frame (post-backoff). At t = 0
   every medium counts as having just fallen idle, so UAVs that all send their first frame
   at t = 0 draw backoffs rather than all colliding in the first slot (as the start-up
-  jitter of real radios would have them). Broadcasts
-  are not acknowledged, so the window never grows and nothing is retried.
+  jitter of real radios would have them). Broadcasts are not acknowledged, so their
+  window never grows and nothing is retried.
+
+  A link-layer unicast (a hop of ``routing="shortest"``) is acknowledged, as in DCF. Its
+  receiver, once it has decoded the frame, sends an ACK of ``ack_bytes`` after SIFS,
+  without carrier sense (SIFS < DIFS: nobody else can have started); its own MAC holds
+  its count down meanwhile. The sender's other neighbours that heard the frame clean
+  keep their medium busy until the ACK is due (the NAV of the frame's duration field),
+  so they do not step on it. The sender waits for the ACK for SIFS + its airtime + a
+  slot + twice the frame's latency; without it, it sends the frame again after a backoff
+  from a window doubled per attempt (``cw_slots`` x 2^k, at most ``cw_max_slots``), and
+  gives the frame up (counted ``unacked``) after ``retry_limit`` retransmissions. A
+  receiver that decodes a retransmission of a frame it already has ACKs it again and
+  drops the copy (802.11's duplicate detection). A success or a give-up resets the
+  window (post-backoff from ``cw_slots``). There is no EIFS: a UAV that heard a
+  collision waits DIFS like after any frame, so after a unicast collision the others
+  start counting while the colliders still wait for their ACK timeout; against
+  Bianchi's model (``bench/bench_mac.py``) this costs 1 % of throughput up to 20
+  saturated senders and 3 % at 50, and doubles the (small) share of frames given up.
 
 Every draw (the backoffs) comes from the run's generator, in event order.
 
 Counters (per node, summed in :class:`~netsim.network.TrafficCounters`): ``collisions``
 (receptions lost to overlap), ``deferrals`` (times CSMA found the medium busy or froze its
-backoff), ``backoff_s`` (time spent counting down), and the time the medium was busy at
-each node (:meth:`Medium.busy_share`).
+backoff), ``backoff_s`` (time spent counting down), ``acks``, ``retries`` and ``unacked``
+(CSMA's unicasts), and the time the medium was busy at each node
+(:meth:`Medium.busy_share`).
 """
 
 from __future__ import annotations
@@ -157,8 +175,21 @@ class Medium:
             on_air_near[r] += 1
         return reached, busy, receptions
 
+    def occupy(self, nodes: Sequence[int], now: float) -> list[int]:
+        """Virtual carrier sense: ``nodes`` count their medium busy from ``now`` as if one
+        more transmission were near (802.11's NAV, and a node's own ACK, during which its
+        MAC must not send); :meth:`end` frees them. Returns whose medium turned busy."""
+        busy = []
+        for r in nodes:
+            if self.on_air_near[r] == 0:
+                self._busy_from[r] = now
+                busy.append(r)
+            self.on_air_near[r] += 1
+        return busy
+
     def end(self, reached: Sequence[int], now: float) -> list[int]:
-        """A transmission that reached ``reached`` ended; returns whose medium fell idle."""
+        """A transmission that reached ``reached`` (or an occupation of them) ended;
+        returns whose medium fell idle."""
         idle = []
         for r in reached:
             self.on_air_near[r] -= 1
@@ -285,7 +316,7 @@ class Csma(Mac):
     ) -> None:
         super().__init__(env, medium, transmit, channel, rng)
         n = len(medium.neighbours)
-        self.difs_s, self.cw = channel.difs_s, channel.cw_slots
+        self.difs_s, self.cw, self.cw_max = channel.difs_s, channel.cw_slots, channel.cw_max_slots
         self._waiting = [False] * n
         self._left: list[int | None] = [None] * n
         self._count_from: list[float | None] = [None] * n
@@ -408,6 +439,18 @@ class Csma(Mac):
         self._idle_since[node] = self.env.now
         self._left[node] = int(self._rng.integers(0, self.cw))
         self._frozen[node] = False
+        if self.medium.on_air_near[node] == 0:
+            self._resume(node)
+
+    def retry(self, node: int, attempt: int) -> None:
+        """``node``'s head frame, a unicast, was not acknowledged: its ``attempt``-th
+        retransmission waits a backoff from a window doubled ``attempt`` times (at most
+        ``cw_max_slots``), counted down like any other."""
+        window = min(self.cw << attempt, self.cw_max)
+        self._waiting[node] = True
+        self._left[node] = int(self._rng.integers(0, window))
+        self._frozen[node] = False
+        self._count_from[node] = None
         if self.medium.on_air_near[node] == 0:
             self._resume(node)
 

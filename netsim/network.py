@@ -63,7 +63,10 @@ relays included), ``relays`` (transmissions by a node other than the origin),
 (receptions lost by the channel), ``jammed`` (receptions lost to a jammer),
 ``collisions`` (receptions lost to overlapping transmissions, with a MAC), ``faded``
 (receptions too weak to decode, with a reception model), ``deferrals``
-and ``backoff_s`` (CSMA's, :mod:`netsim.mac`), ``unroutable``, ``bytes_sent`` and
+and ``backoff_s`` (CSMA's, :mod:`netsim.mac`), ``acks`` (ACK frames sent), ``retries``
+(retransmissions of unacknowledged unicasts, counted in ``transmissions`` too) and
+``unacked`` (unicasts given up after the retry limit) (CSMA's unicasts), ``unroutable``,
+``bytes_sent`` and
 ``max_frame_bytes`` (the largest frame put on the air). Per node, a transmission is
 charged to its sender and a reception (or loss) to its receiver.
 """
@@ -112,6 +115,9 @@ class TrafficCounters:
     faded: int = 0
     deferrals: int = 0
     backoff_s: float = 0.0
+    acks: int = 0
+    retries: int = 0
+    unacked: int = 0
 
     def __add__(self, other: TrafficCounters) -> TrafficCounters:
         summed = {
@@ -164,6 +170,17 @@ class _Packet(NamedTuple):
     destination: int | None
     limit: int
     routed: bool
+
+
+class _Unicast(NamedTuple):
+    """A CSMA unicast on the air or waiting for its ACK (``netsim.mac``)."""
+
+    packet: _Packet
+    hop: int
+    link_to: int
+    attempt: int  # retransmissions before this one
+    frame: int  # the medium's number of this transmission
+    latency_s: float
 
 
 class _Tally:
@@ -238,9 +255,16 @@ class Network:
             # The medium reads the live neighbour lists, which links and kills update.
             self._medium = Medium(self._neighbours, powers=self._reception is not None)
             self._mac = make_mac(env, self._medium, self._transmit_head, channel, rng)
+            # Per node, frames waiting: (packet, hop, link_to, retransmissions so far).
             self._queues: list[deque] = [deque() for _ in range(n)]
             self._sending = [False] * n
             self._frames = 0
+            # CSMA acknowledges link-layer unicasts (netsim.mac): per node, the unicast
+            # on the air or waiting for its ACK, and per receiver the last unicast it
+            # decoded from each sender (to drop a retransmission's copy).
+            self._acknowledged = channel.mac == "csma"
+            self._awaiting: list[_Unicast | None] = [None] * n
+            self._last_from: list[dict[int, tuple[int, int]]] = [{} for _ in range(n)]
         self._seen: list[set[int]] = [set() for _ in range(n)]
         self._next_seq = [0] * n
         self._busy_until_s = [0.0] * n
@@ -314,6 +338,7 @@ class Network:
         if self._mac is not None:
             self.in_flight -= len(self._queues[node])
             self._queues[node].clear()
+            self._awaiting[node] = None
             self._mac.kill(node)
 
     def set_links(self, edges: frozenset[tuple[int, int]]) -> tuple[list, list]:
@@ -424,7 +449,7 @@ class Network:
         if not self._alive[node]:
             self.in_flight -= 1
             return
-        self._queues[node].append((packet, hop, link_to))
+        self._queues[node].append((packet, hop, link_to, 0))
         if not self._sending[node]:
             self._sending[node] = True
             self._mac.ready(node)
@@ -434,21 +459,26 @@ class Network:
         if not self._alive[node] or not self._queues[node]:
             self._sending[node] = False
             return 0.0
-        packet, hop, link_to = self._queues[node].popleft()
+        packet, hop, link_to, attempt = self._queues[node].popleft()
         self.in_flight -= 1
         airtime_s = packet.message.size_bytes * self._airtime_s_per_byte
         latency_s = self._latency_s()
         self._frames += 1
+        frame = self._frames
         powers = None if self._reception is None else self._powers(node, self._neighbours[node])
         reached, busy, receptions = self._medium.start(
-            node, self._env.now, airtime_s, latency_s, self._frames, powers
+            node, self._env.now, airtime_s, latency_s, frame, powers
         )
         for r in busy:
             self._mac.busy(r)
-        self._on_air(
-            node, packet, hop, link_to, airtime_s, (self._frames, latency_s, reached, receptions)
-        )
-        done = simpy.Timeout(self._env, airtime_s, (node, reached))
+        if attempt:
+            self._tally[node].retries += 1
+        unicast = None
+        if link_to is not None and self._acknowledged:
+            unicast = _Unicast(packet, hop, link_to, attempt, frame, latency_s)
+            self._awaiting[node] = unicast
+        self._on_air(node, packet, hop, link_to, airtime_s, (frame, latency_s, reached, receptions))
+        done = simpy.Timeout(self._env, airtime_s, (node, reached, receptions, unicast))
         done.callbacks.append(self._sent)
         return airtime_s
 
@@ -461,17 +491,118 @@ class Network:
         return self._reception.powers_mw(where[0], where[1:])
 
     def _sent(self, event: simpy.Event) -> None:
-        """A shared medium: ``node``'s frame has left; the medium frees, the next goes."""
-        node, reached = event.value
-        for r in self._medium.end(reached, self._env.now):
+        """A shared medium: ``node``'s frame has left; the medium frees, the next goes
+        (a unicast's sender waits for its ACK first)."""
+        node, reached, receptions, unicast = event.value
+        now = self._env.now
+        for r in self._medium.end(reached, now):
             self._mac.idle(r)
         if not self._alive[node]:
             return
+        if unicast is None:
+            self._next(node)
+            return
+        # NAV: who heard the frame clean keeps off the medium until the ACK is due.
+        wait_s = 2 * unicast.latency_s + self._channel.sifs_s + self._ack_airtime_s
+        held = [
+            r
+            for r, clean in zip(reached, receptions, strict=True)
+            if clean[0] and r != unicast.link_to
+        ]
+        for r in self._medium.occupy(held, now):
+            self._mac.busy(r)
+        self.in_flight += 2
+        release = simpy.Timeout(self._env, wait_s, held)
+        release.callbacks.append(self._release)
+        timeout = simpy.Timeout(self._env, wait_s + self._mac.slot_s, (node, unicast))
+        timeout.callbacks.append(self._ack_timeout)
+
+    def _next(self, node: int) -> None:
+        """``node`` is done with its head frame: post-backoff, then the next frame."""
         self._mac.sent(node)
         if self._queues[node]:
             self._mac.ready(node)
         else:
             self._sending[node] = False
+
+    def _release(self, event: simpy.Event) -> None:
+        """A virtual occupation (NAV, own ACK) ends."""
+        self.in_flight -= 1
+        for r in self._medium.end(event.value, self._env.now):
+            self._mac.idle(r)
+
+    @property
+    def _ack_airtime_s(self) -> float:
+        return self._channel.ack_bytes * self._airtime_s_per_byte
+
+    def _send_ack(self, event: simpy.Event) -> None:
+        """SIFS after decoding a unicast, its receiver sends the ACK (no carrier sense)."""
+        self.in_flight -= 1
+        receiver, sender, data_frame = event.value
+        if not self._alive[receiver]:
+            return
+        now = self._env.now
+        airtime_s = self._ack_airtime_s
+        latency_s = self._latency_s()
+        self._frames += 1
+        powers = (
+            None if self._reception is None else self._powers(receiver, self._neighbours[receiver])
+        )
+        reached, busy, receptions = self._medium.start(
+            receiver, now, airtime_s, latency_s, self._frames, powers
+        )
+        # Its own MAC holds off while it sends the ACK.
+        for r in busy + self._medium.occupy((receiver,), now):
+            self._mac.busy(r)
+        self._tally[receiver].acks += 1
+        self._tally[receiver].bytes_sent += self._channel.ack_bytes
+        self.in_flight += 2
+        done = simpy.Timeout(self._env, airtime_s, (*reached, receiver))
+        done.callbacks.append(self._release)
+        arrive = simpy.Timeout(
+            self._env,
+            airtime_s + latency_s,
+            (sender, data_frame, self._frames, dict(zip(reached, receptions, strict=True))),
+        )
+        arrive.callbacks.append(self._ack_arrive)
+
+    def _ack_arrive(self, event: simpy.Event) -> None:
+        """An ACK ends at its addressee: if it decodes it, its frame is done. The ACK is a
+        reception like any other: the channel's loss, a jammer and the medium judge it."""
+        self.in_flight -= 1
+        sender, data_frame, ack_frame, receptions = event.value
+        unicast = self._awaiting[sender]
+        if unicast is None or unicast.frame != data_frame or sender not in receptions:
+            return  # dead, moved out of range, or the ACK came after its timeout
+        if self._split is not None and self._split(unicast.link_to, (sender,))[1]:
+            self._tally[sender].dropped += 1
+            return
+        if self._jammed is not None and self._jammed(self._env.now, (sender,)):
+            self._tally[sender].jammed += 1
+            return
+        verdict = self._medium.verdict(sender, ack_frame, receptions[sender], self._reception)
+        if verdict != "ok":
+            self._tally[sender].collisions += verdict == "collided"
+            self._tally[sender].faded += verdict == "faded"
+            return
+        self._awaiting[sender] = None
+        self._next(sender)
+
+    def _ack_timeout(self, event: simpy.Event) -> None:
+        """No ACK in time: retransmit after a longer backoff, or give the frame up."""
+        self.in_flight -= 1
+        node, unicast = event.value
+        if self._awaiting[node] is not unicast or not self._alive[node]:
+            return  # acknowledged, or dead
+        self._awaiting[node] = None
+        attempt = unicast.attempt + 1
+        if attempt > self._channel.retry_limit:
+            self._tally[node].unacked += 1
+            self._next(node)
+            return
+        self._queues[node].appendleft((unicast.packet, unicast.hop, unicast.link_to, attempt))
+        self.in_flight += 1
+        self._mac.retry(node, attempt)
 
     def _on_air_event(self, event: simpy.Event) -> None:
         self.in_flight -= 1
@@ -550,7 +681,7 @@ class Network:
                 receptions = [clean[r] for r in received]
             self.in_flight += 1
             logged = -1 if self._log is None else len(self._log) - 1
-            value = (packet, hop, received, frame, receptions, logged)
+            value = (packet, hop, received, frame, receptions, logged, node, link_to)
             event = simpy.Timeout(env, airtime_s + latency_s, value)
             event.callbacks.append(self._arrive_shared)
             return
@@ -587,7 +718,7 @@ class Network:
     def _arrive_shared(self, event: simpy.Event) -> None:
         """Receptions on a shared medium complete: those that collided are lost."""
         self.in_flight -= 1
-        packet, hop, receivers, frame, receptions, logged = event.value
+        packet, hop, receivers, frame, receptions, logged, sender, link_to = event.value
         alive = self._alive
         if self._reception is None and logged < 0:
             # The disk model without a log, the common case: the medium marked each overlap.
@@ -598,7 +729,7 @@ class Network:
                         survivors.append(receiver)
                     else:
                         self._tally[receiver].collisions += 1
-            self._land(packet, hop, survivors)
+            self._land_shared(sender, link_to, frame, packet, hop, survivors)
             return
         survivors, collided, faded = [], [], []
         for receiver, clean in zip(receivers, receptions, strict=True):
@@ -621,6 +752,35 @@ class Network:
                 lost=(*record.lost, *faded),
                 collided=tuple(collided),
             )
+        self._land_shared(sender, link_to, frame, packet, hop, survivors)
+
+    def _land_shared(
+        self,
+        sender: int,
+        link_to: int | None,
+        frame: int,
+        packet: _Packet,
+        hop: int,
+        survivors: list[int],
+    ) -> None:
+        """Hand over what a shared medium let through; a CSMA unicast's receiver that
+        decoded it ACKs it, and drops it if it is a copy it already has."""
+        if link_to is None or not self._acknowledged:
+            self._land(packet, hop, survivors)
+            return
+        if not survivors:
+            return  # not decoded: no ACK, the sender will retry
+        self.in_flight += 1
+        ack = simpy.Timeout(self._env, self._channel.sifs_s, (link_to, sender, frame))
+        ack.callbacks.append(self._send_ack)
+        copy = (packet.key, hop)
+        if self._last_from[link_to].get(sender) == copy:
+            # A retransmission after a lost ACK: 802.11's duplicate detection.
+            tally = self._tally[link_to]
+            tally.receptions += 1
+            tally.duplicates += 1
+            return
+        self._last_from[link_to][sender] = copy
         self._land(packet, hop, survivors)
 
     def _arrive(self, event: simpy.Event) -> None:

@@ -37,6 +37,10 @@ fields, units in the names::
     slot_s = 2e-05               # absent: the MAC's default
     difs_s = 5e-05
     cw_slots = 32
+    sifs_s = 1e-05               # CSMA unicast: gap before the ACK,
+    ack_bytes = 14               # its size,
+    retry_limit = 7              # retransmissions before a frame is given up,
+    cw_max_slots = 1024          # the largest window
     reception = "logdistance"    # disk (default) or logdistance, with:
     tx_power_dbm = 20.0
     reference_loss_db = 40.0
@@ -85,6 +89,10 @@ FIELDS: dict[str, tuple[str, tuple[type, ...]]] = {
     "slot_s": ("slot", (int, float)),
     "difs_s": ("difs", (int, float)),
     "cw_slots": ("cw", (int,)),
+    "sifs_s": ("sifs", (int, float)),
+    "ack_bytes": ("ack_bytes", (int,)),
+    "retry_limit": ("retry_limit", (int,)),
+    "cw_max_slots": ("cw_max", (int,)),
     "reception": ("reception", (str,)),
     "tx_power_dbm": ("tx_power", (int, float)),
     "reference_loss_db": ("reference_loss", (int, float)),

@@ -136,9 +136,10 @@ class RunConfig:
         ``netsim.mission``).
     restrike_detection_s : how long a team takes to notice a lost member, seconds
         (default 0.5: a few missed 0.1 s heartbeats).
-    mac, slot_s, difs_s, cw_slots : medium access (``none`` (default), ``aloha``,
-        ``slotted-aloha``, ``csma``) and its slot, DIFS and contention window
-        (``netsim.channel``, ``netsim.mac``).
+    mac, slot_s, difs_s, cw_slots, sifs_s, ack_bytes, retry_limit, cw_max_slots : medium
+        access (``none`` (default), ``aloha``, ``slotted-aloha``, ``csma``), its slot, DIFS
+        and contention window, and CSMA's unicast ACK: SIFS, ACK size, retry limit and
+        largest window (``netsim.channel``, ``netsim.mac``).
     reception, tx_power_dbm, reference_loss_db, path_loss_exponent, noise_dbm,
         sinr_threshold_db, fading : the reception model (``disk`` (default) or
         ``logdistance``, ``netsim.reception``) and its knobs.
@@ -173,6 +174,10 @@ class RunConfig:
     slot_s: float | None = None
     difs_s: float = 50e-6
     cw_slots: int = 32
+    sifs_s: float = 10e-6
+    ack_bytes: int = 14
+    retry_limit: int = 7
+    cw_max_slots: int = 1024
     reception: str = "disk"
     tx_power_dbm: float = 20.0
     reference_loss_db: float = 40.0
@@ -197,6 +202,10 @@ class RunConfig:
             slot_s=self.slot_s,
             difs_s=self.difs_s,
             cw_slots=self.cw_slots,
+            sifs_s=self.sifs_s,
+            ack_bytes=self.ack_bytes,
+            retry_limit=self.retry_limit,
+            cw_max_slots=self.cw_max_slots,
             reception=self.reception,
             tx_power_dbm=self.tx_power_dbm,
             reference_loss_db=self.reference_loss_db,
@@ -386,6 +395,15 @@ def check_config(config: RunConfig) -> Scenario:
         raise UserError(
             f"--ttl and --routing shape messages the network relays; {config.protocol} sends "
             "one-hop frames and relays itself, so they would change nothing: leave them out"
+        )
+    unicast_knobs = ("sifs_s", "ack_bytes", "retry_limit", "cw_max_slots")
+    if config.protocol in ONE_HOP_PROTOCOLS and any(
+        getattr(config, k) != getattr(defaults, k) for k in unicast_knobs
+    ):
+        raise UserError(
+            "--sifs, --ack-bytes, --retry-limit and --cw-max shape CSMA's acknowledged "
+            f"unicasts; {config.protocol} sends only broadcasts, so they would change "
+            "nothing: leave them out"
         )
     config.channel()
     scenario = resolve_scenario(config.scenario)
@@ -754,6 +772,10 @@ def run_json(result: RunResult) -> dict[str, Any]:
             "slot_s": config.slot_s,
             "difs_s": config.difs_s,
             "cw_slots": config.cw_slots,
+            "sifs_s": config.sifs_s,
+            "ack_bytes": config.ack_bytes,
+            "retry_limit": config.retry_limit,
+            "cw_max_slots": config.cw_max_slots,
             "reception": config.reception,
             "tx_power_dbm": config.tx_power_dbm,
             "reference_loss_db": config.reference_loss_db,
@@ -787,6 +809,9 @@ def run_json(result: RunResult) -> dict[str, Any]:
             "deferrals": counters.deferrals,
             "backoff_s": counters.backoff_s,
             "busy_share": sim.busy_share,
+            "acks": counters.acks,
+            "retries": counters.retries,
+            "unacked": counters.unacked,
         },
         "assignment": _teams(problem, result.assignment),
         "unassigned_uavs": [

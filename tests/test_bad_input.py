@@ -128,6 +128,7 @@ CASES = [
     ("run --mac slotted-aloha --bitrate 1e6 --slot 0", "slot_s must be a positive number"),
     ("run --mac csma --bitrate 1e6 --cw 0", "cw_slots must be an integer >= 1"),
     ("run --mac csma --bitrate 1e6 --difs -1", "difs_s must be a finite number of seconds"),
+    ("run --mac csma --bitrate 1e6 --retry-limit 3", "dcsdm sends only broadcasts"),
     # --- reception
     ("run --fading rayleigh", "--fading needs --reception logdistance"),
     ("run --topology radio", "--topology radio needs --reception logdistance"),

@@ -76,6 +76,10 @@ def test_loss_message_is_the_documented_one_liner() -> None:
         ({"routing": "ospf"}, "routing"),
         ({"latency": "const:0.1"}, "latency"),
         ({"latency_per_link": "yes"}, "latency_per_link"),
+        ({"sifs_s": 60e-6}, "sifs_s must be shorter than difs_s"),
+        ({"retry_limit": -1}, "retry_limit"),
+        ({"cw_max_slots": 16}, "cw_max_slots must be an integer >= 32"),
+        ({"ack_bytes": 0}, "ack_bytes"),
     ],
 )
 def test_config_validation_names_the_field(options: dict, field: str) -> None:

@@ -25,7 +25,9 @@ from bench_mac import (
     Frame,
     aloha_throughput,
     bianchi_broadcast,
+    bianchi_unicast,
     csma_saturation,
+    csma_unicast_saturation,
     grid_two_hop_floods,
     grid_two_hop_model,
     line_flood_hop_delays,
@@ -179,3 +181,132 @@ def test_two_hop_floods_on_a_grid_follow_the_hidden_relay_model():
     assert share == pytest.approx(model["diagonal"][0], abs=0.03)
     assert 0.1 < share < 0.25  # most diagonal receptions collide: hidden terminals
     assert delay_s == pytest.approx(model["diagonal"][1], rel=0.03)
+
+
+def _unicast_network(graph: nx.Graph, **knobs: object) -> tuple[simpy.Environment, Network, list]:
+    """CSMA with acknowledged unicasts on ``graph``; the list collects (t, node, uid)."""
+    env = simpy.Environment()
+    channel = ChannelConfig(
+        latency=ConstantLatency(0.0),
+        bitrate_bps=BITRATE_BPS,
+        mac="csma",
+        routing="shortest",
+        **knobs,
+    )
+    heard: list[tuple[float, int, int]] = []
+    network = Network(
+        env,
+        graph,
+        channel,
+        np.random.default_rng(0),
+        lambda node, m: heard.append((env.now, node, m.uid)),
+        log_transmissions=True,
+    )
+    return env, network, heard
+
+
+def test_a_unicast_is_acknowledged_and_the_next_frame_waits_for_the_ack():
+    env, network, heard = _unicast_network(nx.path_graph(2))
+    for uid in range(2):
+        network.send(0, Transmit(Frame(uid), hops=1, destination=1))
+    env.run()
+    assert [(node, uid) for _t, node, uid in heard] == [(1, 0), (1, 1)]
+    counters = network.node_counters()
+    assert (counters[1].acks, counters[0].retries, counters[0].unacked) == (1 * 2, 0, 0)
+    channel = ChannelConfig(bitrate_bps=BITRATE_BPS, mac="csma")
+    first, second = network.transmission_log()
+    ack_end_s = first.t_s + AIRTIME_S + channel.sifs_s + 8 * channel.ack_bytes / BITRATE_BPS
+    # The second frame goes DIFS + a whole number of backoff slots after the ACK ended.
+    slots = (second.t_s - ack_end_s - channel.difs_s) / channel.slot_length_s
+    assert slots == pytest.approx(round(slots), abs=1e-6)
+    assert 0 <= round(slots) < channel.cw_slots
+    assert network.in_flight == 0
+
+
+def test_an_unacknowledged_unicast_is_retried_with_a_growing_window_then_given_up():
+    """A dead receiver never ACKs: 1 + retry_limit transmissions, then the frame is
+    given up. The k-th retry waits a backoff from a window of W 2^k (over 40 runs, its
+    mean within 4 standard errors of (W 2^k - 1) / 2 slots)."""
+    gaps: dict[int, list[float]] = {k: [] for k in range(1, 4)}
+    for seed in range(40):
+        env = simpy.Environment()
+        channel = ChannelConfig(
+            latency=ConstantLatency(0.0),
+            bitrate_bps=BITRATE_BPS,
+            mac="csma",
+            routing="shortest",
+            retry_limit=3,
+        )
+        network = Network(
+            env,
+            nx.path_graph(2),
+            channel,
+            np.random.default_rng(seed),
+            lambda *_: None,
+            log_transmissions=True,
+        )
+        network.kill(1)
+        network.send(0, Transmit(Frame(0), hops=1, destination=1))
+        env.run()
+        c = network.counters()
+        assert (c.transmissions, c.retries, c.unacked, c.acks) == (4, 3, 1, 0)
+        assert network.in_flight == 0
+        times = [r.t_s for r in network.transmission_log()]
+        for k in range(1, 4):
+            gaps[k].append(times[k] - times[k - 1])
+    timeout_s = channel.sifs_s + 8 * channel.ack_bytes / BITRATE_BPS + channel.slot_length_s
+    for k in range(1, 4):
+        backoff_slots = (np.mean(gaps[k]) - AIRTIME_S - timeout_s) / channel.slot_length_s
+        window = channel.cw_slots << k
+        assert backoff_slots == pytest.approx((window - 1) / 2, abs=4 * window / math.sqrt(12 * 40))
+
+
+def test_hidden_unicasts_collide_then_both_get_through_on_retries():
+    env, network, heard = _unicast_network(nx.path_graph(3))
+    network.send(0, Transmit(Frame(0), hops=1, destination=1))
+    network.send(2, Transmit(Frame(2), hops=1, destination=1))
+    env.run()
+    assert sorted(uid for _t, _node, uid in heard) == [0, 2]
+    c = network.counters()
+    assert c.collisions >= 2 and c.retries >= 1
+    assert c.transmissions == 2 + c.retries
+    assert (c.unacked, c.acks) == (0, 2)
+
+
+def test_a_lost_ack_brings_a_retransmission_the_receiver_drops_as_a_copy():
+    """With 30 % loss on data and ACKs alike, every frame is delivered exactly once."""
+    env, network, heard = _unicast_network(nx.path_graph(2), loss=0.3)
+    for uid in range(200):
+        network.send(0, Transmit(Frame(uid), hops=1, destination=1))
+    env.run()
+    uids = [uid for _t, _node, uid in heard]
+    c = network.counters()
+    assert len(uids) == len(set(uids)) == 200 - c.unacked
+    assert c.duplicates > 20  # ACKs lost: the copies came and were dropped
+    assert c.retries > 50 and c.dropped > 50
+    assert network.in_flight == 0
+
+
+def test_a_neighbour_of_the_sender_keeps_off_the_ack_nav():
+    """0 sends to 1; 2 hears 0 but not 1. Without the NAV, 2's frame, ready during 0's,
+    would go DIFS + backoff after it and could land on the ACK at 0; with it, 2 waits."""
+    graph = nx.Graph([(0, 1), (0, 2)])
+    for seed in range(20):
+        env = simpy.Environment()
+        channel = ChannelConfig(
+            latency=ConstantLatency(0.0), bitrate_bps=BITRATE_BPS, mac="csma", routing="shortest"
+        )
+        network = Network(env, graph, channel, np.random.default_rng(seed), lambda *_: None)
+        network.send(0, Transmit(Frame(0), hops=1, destination=1))
+        later = env.timeout(AIRTIME_S)
+        later.callbacks.append(lambda _e, n=network: n.send(2, Transmit(Frame(1), hops=1)))
+        env.run()
+        c = network.node_counters()
+        assert c[0].retries == 0 and c[0].collisions == 0
+
+
+@pytest.mark.parametrize("n", [5, 20])
+def test_saturated_csma_unicast_follows_bianchi_with_a_retry_limit(n):
+    s, _given_up = csma_unicast_saturation(n, 4.0, seed=1)
+    expect, _ = bianchi_unicast(n, ChannelConfig(bitrate_bps=BITRATE_BPS, mac="csma"), AIRTIME_S)
+    assert s == pytest.approx(expect, rel=0.025)

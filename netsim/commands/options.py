@@ -129,6 +129,36 @@ def add_fixed_options(p: argparse.ArgumentParser) -> None:
         help="CSMA's contention window, slots (default %(default)s)",
     )
     p.add_argument(
+        "--sifs",
+        type=float,
+        default=DEFAULTS.sifs_s,
+        metavar="S",
+        help="CSMA's SIFS, the gap before a unicast's ACK, s (default %(default)s)",
+    )
+    p.add_argument(
+        "--ack-bytes",
+        type=int,
+        default=DEFAULTS.ack_bytes,
+        metavar="BYTES",
+        help="CSMA's ACK frame, bytes (default %(default)s)",
+    )
+    p.add_argument(
+        "--retry-limit",
+        type=int,
+        default=DEFAULTS.retry_limit,
+        metavar="N",
+        help="CSMA: retransmissions of an unacknowledged unicast before it is given up "
+        "(default %(default)s)",
+    )
+    p.add_argument(
+        "--cw-max",
+        type=int,
+        default=DEFAULTS.cw_max_slots,
+        metavar="SLOTS",
+        help="CSMA's largest contention window, slots: a retry doubles the window up to "
+        "it (default %(default)s)",
+    )
+    p.add_argument(
         "--reception",
         default=DEFAULTS.reception,
         choices=RECEPTIONS,
@@ -197,6 +227,10 @@ def fixed_options(args: argparse.Namespace) -> dict[str, Any]:
         "slot_s": args.slot,
         "difs_s": args.difs,
         "cw_slots": args.cw,
+        "sifs_s": args.sifs,
+        "ack_bytes": args.ack_bytes,
+        "retry_limit": args.retry_limit,
+        "cw_max_slots": args.cw_max,
         "reception": args.reception,
         "tx_power_dbm": args.tx_power,
         "reference_loss_db": args.reference_loss,

@@ -341,6 +341,12 @@ def summary(result: RunResult, d: dict[str, Any]) -> str:
         lines.append(
             f"medium: busy {msg['busy_share']:.0%} of the time at a UAV; {msg['deferrals']} "
             f"deferrals, {msg['backoff_s']:.3f} s of backoff"
+            + (
+                f"; unicast: {msg['acks']} ACKs, {msg['retries']} retries, "
+                f"{msg['unacked']} given up"
+                if msg["acks"] or msg["retries"] or msg["unacked"]
+                else ""
+            )
         )
     lines.append("decision:")
     for target in s.targets:

@@ -1,0 +1,49 @@
+"""The medium study's pieces (``analysis.medium``); the study itself is too long for CI."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import pytest
+
+from analysis import medium
+from netsim.channel import ChannelConfig
+
+
+@pytest.mark.parametrize("range_m", medium.RANGES_M)
+def test_the_transmit_power_gives_the_radio_range_asked_for(range_m):
+    power = medium.tx_power_for_range_dbm(range_m)
+    assert ChannelConfig(tx_power_dbm=power).radio_range_m == pytest.approx(range_m)
+
+
+def test_a_row_counts_the_medium_and_density_follows_the_range():
+    near = medium.run_task(medium.MediumTask("dcsdm", 20, 50.0, 0))
+    far = medium.run_task(medium.MediumTask("dcsdm", 20, 200.0, 0))
+    assert set(medium.MEASURES) <= set(near)
+    assert near["mean_degree"] < far["mean_degree"] == pytest.approx(19.0)  # all hear all
+    for row in (near, far):
+        assert row["collisions"] > 0  # one shared channel: some receptions overlap
+        heard = row["receptions"] + row["collisions"] + row["faded"]
+        assert row["collision_share"] == pytest.approx(row["collisions"] / heard)
+        assert 0.0 < row["busy_share"] < 1.0
+        assert (row["G_ratio"] is None) == (not row["converged"])
+
+
+def test_an_interrupted_study_resumes_without_running_a_finished_task_again(tmp_path, monkeypatch):
+    monkeypatch.setattr(medium, "SIZES", (10,))
+    monkeypatch.setattr(medium, "RANGES_M", (60.0,))
+    out = tmp_path / "medium"
+    assert medium.main(["--out", str(out), "--seeds", "1", "--workers", "1"]) == 0
+    journal = out / "medium.jsonl"
+    rows = [json.loads(line) for line in journal.read_text().splitlines()]
+    assert sorted(r["protocol"] for r in rows) == ["cbaa", "dcsdm"]
+    calls = []
+    monkeypatch.setattr(medium, "run_task", lambda task: calls.append(task))
+    assert medium.main(["--out", str(out), "--seeds", "1", "--workers", "1"]) == 0
+    assert calls == []  # both rows came from the journal
+    with open(out / "medium_summary.csv") as handle:
+        summary = list(csv.DictReader(handle))
+    assert {s["protocol"] for s in summary} == {"cbaa", "dcsdm"}
+    assert all(int(s["runs"]) == 1 for s in summary)
+    assert (out / "medium.png").stat().st_size > 10_000
