@@ -175,6 +175,10 @@ class Medium:
             on_air_near[r] += 1
         return reached, busy, receptions
 
+    def transmitting(self, node: int, now: float) -> bool:
+        """Whether ``node`` has a transmission of its own on the air at ``now``."""
+        return self._sending_until[node] > now + TOUCH_S
+
     def occupy(self, nodes: Sequence[int], now: float) -> list[int]:
         """Virtual carrier sense: ``nodes`` count their medium busy from ``now`` as if one
         more transmission were near (802.11's NAV, and a node's own ACK, during which its
@@ -282,6 +286,10 @@ class Mac:
 
     def kill(self, node: int) -> None:
         """``node`` is dead: forget whatever it was waiting for."""
+
+    def backoff_totals_s(self) -> list[float]:
+        """Per node, the time spent counting backoffs down so far."""
+        return list(self.backoff_s)
 
 
 class SlottedAloha(Mac):
@@ -441,6 +449,17 @@ class Csma(Mac):
         self._frozen[node] = False
         if self.medium.on_air_near[node] == 0:
             self._resume(node)
+
+    def backoff_totals_s(self) -> list[float]:
+        # Counts still running, or run out unobserved (a post-backoff is settled only
+        # when its node next looks), count up to now or to their end.
+        totals = list(self.backoff_s)
+        now = self.env.now
+        for node, start in enumerate(self._count_from):
+            if start is not None:
+                due = start + (self._left[node] or 0) * self.slot_s
+                totals[node] += max(min(now, due) - start, 0.0)
+        return totals
 
     def retry(self, node: int, attempt: int) -> None:
         """``node``'s head frame, a unicast, was not acknowledged: its ``attempt``-th

@@ -387,9 +387,10 @@ class Network:
     def node_counters(self) -> tuple[TrafficCounters, ...]:
         """Return the counters of every node, by index."""
         if self._mac is not None:
+            backoff_s = self._mac.backoff_totals_s()
             for k, tally in enumerate(self._tally):
                 tally.deferrals = self._mac.deferrals[k]
-                tally.backoff_s = self._mac.backoff_s[k]
+                tally.backoff_s = backoff_s[k]
         return tuple(tally.snapshot() for tally in self._tally)
 
     def busy_share(self) -> float | None:
@@ -477,8 +478,18 @@ class Network:
         if link_to is not None and self._acknowledged:
             unicast = _Unicast(packet, hop, link_to, attempt, frame, latency_s)
             self._awaiting[node] = unicast
-        self._on_air(node, packet, hop, link_to, airtime_s, (frame, latency_s, reached, receptions))
-        done = simpy.Timeout(self._env, airtime_s, (node, reached, receptions, unicast))
+            # Its end starts the ACK timeout, and a retry may follow: the run goes on.
+            self.in_flight += 1
+        self._on_air(
+            node,
+            packet,
+            hop,
+            link_to,
+            airtime_s,
+            (frame, latency_s, reached, receptions),
+            first=attempt == 0,
+        )
+        done = simpy.Timeout(self._env, airtime_s, (node, reached, receptions, powers, unicast))
         done.callbacks.append(self._sent)
         return airtime_s
 
@@ -493,24 +504,31 @@ class Network:
     def _sent(self, event: simpy.Event) -> None:
         """A shared medium: ``node``'s frame has left; the medium frees, the next goes
         (a unicast's sender waits for its ACK first)."""
-        node, reached, receptions, unicast = event.value
+        node, reached, receptions, powers, unicast = event.value
         now = self._env.now
-        for r in self._medium.end(reached, now):
-            self._mac.idle(r)
-        if not self._alive[node]:
+        if unicast is None or not self._alive[node]:
+            if unicast is not None:
+                self.in_flight -= 1
+            for r in self._medium.end(reached, now):
+                self._mac.idle(r)
+            if self._alive[node]:
+                self._next(node)
             return
-        if unicast is None:
-            self._next(node)
-            return
-        # NAV: who heard the frame clean keeps off the medium until the ACK is due.
+        self.in_flight -= 1
+        # NAV: who could decode the frame (nothing overlapped it, and strong enough)
+        # keeps off the medium until the ACK is due. Held before the frame's end frees
+        # them, so their medium never falls idle in between.
         wait_s = 2 * unicast.latency_s + self._channel.sifs_s + self._ack_airtime_s
+        decodes = None if self._reception is None else self._reception.decodes
         held = [
             r
-            for r, clean in zip(reached, receptions, strict=True)
-            if clean[0] and r != unicast.link_to
+            for i, (r, clean) in enumerate(zip(reached, receptions, strict=True))
+            if clean[0] and r != unicast.link_to and (decodes is None or decodes(powers[i]))
         ]
         for r in self._medium.occupy(held, now):
             self._mac.busy(r)
+        for r in self._medium.end(reached, now):
+            self._mac.idle(r)
         self.in_flight += 2
         release = simpy.Timeout(self._env, wait_s, held)
         release.callbacks.append(self._release)
@@ -539,11 +557,21 @@ class Network:
         """SIFS after decoding a unicast, its receiver sends the ACK (no carrier sense)."""
         self.in_flight -= 1
         receiver, sender, data_frame = event.value
-        if not self._alive[receiver]:
-            return
         now = self._env.now
         airtime_s = self._ack_airtime_s
-        latency_s = self._latency_s()
+        if not self._alive[receiver] or self._medium.transmitting(receiver, now):
+            # Dead, or already sending (an ACK for an earlier frame shorter than SIFS):
+            # no ACK, the sender will retry.
+            for r in self._medium.end((receiver,), now):
+                self._mac.idle(r)
+            return
+        unicast = self._awaiting[sender]
+        # The ACK crosses the hop the frame crossed, with its latency (the timeout's).
+        latency_s = (
+            unicast.latency_s
+            if unicast is not None and unicast.frame == data_frame
+            else self._latency_s()
+        )
         self._frames += 1
         powers = (
             None if self._reception is None else self._powers(receiver, self._neighbours[receiver])
@@ -551,12 +579,12 @@ class Network:
         reached, busy, receptions = self._medium.start(
             receiver, now, airtime_s, latency_s, self._frames, powers
         )
-        # Its own MAC holds off while it sends the ACK.
-        for r in busy + self._medium.occupy((receiver,), now):
+        for r in busy:
             self._mac.busy(r)
         self._tally[receiver].acks += 1
         self._tally[receiver].bytes_sent += self._channel.ack_bytes
         self.in_flight += 2
+        # The ACK's end frees its neighbours and the receiver's own hold (from decoding).
         done = simpy.Timeout(self._env, airtime_s, (*reached, receiver))
         done.callbacks.append(self._release)
         arrive = simpy.Timeout(
@@ -616,12 +644,14 @@ class Network:
         link_to: int | None,
         airtime_s: float,
         shared: tuple[int, float, tuple[int, ...], list[list[bool]]] | None = None,
+        first: bool = True,
     ) -> None:
         """Put a frame on the air: count it, decide losses, schedule its receptions.
 
         ``shared`` = (frame number, latency, the neighbours reached, the medium's
         reception of each) on a shared medium: the receptions are then judged when they
-        complete.
+        complete. ``first`` is False for a unicast's retransmission, which tells no agent
+        its frame has left (the first attempt did).
         """
         if not self._alive[node]:
             return
@@ -633,14 +663,20 @@ class Network:
             tally.max_frame_bytes = size
         if node != packet.origin:
             tally.relays += 1
-        elif self._transmitted is not None:
+        elif self._transmitted is not None and first:
             self.in_flight += 1
             done = simpy.Timeout(self._env, airtime_s, node)
             done.callbacks.append(self._on_transmitted)
         if link_to is None:
             candidates = self._neighbours[node]
+        elif link_to in self._neighbours[node]:
+            candidates = (link_to,)
         else:
-            candidates = (link_to,) if self._alive[link_to] else ()
+            # Dead or out of reach since the route was chosen; with ACKs the sender
+            # retries and gives up, without them the message is unroutable.
+            candidates = ()
+            if self._alive[link_to] and not (shared is not None and self._acknowledged):
+                tally.unroutable += 1
         if self._split is None:
             received, lost = candidates, ()
         else:
@@ -770,6 +806,11 @@ class Network:
             return
         if not survivors:
             return  # not decoded: no ACK, the sender will retry
+        # The receiver's own MAC holds off from now until its ACK is done: a frame it
+        # would relay waits for the ACK, as the SIFS gives the ACK the medium first.
+        now = self._env.now
+        for r in self._medium.occupy((link_to,), now):
+            self._mac.busy(r)
         self.in_flight += 1
         ack = simpy.Timeout(self._env, self._channel.sifs_s, (link_to, sender, frame))
         ack.callbacks.append(self._send_ack)

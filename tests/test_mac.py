@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import simpy
 
-from netsim.channel import ChannelConfig, ChannelError, ConstantLatency
+from netsim.channel import ChannelConfig, ChannelError, ConstantLatency, parse_latency
 from netsim.network import Network
 from netsim.runner import RunConfig, run
 from protocol.base import Transmit
@@ -186,13 +186,8 @@ def test_two_hop_floods_on_a_grid_follow_the_hidden_relay_model():
 def _unicast_network(graph: nx.Graph, **knobs: object) -> tuple[simpy.Environment, Network, list]:
     """CSMA with acknowledged unicasts on ``graph``; the list collects (t, node, uid)."""
     env = simpy.Environment()
-    channel = ChannelConfig(
-        latency=ConstantLatency(0.0),
-        bitrate_bps=BITRATE_BPS,
-        mac="csma",
-        routing="shortest",
-        **knobs,
-    )
+    knobs.setdefault("latency", ConstantLatency(0.0))
+    channel = ChannelConfig(bitrate_bps=BITRATE_BPS, mac="csma", routing="shortest", **knobs)
     heard: list[tuple[float, int, int]] = []
     network = Network(
         env,
@@ -310,3 +305,158 @@ def test_saturated_csma_unicast_follows_bianchi_with_a_retry_limit(n):
     s, _given_up = csma_unicast_saturation(n, 4.0, seed=1)
     expect, _ = bianchi_unicast(n, ChannelConfig(bitrate_bps=BITRATE_BPS, mac="csma"), AIRTIME_S)
     assert s == pytest.approx(expect, rel=0.025)
+
+
+def _on_air_log(network: Network) -> list[tuple[int, float, float]]:
+    """Record every transmission the medium carries, ACKs included: (node, begin, end)."""
+    log: list[tuple[int, float, float]] = []
+    start = network._medium.start
+
+    def recorded(node, now, airtime_s, delay_s, frame, powers_mw=None):
+        log.append((node, now, now + airtime_s))
+        return start(node, now, airtime_s, delay_s, frame, powers_mw)
+
+    network._medium.start = recorded  # type: ignore[method-assign]
+    return log
+
+
+def _one_at_a_time(log: list[tuple[int, float, float]]) -> bool:
+    by_node: dict[int, list[tuple[float, float]]] = {}
+    for node, begin, end in log:
+        by_node.setdefault(node, []).append((begin, end))
+    return all(
+        b2 >= e1 - 1e-12
+        for spans in by_node.values()
+        for (_b1, e1), (b2, _e2) in zip(sorted(spans), sorted(spans)[1:], strict=False)
+    )
+
+
+@pytest.mark.parametrize("latency_s", [0.0, 1e-4, 5e-3])
+def test_a_relay_acks_before_it_relays_whatever_the_latency(latency_s):
+    """0 - 1 - 2, a routed unicast 0 -> 2: the relay's ACK comes SIFS after it decodes,
+    and its own relay waits for it (once, a latency above DIFS - SIFS let the relay send
+    first and its ACK on top of its own frame)."""
+    env, network, heard = _unicast_network(nx.path_graph(3), latency=ConstantLatency(latency_s))
+    log = _on_air_log(network)
+    network.send(0, Transmit(Frame(0), hops=2, destination=2))
+    env.run()
+    c = network.counters()
+    assert [(node, uid) for _t, node, uid in heard] == [(2, 0)]
+    assert (c.transmissions, c.retries, c.acks, c.collisions) == (2, 0, 2, 0)
+    assert _one_at_a_time(log)
+
+
+def test_acks_for_frames_shorter_than_sifs_never_overlap_at_their_sender():
+    for seed in range(60):
+        env = simpy.Environment()
+        channel = ChannelConfig(
+            latency=ConstantLatency(0.0),
+            bitrate_bps=1e8,
+            mac="csma",
+            routing="shortest",
+            slot_s=1e-6,
+            ack_bytes=200,
+        )
+        network = Network(env, nx.path_graph(3), channel, np.random.default_rng(seed), print)
+        log = _on_air_log(network)
+        network.send(0, Transmit(Frame(0, 20), hops=1, destination=1))
+        network.send(2, Transmit(Frame(2, 20), hops=1, destination=1))
+        env.run()
+        assert _one_at_a_time(log), seed
+        assert network.in_flight == 0
+
+
+@pytest.mark.parametrize("latency", ["uniform:0:0.001", "exp:0.0005"])
+def test_with_a_random_latency_the_ack_crosses_the_hop_with_the_frames(latency):
+    """The ACK takes the latency its frame took, which the timeout allows for: a lossless
+    link never retries."""
+    env, network, heard = _unicast_network(nx.path_graph(2), latency=parse_latency(latency))
+    for uid in range(100):
+        network.send(0, Transmit(Frame(uid), hops=1, destination=1))
+    env.run()
+    c = network.counters()
+    assert len(heard) == 100 and (c.retries, c.unacked, c.duplicates) == (0, 0, 0)
+
+
+def test_nothing_is_in_flight_only_when_no_retry_can_follow():
+    """The simulation ends when agents are done and nothing is in flight: a unicast lost on
+    the air still has its timeout and retries to come, so it counts."""
+    env, network, heard = _unicast_network(nx.path_graph(2), loss=0.6)
+    network.send(0, Transmit(Frame(0), hops=1, destination=1))
+    sent_when_idle = None
+    while env.peek() < math.inf:
+        env.step()
+        if network.in_flight == 0 and sent_when_idle is None:
+            sent_when_idle = network.counters().transmissions
+    assert network.counters().transmissions == sent_when_idle
+    assert heard or network.counters().unacked == 1
+
+
+def test_a_unicast_over_a_link_cut_since_its_route_is_retried_then_given_up():
+    env, network, heard = _unicast_network(nx.path_graph(2), retry_limit=2)
+    network.send(0, Transmit(Frame(0), hops=1, destination=1))
+    network.set_links(frozenset())  # while the frame waits for its backoff
+    env.run()
+    c = network.counters()
+    assert heard == [] and (c.transmissions, c.unacked) == (3, 1)
+    # Without acknowledgements, a frame whose next hop is out of reach is unroutable.
+    env = simpy.Environment()
+    network = Network(
+        env,
+        nx.path_graph(2),
+        ChannelConfig(
+            latency=ConstantLatency(0.0), bitrate_bps=BITRATE_BPS, mac="aloha", routing="shortest"
+        ),
+        np.random.default_rng(0),
+        print,
+    )
+    for uid in range(2):  # the second waits for the first to leave
+        network.send(0, Transmit(Frame(uid), hops=1, destination=1))
+    network.set_links(frozenset())
+    env.run()
+    assert network.counters().unroutable == 1
+
+
+def test_an_agent_hears_once_that_its_frame_left_however_often_it_was_retried():
+    env = simpy.Environment()
+    channel = ChannelConfig(
+        latency=ConstantLatency(0.0),
+        bitrate_bps=BITRATE_BPS,
+        mac="csma",
+        routing="shortest",
+        retry_limit=3,
+    )
+    told: list[int] = []
+    network = Network(
+        env, nx.path_graph(2), channel, np.random.default_rng(0), print, transmitted=told.append
+    )
+    network.kill(1)
+    network.send(0, Transmit(Frame(0), hops=1, destination=1))
+    env.run()
+    assert network.counters().transmissions == 4 and told == [0]
+
+
+def test_the_nav_counts_one_busy_stretch_once():
+    """0 -> 1 unicast on a triangle while 2 waits: data, SIFS and ACK are one busy stretch
+    at 2 (the NAV covers the gap), so 2's frozen backoff loses one slot across it, not two."""
+    for seed in range(10):
+        env, network, _heard = _unicast_network(nx.complete_graph(3))
+        network._mac._rng = np.random.default_rng(seed)
+        idles: list[float] = []
+        idle = network._mac.idle
+
+        def traced(node, idle=idle, idles=idles, env=env):
+            if node == 2:
+                idles.append(env.now)
+            idle(node)
+
+        network._mac.idle = traced  # type: ignore[method-assign]
+        network.send(0, Transmit(Frame(0), hops=1, destination=1))
+        network.send(2, Transmit(Frame(1), hops=1))
+        env.run()
+        first = network.transmission_log()[0]
+        if first.sender != 0:
+            continue
+        ack_end = first.t_s + AIRTIME_S + 10e-6 + 8 * 14 / BITRATE_BPS
+        # 2's medium fell idle once during the exchange: when the ACK (and the NAV) ended.
+        assert [t for t in idles if first.t_s < t <= ack_end + 1e-9] == pytest.approx([ack_end])
