@@ -68,7 +68,11 @@ and ``backoff_s`` (CSMA's, :mod:`netsim.mac`), ``acks`` (ACK frames sent), ``ret
 ``unacked`` (unicasts given up after the retry limit) (CSMA's unicasts), ``unroutable``,
 ``bytes_sent`` and
 ``max_frame_bytes`` (the largest frame put on the air). Per node, a transmission is
-charged to its sender and a reception (or loss) to its receiver.
+charged to its sender and a reception (or loss) to its receiver. An ACK is a control
+frame: it counts in ``acks`` and in its sender's ``bytes_sent``, not in
+``transmissions``, and is not in the transmission log; an ACK its addressee loses
+counts in that node's ``dropped``, ``jammed``, ``collisions`` or ``faded`` (so with
+unicasts the log's ``collided`` lists hold fewer receptions than ``collisions``).
 """
 
 from __future__ import annotations
