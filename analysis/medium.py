@@ -30,8 +30,8 @@ Columns of ``medium.csv`` (one row per run)
 of each measure with its 95 % Student-t interval. ``medium.png``/``.svg``: the measures
 against the swarm's size, a line per protocol and range.
 
-Run: ``python -m analysis.medium [--out DIR] [--seeds 5] [--workers 2]`` (about 20
-minutes on two cores at 5 seeds).
+Run: ``python -m analysis.medium [--out DIR] [--seeds 5] [--workers 2]`` (about 45
+minutes on two cores at 5 seeds; the 200-UAV runs take 1-7 minutes each).
 """
 
 from __future__ import annotations
@@ -206,7 +206,7 @@ def medium_figure(summary: Sequence[dict[str, Any]]) -> Any:
     radio range, 95 % intervals as error bars."""
     from matplotlib.figure import Figure
 
-    figure = Figure(figsize=(3.3 * 3, 2.8 * 2), layout="constrained")
+    figure = Figure(figsize=(3.3 * 3, 2.8 * 2 + 0.4), layout="constrained")
     axes = figure.subplots(2, 3).ravel()
     ranges = sorted({s["range_m"] for s in summary})
     for ax, (measure, label, log) in zip(axes, _PANELS, strict=True):
@@ -249,7 +249,8 @@ def medium_figure(summary: Sequence[dict[str, Any]]) -> Any:
         ax.set_xlabel("UAVs")
         ax.set_title(label, fontsize=9)
         ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=6)
+    handles, labels = axes[0].get_legend_handles_labels()
+    figure.legend(handles, labels, loc="outside lower center", ncol=6, fontsize=7)
     return figure
 
 

@@ -148,7 +148,7 @@ def bianchi_unicast(n: int, channel: ChannelConfig, airtime_s: float) -> tuple[f
     p = 1 - (1 - tau)^(n - 1), solved by bisection. A success holds the channel for
     T + SIFS + ACK + DIFS, a collision for T + SIFS + ACK + slot (the ACK timeout, after
     which the colliders count again; the others may start after DIFS, a head start the
-    model ignores).
+    model ignores and which makes the simulated throughput a few per cent higher).
     """
     w, w_max, retries = channel.cw_slots, channel.cw_max_slots, channel.retry_limit
     slot_s = channel.slot_length_s

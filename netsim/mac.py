@@ -54,9 +54,11 @@ queue goes on the air, and the next one waits until it has left.
   drops the copy (802.11's duplicate detection). A success or a give-up resets the
   window (post-backoff from ``cw_slots``). There is no EIFS: a UAV that heard a
   collision waits DIFS like after any frame, so after a unicast collision the others
-  start counting while the colliders still wait for their ACK timeout; against
-  Bianchi's model (``bench/bench_mac.py``) this costs 1 % of throughput up to 20
-  saturated senders and 3 % at 50, and doubles the (small) share of frames given up.
+  start counting while the colliders still wait for their ACK timeout. Against
+  Bianchi's model, which has all stations count again together (``bench/bench_mac.py``),
+  that head start gives 0.5-2.6 % more throughput for 5-50 saturated senders (the
+  colliders sit out part of the next contention) and a share of frames given up
+  within 20 % of the model's.
 
 Every draw (the backoffs) comes from the run's generator, in event order.
 
@@ -72,6 +74,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from collections.abc import Callable, Sequence
+from itertools import repeat
 
 import numpy as np
 import simpy
@@ -157,7 +160,9 @@ class Medium:
         busy = []
         receptions = []
         on_air_near, all_heard, sending_until = self.on_air_near, self._heard, self._sending_until
-        for i, r in enumerate(reached):
+        busy_from = self._busy_from
+        powers = repeat(1.0) if powers_mw is None else powers_mw
+        for r, power in zip(reached, powers, strict=False):
             heard = all_heard[r]
             while heard and heard[0][1] < horizon:
                 heard.popleft()
@@ -167,10 +172,10 @@ class Medium:
             for b, e, _, _, other in heard:
                 if b < hi and e > lo:
                     other[0] = clean[0] = False
-            heard.append((begin, end, frame, 1.0 if powers_mw is None else powers_mw[i], clean))
+            heard.append((begin, end, frame, power, clean))
             receptions.append(clean)
             if on_air_near[r] == 0:
-                self._busy_from[r] = now
+                busy_from[r] = now
                 busy.append(r)
             on_air_near[r] += 1
         return reached, busy, receptions

@@ -769,7 +769,10 @@ class Network:
                         survivors.append(receiver)
                     else:
                         self._tally[receiver].collisions += 1
-            self._land_shared(sender, link_to, frame, packet, hop, survivors)
+            if link_to is None:
+                self._land(packet, hop, survivors)
+            else:
+                self._land_shared(sender, link_to, frame, packet, hop, survivors)
             return
         survivors, collided, faded = [], [], []
         for receiver, clean in zip(receivers, receptions, strict=True):

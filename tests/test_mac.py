@@ -304,7 +304,7 @@ def test_a_neighbour_of_the_sender_keeps_off_the_ack_nav():
 def test_saturated_csma_unicast_follows_bianchi_with_a_retry_limit(n):
     s, _given_up = csma_unicast_saturation(n, 4.0, seed=1)
     expect, _ = bianchi_unicast(n, ChannelConfig(bitrate_bps=BITRATE_BPS, mac="csma"), AIRTIME_S)
-    assert s == pytest.approx(expect, rel=0.025)
+    assert s == pytest.approx(expect, rel=0.03)
 
 
 def _on_air_log(network: Network) -> list[tuple[int, float, float]]:
