@@ -37,7 +37,6 @@ minutes on two cores at 5 seeds; the 200-UAV runs take 1-7 minutes each).
 from __future__ import annotations
 
 import argparse
-import contextlib
 import dataclasses
 import json
 import math
@@ -50,7 +49,7 @@ from typing import Any
 import numpy as np
 
 from analysis.mobility import summarise, write_csv
-from analysis.sweep import flatten, journaled, open_executor, read_journal
+from analysis.sweep import flatten, journaled_tasks, open_executor
 from netsim.runner import RunConfig, run
 
 SIZES = (20, 50, 100, 200)
@@ -169,24 +168,9 @@ def tasks(seeds: int) -> list[MediumTask]:
 
 def run_study(out: Path, seeds: int, executor: Any, progress: bool) -> list[dict[str, Any]]:
     """Every run of the grid, journaled in ``OUT/medium.jsonl``; rows in grid order."""
-    todo_all = tasks(seeds)
-    journal = out / "medium.jsonl"
-    done = read_journal(journal, lambda row: row["key"], "medium study row")
-    todo = [t for t in todo_all if t.key() not in done]
-    runs = journaled(
-        run_task,
-        todo,
-        executor,
-        journal,
-        total=len(todo_all),
-        desc="medium",
-        unit="run",
-        progress=progress,
+    return journaled_tasks(
+        run_task, tasks(seeds), executor, out / "medium.jsonl", what="medium", progress=progress
     )
-    with contextlib.closing(runs):
-        for task, row in runs:
-            done[task.key()] = row
-    return [done[t.key()] for t in todo_all]
 
 
 _PANELS = (

@@ -37,7 +37,6 @@ parts 1-2, ``restrike.png``/``.svg`` part 3.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import csv
 import dataclasses
 import json
@@ -50,14 +49,7 @@ from typing import Any
 import numpy as np
 
 from analysis.compare import mean_interval
-from analysis.sweep import (
-    SweepSpec,
-    flatten,
-    journaled,
-    open_executor,
-    read_journal,
-    run_sweep,
-)
+from analysis.sweep import SweepSpec, flatten, journaled_tasks, open_executor, run_sweep
 from netsim.runner import RunConfig, run
 
 LATENCIES_S = (0.005, 0.02, 0.05, 0.1, 0.2, 0.35, 0.5, 0.7, 1.0)
@@ -197,23 +189,9 @@ def restrike_part(out: Path, seeds: int, executor: Any, progress: bool) -> list[
         for seed in range(seeds)
         for restrike in (True, False)
     ]
-    journal = out / "restrike.jsonl"
-    done = read_journal(journal, lambda row: row["key"], "restrike")
-    todo = [t for t in tasks if t.key() not in done]
-    runs = journaled(
-        run_restrike,
-        todo,
-        executor,
-        journal,
-        total=len(tasks),
-        desc="restrike",
-        unit="run",
-        progress=progress,
+    return journaled_tasks(
+        run_restrike, tasks, executor, out / "restrike.jsonl", what="restrike", progress=progress
     )
-    with contextlib.closing(runs):
-        for task, row in runs:
-            done[task.key()] = row
-    return [done[t.key()] for t in tasks]
 
 
 def summarise(

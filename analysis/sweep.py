@@ -71,7 +71,7 @@ from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from functools import partial
 from pathlib import Path
-from typing import IO, TYPE_CHECKING, Any, TypeVar
+from typing import IO, TYPE_CHECKING, Any, Protocol, TypeVar
 
 if TYPE_CHECKING:
     import pyarrow as pa
@@ -549,6 +549,49 @@ def journaled(
                 append_row(handle, row)
             bar.update()
             yield item, row
+
+
+class Task(Protocol):
+    """A unit of work of a journaled study: its ``key()`` names it in the journal."""
+
+    def key(self) -> str: ...
+
+
+K = TypeVar("K", bound=Task)
+
+
+def journaled_tasks(
+    fn: Callable[[K], dict[str, Any]],
+    tasks: Sequence[K],
+    executor: Executor | None,
+    journal: Path,
+    *,
+    what: str,
+    progress: bool,
+) -> list[dict[str, Any]]:
+    """Every task's row, running only those not yet in ``journal`` (:func:`journaled`).
+
+    Parameters
+    ----------
+    fn : a task's row, which carries the task's ``key()`` under ``"key"``.
+    tasks, executor : as :func:`map_unordered`.
+    journal : the JSON-lines journal of finished rows.
+    what : what a task is, for the progress bar and the journal's error message.
+    progress : whether to draw the bar.
+
+    Returns
+    -------
+    The rows in ``tasks`` order.
+    """
+    done = read_journal(journal, lambda row: row["key"], f"{what} row")
+    todo = [t for t in tasks if t.key() not in done]
+    runs = journaled(
+        fn, todo, executor, journal, total=len(tasks), desc=what, unit="run", progress=progress
+    )
+    with contextlib.closing(runs):
+        for task, row in runs:
+            done[task.key()] = row
+    return [done[t.key()] for t in tasks]
 
 
 def append_row(handle: IO[str], row: dict[str, Any]) -> None:

@@ -183,11 +183,16 @@ def test_two_hop_floods_on_a_grid_follow_the_hidden_relay_model():
     assert delay_s == pytest.approx(model["diagonal"][1], rel=0.03)
 
 
+def _unicast_channel(**knobs: object) -> ChannelConfig:
+    """CSMA at 1 Mbit/s with routed, hence acknowledged, unicasts; no latency by default."""
+    knobs.setdefault("latency", ConstantLatency(0.0))
+    return ChannelConfig(bitrate_bps=BITRATE_BPS, mac="csma", routing="shortest", **knobs)
+
+
 def _unicast_network(graph: nx.Graph, **knobs: object) -> tuple[simpy.Environment, Network, list]:
     """CSMA with acknowledged unicasts on ``graph``; the list collects (t, node, uid)."""
     env = simpy.Environment()
-    knobs.setdefault("latency", ConstantLatency(0.0))
-    channel = ChannelConfig(bitrate_bps=BITRATE_BPS, mac="csma", routing="shortest", **knobs)
+    channel = _unicast_channel(**knobs)
     heard: list[tuple[float, int, int]] = []
     network = Network(
         env,
@@ -225,13 +230,7 @@ def test_an_unacknowledged_unicast_is_retried_with_a_growing_window_then_given_u
     gaps: dict[int, list[float]] = {k: [] for k in range(1, 4)}
     for seed in range(40):
         env = simpy.Environment()
-        channel = ChannelConfig(
-            latency=ConstantLatency(0.0),
-            bitrate_bps=BITRATE_BPS,
-            mac="csma",
-            routing="shortest",
-            retry_limit=3,
-        )
+        channel = _unicast_channel(retry_limit=3)
         network = Network(
             env,
             nx.path_graph(2),
@@ -288,9 +287,7 @@ def test_a_neighbour_of_the_sender_keeps_off_the_ack_nav():
     graph = nx.Graph([(0, 1), (0, 2)])
     for seed in range(20):
         env = simpy.Environment()
-        channel = ChannelConfig(
-            latency=ConstantLatency(0.0), bitrate_bps=BITRATE_BPS, mac="csma", routing="shortest"
-        )
+        channel = _unicast_channel()
         network = Network(env, graph, channel, np.random.default_rng(seed), lambda *_: None)
         network.send(0, Transmit(Frame(0), hops=1, destination=1))
         later = env.timeout(AIRTIME_S)
@@ -351,7 +348,7 @@ def test_acks_for_frames_shorter_than_sifs_never_overlap_at_their_sender():
         env = simpy.Environment()
         channel = ChannelConfig(
             latency=ConstantLatency(0.0),
-            bitrate_bps=1e8,
+            bitrate_bps=1e8,  # frames shorter than SIFS
             mac="csma",
             routing="shortest",
             slot_s=1e-6,
@@ -419,13 +416,7 @@ def test_a_unicast_over_a_link_cut_since_its_route_is_retried_then_given_up():
 
 def test_an_agent_hears_once_that_its_frame_left_however_often_it_was_retried():
     env = simpy.Environment()
-    channel = ChannelConfig(
-        latency=ConstantLatency(0.0),
-        bitrate_bps=BITRATE_BPS,
-        mac="csma",
-        routing="shortest",
-        retry_limit=3,
-    )
+    channel = _unicast_channel(retry_limit=3)
     told: list[int] = []
     network = Network(
         env, nx.path_graph(2), channel, np.random.default_rng(0), print, transmitted=told.append
