@@ -510,15 +510,14 @@ class Network:
         (a unicast's sender waits for its ACK first)."""
         node, reached, receptions, powers, unicast = event.value
         now = self._env.now
+        if unicast is not None:
+            self.in_flight -= 1
         if unicast is None or not self._alive[node]:
-            if unicast is not None:
-                self.in_flight -= 1
             for r in self._medium.end(reached, now):
                 self._mac.idle(r)
             if self._alive[node]:
                 self._next(node)
             return
-        self.in_flight -= 1
         # NAV: who could decode the frame (nothing overlapped it, and strong enough)
         # keeps off the medium until the ACK is due. Held before the frame's end frees
         # them, so their medium never falls idle in between.
