@@ -290,6 +290,18 @@ class Network:
         self._log: list[TransmissionRecord] | None = [] if log_transmissions else None
         self._transmitted = transmitted
         self._processing_s = channel.processing_s
+        # Nothing between a relay's decision and its frame's receptions but the latency:
+        # no MAC, airtime, processing, loss, reception model, jammer or log.
+        self._plain = (
+            self._mac is None
+            and self._airtime_s_per_byte == 0.0
+            and self._processing_s == 0.0
+            and self._split is None
+            and self._reception is None
+            and jammed is None
+            and self._log is None
+            and not self._latency_per_link
+        )
         self.in_flight = 0
         """Pending network events: receptions on their way and frames waiting to go on air."""
 
@@ -448,6 +460,23 @@ class Network:
             event.callbacks.append(self._on_air_event)
         else:
             self._on_air(node, packet, hop, link_to, airtime_s)
+
+    def _relay_plain(self, node: int, packet: _Packet, hop: int, _link_to: None) -> None:
+        """:meth:`_enqueue` and :meth:`_on_air` of a flood's relay on a plain channel
+        (``_plain``): the frame goes on the air at once and all its receptions complete
+        after one latency. The hot path of flooding, hence spelled out."""
+        tally = self._tally[node]
+        tally.transmissions += 1
+        tally.relays += 1
+        size = packet.message.size_bytes
+        tally.bytes_sent += size
+        if size > tally.max_frame_bytes:
+            tally.max_frame_bytes = size
+        received = self._neighbours[node]
+        if received:
+            self.in_flight += 1
+            event = simpy.Timeout(self._env, self._latency_s(), (packet, hop, received))
+            event.callbacks.append(self._arrive)
 
     def _queue(self, node: int, packet: _Packet, hop: int, link_to: int | None) -> None:
         """A shared medium: the frame joins ``node``'s queue; the MAC sends the head."""
@@ -851,7 +880,7 @@ class Network:
             # the branches that cannot apply.
             message, enqueue, deliver, next_hop = (
                 packet.message,
-                self._enqueue,
+                self._relay_plain if self._plain else self._enqueue,
                 self._deliver,
                 hop + 1,
             )
