@@ -7,7 +7,8 @@ loss up to 1 (sometimes in bursts), a bitrate down to 57.6 kbit/s, an MTU of 252
 1500 bytes, 0-3 UAVs killed during the decision, and one of the protocols; links that
 follow the UAVs or stay as at t = 0, fresh or stale gains, sometimes a cut link or a
 jammer, a shared medium (ALOHA, slotted ALOHA or CSMA) on some of the runs with a bitrate,
-reception against distance (log-distance path loss, Rayleigh or Nakagami fading) on a quarter,
+reception against distance (log-distance path loss, Rayleigh or Nakagami fading) on a quarter
+(on half of those with a shared medium, carrier sense and interference out to 400 m),
 and one run in four flown as a mission with one more UAV shot down in flight (restrike
 waves). Each run has a wall-clock bound. A run is a failure when it
 
@@ -94,6 +95,9 @@ def draw_config(rng: np.random.Generator) -> RunConfig:
     mac = mac if bitrate_bps is not None else "none"
     reception = "logdistance" if (seed >> 13) % 4 == 0 else "disk"
     fading = ("none", "rayleigh", "nakagami:2")[(seed >> 15) % 3] if reception != "disk" else "none"
+    # Half of the shared, log-distance runs sense (and are jammed by) UAVs out to 400 m,
+    # beyond the 255 m range their links reach.
+    sensing = mac != "none" and reception != "disk" and (seed >> 17) % 2 == 0
     cuts = (f"1-2@{0.01 * ((seed >> 9) % 10):g}:0.4",) if n_uavs > 1 and seed % 7 == 0 else ()
     jams = ("0,0,30@0:0.3",) if seed % 11 == 0 else ()
     return RunConfig(
@@ -116,6 +120,7 @@ def draw_config(rng: np.random.Generator) -> RunConfig:
         mac=mac,
         reception=reception,
         fading=fading,
+        sensing_range_m=400.0 if sensing else None,
     )
 
 
@@ -142,6 +147,8 @@ def reproducer(config: RunConfig) -> str:
     argv += ["--mac", config.mac] if config.mac != "none" else []
     argv += ["--reception", config.reception] if config.reception != "disk" else []
     argv += ["--fading", config.fading] if config.fading != "none" else []
+    if config.sensing_range_m is not None:
+        argv += ["--sensing-range", f"{config.sensing_range_m:g}"]
     argv += ["--static-topology"] if config.static_topology else []
     argv += ["--stale-information"] if config.stale_information else []
     for cut in config.cuts:

@@ -65,6 +65,10 @@ One hop, from a node deciding to transmit until a neighbour holds the message::
   the channel's bitrate); a sender that has not decoded the ACK by its timeout doubles
   its window, up to ``cw_max_slots`` (default 1024), and sends the frame again, at most
   ``retry_limit`` times (default 7, 802.11's short retry limit) before it gives it up.
+  Carrier sense and interference reach the graph neighbours, or with ``sensing_range_m``
+  (metres; needs ``reception="logdistance"``) every UAV within that distance of the
+  sender as well: a transmission then occupies, and interferes at, UAVs it cannot be
+  decoded by (802.11 senses energy well below the level it decodes).
 
 - **Reception** (``reception``, default ``"disk"``): a graph neighbour hears a frame unless
   the loss draw says otherwise. ``"logdistance"`` adds log-distance path loss, fading and an
@@ -285,6 +289,8 @@ class ChannelConfig:
     fading : the log-distance model's transmit power (dBm, default 20), loss at 1 m (dB,
         40), exponent (2.7), noise floor (dBm, -95), SINR threshold (dB, 10) and fading
         (``none``, ``rayleigh``, ``nakagami:M``).
+    sensing_range_m : a shared medium's carrier-sense and interference range, metres
+        (None, the default: the graph neighbours; needs ``reception="logdistance"``).
     """
 
     latency: LatencyModel = ConstantLatency(0.005)
@@ -311,6 +317,7 @@ class ChannelConfig:
     noise_dbm: float = -95.0
     sinr_threshold_db: float = 10.0
     fading: str = "none"
+    sensing_range_m: float | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.latency, tuple(_LATENCY_MODELS.values())):
@@ -397,6 +404,17 @@ class ChannelConfig:
             )
         if self.fading != "none" and self.reception != "logdistance":
             raise ChannelError("--fading needs --reception logdistance (a disk does not fade)")
+        if self.sensing_range_m is not None:
+            if not (math.isfinite(self.sensing_range_m) and self.sensing_range_m > 0):
+                raise ChannelError(
+                    f"sensing_range_m must be a positive number of metres, got "
+                    f"{self.sensing_range_m}"
+                )
+            if self.mac == "none" or self.reception != "logdistance":
+                raise ChannelError(
+                    "--sensing-range needs a shared medium (--mac) and --reception logdistance "
+                    "(the range is measured between the UAVs' positions)"
+                )
 
     @property
     def radio_range_m(self) -> float:

@@ -27,10 +27,11 @@ queue goes on the air, and the next one waits until it has left.
 
 - ``aloha`` (pure): at once.
 - ``slotted-aloha``: at the next slot boundary (slots of ``slot_s`` from t = 0).
-- ``csma``: 802.11 DCF for broadcast frames. Carrier sense covers the same neighbours
-  as interference and is instantaneous (propagation over a swarm's kilometres is
-  microseconds), but takes one slot to see a transmission: UAVs whose count downs end in
-  the same slot all transmit, and collide. A frame that finds the medium idle, and idle for
+- ``csma``: 802.11 DCF for broadcast frames. Carrier sense covers the same UAVs as
+  interference (the graph neighbours, or those within ``sensing_range_m``) and is
+  instantaneous (propagation over a swarm's kilometres is microseconds), but takes one
+  slot to see a transmission: UAVs whose count downs end in the same slot all transmit,
+  and collide. A frame that finds the medium idle, and idle for
   at least DIFS, goes at once; any other draws a backoff of ``U{0 .. cw_slots - 1}`` slots,
   which counts down only while the medium has been idle for DIFS and freezes while it is
   busy; the slot that ends the DIFS after a busy stretch counts down one (the standard's
@@ -94,8 +95,9 @@ class Medium:
 
     Parameters
     ----------
-    neighbours : per node, the live nodes within its interference (and sensing) range:
-        the network's list, which it keeps current as links change and UAVs die.
+    neighbours : per node, its live graph neighbours: the network's list, which it keeps
+        current as links change and UAVs die. A transmission reaches them, or the
+        ``reach`` :meth:`start` is given (with a sensing range, every UAV within it).
     powers : whether receptions are judged on their powers (a reception model's SINR),
         which needs every reception that overlapped one until it ends; without, the marks
         made when a transmission begins are all the judging there is.
@@ -130,10 +132,11 @@ class Medium:
         delay_s: float,
         frame: int,
         powers_mw: Sequence[float] | None = None,
-    ) -> tuple[tuple[int, ...], list[int], list[list[bool]]]:
+        reach: Sequence[int] | None = None,
+    ) -> tuple[Sequence[int], list[int], list[list[bool]]]:
         """``node`` starts transmitting ``frame`` at ``now`` for ``airtime_s``; it reaches
-        its neighbours ``delay_s`` later, with ``powers_mw`` (in neighbour order; None: the
-        disk model, where power does not matter).
+        ``reach`` (None: its neighbours) ``delay_s`` later, with ``powers_mw`` (in that
+        order; None: the disk model, where power does not matter).
 
         Returns the neighbours it reaches (give them back to :meth:`end`: links can change
         meanwhile), those whose medium turned busy, and a reception per neighbour reached,
@@ -156,7 +159,7 @@ class Medium:
             if b < hi and e > lo:
                 clean[0] = False
         lo, hi = begin + TOUCH_S, end - TOUCH_S
-        reached = self.neighbours[node]
+        reached = self.neighbours[node] if reach is None else reach
         busy = []
         receptions = []
         on_air_near, all_heard, sending_until = self.on_air_near, self._heard, self._sending_until

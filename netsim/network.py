@@ -254,6 +254,7 @@ class Network:
             if positions is None:
                 raise ValueError("the log-distance reception model needs the UAVs' positions")
             self._reception = ReceptionModel(channel, rng)
+        self._sensing_m = channel.sensing_range_m
         self._mac: Mac | None = None
         if channel.mac != "none":
             # The medium reads the live neighbour lists, which links and kills update.
@@ -499,9 +500,10 @@ class Network:
         latency_s = self._latency_s()
         self._frames += 1
         frame = self._frames
-        powers = None if self._reception is None else self._powers(node, self._neighbours[node])
+        reach = self._reach(node)
+        powers = None if self._reception is None else self._powers(node, reach)
         reached, busy, receptions = self._medium.start(
-            node, self._env.now, airtime_s, latency_s, frame, powers
+            node, self._env.now, airtime_s, latency_s, frame, powers, reach
         )
         for r in busy:
             self._mac.busy(r)
@@ -525,6 +527,19 @@ class Network:
         done = simpy.Timeout(self._env, airtime_s, (node, reached, receptions, powers, unicast))
         done.callbacks.append(self._sent)
         return airtime_s
+
+    def _reach(self, node: int) -> tuple[int, ...]:
+        """Where a transmission of ``node`` occupies the medium and interferes: its
+        neighbours, and with a sensing range every live UAV within it, now."""
+        if self._sensing_m is None:
+            return self._neighbours[node]
+        alive = [k for k in range(self._n) if self._alive[k] and k != node]
+        if not alive:
+            return ()
+        where = self._positions(self._env.now, [node, *alive])
+        near = np.linalg.norm(where[1:] - where[0], axis=1) <= self._sensing_m
+        sensed = {k for k, inside in zip(alive, near.tolist(), strict=True) if inside}
+        return tuple(sorted(sensed.union(self._neighbours[node])))
 
     def _powers(self, node: int, receivers: Sequence[int]) -> list[float] | None:
         """Received powers (mW) of a transmission of ``node`` at ``receivers``, now (None
@@ -605,11 +620,10 @@ class Network:
             else self._latency_s()
         )
         self._frames += 1
-        powers = (
-            None if self._reception is None else self._powers(receiver, self._neighbours[receiver])
-        )
+        reach = self._reach(receiver)
+        powers = None if self._reception is None else self._powers(receiver, reach)
         reached, busy, receptions = self._medium.start(
-            receiver, now, airtime_s, latency_s, self._frames, powers
+            receiver, now, airtime_s, latency_s, self._frames, powers, reach
         )
         for r in busy:
             self._mac.busy(r)

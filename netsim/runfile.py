@@ -48,6 +48,7 @@ fields, units in the names::
     noise_dbm = -95.0
     sinr_threshold_db = 10.0
     fading = "rayleigh"          # none, rayleigh, nakagami:M
+    sensing_range_m = 400.0      # absent: carrier sense reaches the graph neighbours
 
 Every key may be left out (its default applies); an unknown key, a wrong type or a
 file that is not TOML is one :class:`RunFileError` naming the key.
@@ -100,6 +101,7 @@ FIELDS: dict[str, tuple[str, tuple[type, ...]]] = {
     "noise_dbm": ("noise", (int, float)),
     "sinr_threshold_db": ("sinr_threshold", (int, float)),
     "fading": ("fading", (str,)),
+    "sensing_range_m": ("sensing_range", (int, float)),
     "restrike": ("no_restrike", (bool,)),
     "restrike_detection_s": ("restrike_detection", (int, float)),
 }

@@ -143,6 +143,8 @@ class RunConfig:
     reception, tx_power_dbm, reference_loss_db, path_loss_exponent, noise_dbm,
         sinr_threshold_db, fading : the reception model (``disk`` (default) or
         ``logdistance``, ``netsim.reception``) and its knobs.
+    sensing_range_m : carrier-sense and interference range of a shared medium, metres
+        (default None: the graph neighbours).
     """
 
     scenario: str | Scenario = "paper"
@@ -185,6 +187,7 @@ class RunConfig:
     noise_dbm: float = -95.0
     sinr_threshold_db: float = 10.0
     fading: str = "none"
+    sensing_range_m: float | None = None
 
     def channel(self) -> ChannelConfig:
         """The channel model this config describes (raises ChannelError on bad values)."""
@@ -213,6 +216,7 @@ class RunConfig:
             noise_dbm=self.noise_dbm,
             sinr_threshold_db=self.sinr_threshold_db,
             fading=self.fading,
+            sensing_range_m=self.sensing_range_m,
         )
 
 
@@ -783,6 +787,7 @@ def run_json(result: RunResult) -> dict[str, Any]:
             "noise_dbm": config.noise_dbm,
             "sinr_threshold_db": config.sinr_threshold_db,
             "fading": config.fading,
+            "sensing_range_m": config.sensing_range_m,
             "static_topology": config.static_topology,
             "stale_information": config.stale_information,
             "cuts": list(config.cuts),

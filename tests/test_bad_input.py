@@ -129,6 +129,11 @@ CASES = [
     ("run --mac csma --bitrate 1e6 --cw 0", "cw_slots must be an integer >= 1"),
     ("run --mac csma --bitrate 1e6 --difs -1", "difs_s must be a finite number of seconds"),
     ("run --mac csma --bitrate 1e6 --retry-limit 3", "dcsdm sends only broadcasts"),
+    ("run --mac csma --bitrate 1e6 --sensing-range 300", "--sensing-range needs a shared medium"),
+    (
+        "run --mac csma --bitrate 1e6 --reception logdistance --sensing-range -5",
+        "sensing_range_m must be a positive number of metres",
+    ),
     # --- reception
     ("run --fading rayleigh", "--fading needs --reception logdistance"),
     ("run --topology radio", "--topology radio needs --reception logdistance"),

@@ -309,9 +309,9 @@ def _on_air_log(network: Network) -> list[tuple[int, float, float]]:
     log: list[tuple[int, float, float]] = []
     start = network._medium.start
 
-    def recorded(node, now, airtime_s, delay_s, frame, powers_mw=None):
+    def recorded(node, now, airtime_s, *rest):
         log.append((node, now, now + airtime_s))
-        return start(node, now, airtime_s, delay_s, frame, powers_mw)
+        return start(node, now, airtime_s, *rest)
 
     network._medium.start = recorded  # type: ignore[method-assign]
     return log

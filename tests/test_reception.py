@@ -128,3 +128,59 @@ def test_the_radio_topology_is_the_models_range_and_moves_with_the_uavs():
     positions = np.array([u.position_m for u in result.scenario.uavs])
     for a, b in result.graph.edges:
         assert np.linalg.norm(positions[a] - positions[b]) <= radius
+
+
+def _line_medium(
+    xs_m: list[float], edges: list[tuple[int, int]], sensing_range_m: float | None
+) -> tuple[simpy.Environment, Network, list]:
+    """UAVs on a line at ``xs_m``, linked by ``edges``, on CSMA with log-distance reception
+    (no fading, a 150 m range) and, if given, a carrier-sense range."""
+    env = simpy.Environment()
+    where = np.array([[x, 0.0, 50.0] for x in xs_m])
+    channel = ChannelConfig(
+        latency=ConstantLatency(0.0),
+        bitrate_bps=1e6,
+        mac="csma",
+        reception="logdistance",
+        tx_power_dbm=13.75,  # mean range 150 m
+        sensing_range_m=sensing_range_m,
+    )
+    heard: list = []
+    graph = nx.Graph(edges)
+    graph.add_nodes_from(range(len(xs_m)))
+    network = Network(
+        env,
+        graph,
+        channel,
+        np.random.default_rng(0),
+        lambda node, m: heard.append((node, m.uid)),
+        positions=lambda _t, nodes: where[list(nodes)],
+    )
+    return env, network, heard
+
+
+@pytest.mark.parametrize(("sensing_range_m", "decoded"), [(None, []), (250.0, [0, 2])])
+def test_a_sensing_range_beyond_the_links_lets_hidden_senders_defer(sensing_range_m, decoded):
+    """0 - 1 - 2, 100 m apart, links only to 150 m: 0 and 2 are hidden from each other
+    and collide at 1, unless carrier sense reaches 200 m."""
+    env, network, heard = _line_medium([0.0, 100.0, 200.0], [(0, 1), (1, 2)], sensing_range_m)
+    network.send(0, Transmit(Frame(0), hops=1))
+    later = env.timeout(AIRTIME_S / 2)
+    later.callbacks.append(lambda _e: network.send(2, Transmit(Frame(2), hops=1)))
+    env.run()
+    assert sorted(uid for node, uid in heard if node == 1) == decoded
+    assert network.counters().collisions == (0 if decoded else 2)
+
+
+@pytest.mark.parametrize(("sensing_range_m", "decoded"), [(None, True), (200.0, False)])
+def test_a_sender_out_of_link_range_still_interferes_within_the_sensing_range(
+    sensing_range_m, decoded
+):
+    """1 at 0 m hears 0 at 100 m; 2 at -160 m is no link of 1's, but its energy reaches
+    1 within a 200 m sensing range: SINR (160/100)^2.7 = 5.5 dB, below the 10 dB needed.
+    0 and 2, 260 m apart, cannot sense each other."""
+    env, network, heard = _line_medium([100.0, 0.0, -160.0], [(0, 1)], sensing_range_m)
+    network.send(0, Transmit(Frame(0), hops=1))
+    network.send(2, Transmit(Frame(2), hops=1))
+    env.run()
+    assert ((1, 0) in heard) is decoded

@@ -187,6 +187,13 @@ def add_fixed_options(p: argparse.ArgumentParser) -> None:
         help="fading of the log-distance model, per reception (default %(default)s)",
     )
     p.add_argument(
+        "--sensing-range",
+        type=float,
+        metavar="M",
+        help="a shared medium's carrier-sense and interference range, m (needs --mac and "
+        "--reception logdistance; default: the graph neighbours)",
+    )
+    p.add_argument(
         "--mtu",
         type=int,
         default=DEFAULTS.mtu_bytes,
@@ -238,6 +245,7 @@ def fixed_options(args: argparse.Namespace) -> dict[str, Any]:
         "noise_dbm": args.noise,
         "sinr_threshold_db": args.sinr_threshold,
         "fading": args.fading,
+        "sensing_range_m": args.sensing_range,
         "restrike": not args.no_restrike,
         "restrike_detection_s": args.restrike_detection,
     }
