@@ -283,11 +283,11 @@ class Mac:
         """``node`` has a frame at the head of its queue and its transmitter is free."""
         self._transmit(node)
 
-    def idle(self, node: int) -> None:
-        """The medium at ``node`` fell idle (CSMA resumes its count down)."""
+    def idle(self, nodes: Sequence[int]) -> None:
+        """The medium at ``nodes`` fell idle (CSMA resumes their count downs)."""
 
-    def busy(self, node: int) -> None:
-        """The medium at ``node`` turned busy (CSMA freezes its count down)."""
+    def busy(self, nodes: Sequence[int]) -> None:
+        """The medium at ``nodes`` turned busy (CSMA freezes their count downs)."""
 
     def sent(self, node: int) -> None:
         """``node``'s transmission ended (CSMA draws its post-backoff)."""
@@ -418,9 +418,13 @@ class Csma(Mac):
         self._generation[node] += 1
         self._transmit(node)
 
-    def busy(self, node: int) -> None:
-        if self._left[node] is None:
-            return  # no count down to freeze
+    def busy(self, nodes: Sequence[int]) -> None:
+        left = self._left
+        for node in nodes:
+            if left[node] is not None:  # else no count down to freeze
+                self._freeze(node)
+
+    def _freeze(self, node: int) -> None:
         self._settle(node)
         start = self._count_from[node]
         if start is None:
@@ -440,15 +444,18 @@ class Csma(Mac):
         if self._waiting[node]:
             self.deferrals[node] += 1
 
-    def idle(self, node: int) -> None:
-        self._idle_since[node] = self.env.now
-        if self._left[node] is not None:
-            if self._frozen[node]:
-                # The busy stretch counts as one step of the count down: the slot that ends
-                # the DIFS after it decrements (the standard's rule, as in Bianchi's model).
-                self._left[node] = max((self._left[node] or 0) - 1, 0)
-                self._frozen[node] = False
-            self._resume(node)
+    def idle(self, nodes: Sequence[int]) -> None:
+        now, left, frozen = self.env.now, self._left, self._frozen
+        for node in nodes:
+            self._idle_since[node] = now
+            if left[node] is not None:
+                if frozen[node]:
+                    # The busy stretch counts as one step of the count down: the slot that
+                    # ends the DIFS after it decrements (the standard's rule, as in
+                    # Bianchi's model).
+                    left[node] = max((left[node] or 0) - 1, 0)
+                    frozen[node] = False
+                self._resume(node)
 
     def sent(self, node: int) -> None:
         # Its own frame kept its medium busy for it: DIFS, then a fresh backoff.

@@ -500,13 +500,12 @@ class Network:
         latency_s = self._latency_s()
         self._frames += 1
         frame = self._frames
-        reach = self._reach(node)
+        reach = self._neighbours[node] if self._sensing_m is None else self._sensed(node)
         powers = None if self._reception is None else self._powers(node, reach)
         reached, busy, receptions = self._medium.start(
             node, self._env.now, airtime_s, latency_s, frame, powers, reach
         )
-        for r in busy:
-            self._mac.busy(r)
+        self._mac.busy(busy)
         if attempt:
             self._tally[node].retries += 1
         unicast = None
@@ -528,11 +527,9 @@ class Network:
         done.callbacks.append(self._sent)
         return airtime_s
 
-    def _reach(self, node: int) -> tuple[int, ...]:
-        """Where a transmission of ``node`` occupies the medium and interferes: its
-        neighbours, and with a sensing range every live UAV within it, now."""
-        if self._sensing_m is None:
-            return self._neighbours[node]
+    def _sensed(self, node: int) -> tuple[int, ...]:
+        """With a sensing range, where a transmission of ``node`` occupies the medium and
+        interferes: its neighbours and every live UAV within the range, now."""
         alive = [k for k in range(self._n) if self._alive[k] and k != node]
         if not alive:
             return ()
@@ -557,8 +554,7 @@ class Network:
         if unicast is not None:
             self.in_flight -= 1
         if unicast is None or not self._alive[node]:
-            for r in self._medium.end(reached, now):
-                self._mac.idle(r)
+            self._mac.idle(self._medium.end(reached, now))
             if self._alive[node]:
                 self._next(node)
             return
@@ -572,10 +568,8 @@ class Network:
             for i, (r, clean) in enumerate(zip(reached, receptions, strict=True))
             if clean[0] and r != unicast.link_to and (decodes is None or decodes(powers[i]))
         ]
-        for r in self._medium.occupy(held, now):
-            self._mac.busy(r)
-        for r in self._medium.end(reached, now):
-            self._mac.idle(r)
+        self._mac.busy(self._medium.occupy(held, now))
+        self._mac.idle(self._medium.end(reached, now))
         self.in_flight += 2
         release = simpy.Timeout(self._env, wait_s, held)
         release.callbacks.append(self._release)
@@ -593,8 +587,7 @@ class Network:
     def _release(self, event: simpy.Event) -> None:
         """A virtual occupation (NAV, own ACK) ends."""
         self.in_flight -= 1
-        for r in self._medium.end(event.value, self._env.now):
-            self._mac.idle(r)
+        self._mac.idle(self._medium.end(event.value, self._env.now))
 
     @property
     def _ack_airtime_s(self) -> float:
@@ -609,8 +602,7 @@ class Network:
         if not self._alive[receiver] or self._medium.transmitting(receiver, now):
             # Dead, or already sending (an ACK for an earlier frame shorter than SIFS):
             # no ACK, the sender will retry.
-            for r in self._medium.end((receiver,), now):
-                self._mac.idle(r)
+            self._mac.idle(self._medium.end((receiver,), now))
             return
         unicast = self._awaiting[sender]
         # The ACK crosses the hop the frame crossed, with its latency (the timeout's).
@@ -620,13 +612,12 @@ class Network:
             else self._latency_s()
         )
         self._frames += 1
-        reach = self._reach(receiver)
+        reach = self._neighbours[receiver] if self._sensing_m is None else self._sensed(receiver)
         powers = None if self._reception is None else self._powers(receiver, reach)
         reached, busy, receptions = self._medium.start(
             receiver, now, airtime_s, latency_s, self._frames, powers, reach
         )
-        for r in busy:
-            self._mac.busy(r)
+        self._mac.busy(busy)
         self._tally[receiver].acks += 1
         self._tally[receiver].bytes_sent += self._channel.ack_bytes
         self.in_flight += 2
@@ -858,8 +849,7 @@ class Network:
         # The receiver's own MAC holds off from now until its ACK is done: a frame it
         # would relay waits for the ACK, as the SIFS gives the ACK the medium first.
         now = self._env.now
-        for r in self._medium.occupy((link_to,), now):
-            self._mac.busy(r)
+        self._mac.busy(self._medium.occupy((link_to,), now))
         self.in_flight += 1
         ack = simpy.Timeout(self._env, self._channel.sifs_s, (link_to, sender, frame))
         ack.callbacks.append(self._send_ack)

@@ -436,10 +436,10 @@ def test_the_nav_counts_one_busy_stretch_once():
         idles: list[float] = []
         idle = network._mac.idle
 
-        def traced(node, idle=idle, idles=idles, env=env):
-            if node == 2:
+        def traced(nodes, idle=idle, idles=idles, env=env):
+            if 2 in nodes:
                 idles.append(env.now)
-            idle(node)
+            idle(nodes)
 
         network._mac.idle = traced  # type: ignore[method-assign]
         network.send(0, Transmit(Frame(0), hops=1, destination=1))
