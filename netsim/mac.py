@@ -115,7 +115,7 @@ class Medium:
         self._heard: list[deque[tuple[float, float, int, float, list[bool]]]] = [
             deque() for _ in range(n)
         ]
-        self._own: list[deque[tuple[float, float]]] = [deque() for _ in range(n)]
+        self._own: list[deque[tuple[float, float]]] = [deque() for _ in range(n)]  # on powers
         # When each node's latest transmission ends: a node sends one frame at a time, so
         # only its latest can still be on the air when a reception of it begins.
         self._sending_until = [-math.inf] * n
@@ -148,10 +148,13 @@ class Medium:
         self._longest_s = max(self._longest_s, airtime_s)
         horizon = now - self._longest_s if self._powers else now
         begin, end = now + delay_s, now + delay_s + airtime_s
-        own = self._own[node]
-        while own and own[0][1] < horizon:
-            own.popleft()
-        own.append((now, now + airtime_s))
+        if self._powers:
+            # Only the SINR verdict reads a node's past transmissions; the disk model's
+            # marks need just the latest (``_sending_until``).
+            own = self._own[node]
+            while own and own[0][1] < horizon:
+                own.popleft()
+            own.append((now, now + airtime_s))
         self._sending_until[node] = now + airtime_s
         # Half duplex: what the sender is receiving meanwhile is lost.
         lo, hi = now + TOUCH_S, now + airtime_s - TOUCH_S
