@@ -80,7 +80,7 @@ from itertools import repeat
 import numpy as np
 import simpy
 
-from netsim.channel import ChannelConfig
+from netsim.channel import ChannelConfig, DrawBuffer
 from netsim.reception import ReceptionModel
 
 TOUCH_S = 1e-12
@@ -145,16 +145,18 @@ class Medium:
         # What ended before now cannot overlap a reception that begins now or later; on
         # powers, a reception still to be judged ends after now, so it began after now -
         # the longest airtime, and what ended before that can never count again.
-        self._longest_s = max(self._longest_s, airtime_s)
-        horizon = now - self._longest_s if self._powers else now
         begin, end = now + delay_s, now + delay_s + airtime_s
         if self._powers:
+            self._longest_s = max(self._longest_s, airtime_s)
+            horizon = now - self._longest_s
             # Only the SINR verdict reads a node's past transmissions; the disk model's
             # marks need just the latest (``_sending_until``).
             own = self._own[node]
             while own and own[0][1] < horizon:
                 own.popleft()
             own.append((now, now + airtime_s))
+        else:
+            horizon = now
         self._sending_until[node] = now + airtime_s
         # Half duplex: what the sender is receiving meanwhile is lost.
         lo, hi = now + TOUCH_S, now + airtime_s - TOUCH_S
@@ -174,10 +176,11 @@ class Medium:
                 heard.popleft()
             # The receiver's own transmissions began by now, before this reception: only
             # its latest can overlap it (later ones mark it when they begin, above).
-            clean = [sending_until[r] <= lo]
+            ok = sending_until[r] <= lo
             for b, e, _, _, other in heard:
                 if b < hi and e > lo:
-                    other[0] = clean[0] = False
+                    other[0] = ok = False
+            clean = [ok]
             heard.append((begin, end, frame, power, clean))
             receptions.append(clean)
             if on_air_near[r] == 0:
@@ -346,10 +349,18 @@ class Csma(Mac):
         # frozen k times costs one event per firing, not one per freeze.
         self._timer_due: list[float | None] = [None] * n
         self._frozen = [False] * n  # its count down was frozen by a busy medium
+        # Backoffs are floor(u * window) of uniform draws taken a block at a time: one
+        # numpy call per backoff would cost more than the rest of a frame's MAC work.
+        self._uniform = DrawBuffer(self._rng.random)
+
+    def _backoff_slots(self, window: int) -> int:
+        """A backoff of U{0 .. window - 1} slots, from the run's generator."""
+        return int(self._uniform() * window)
 
     def ready(self, node: int) -> None:
+        now = self.env.now
         self._waiting[node] = True
-        self._settle(node)
+        self._settle(node, now)
         idle = self.medium.on_air_near[node] == 0
         if not idle:
             self.deferrals[node] += 1
@@ -357,27 +368,27 @@ class Csma(Mac):
             # A count down is running or frozen: the frame goes when it ends.
             start = self._count_from[node]
             if start is not None and self._timer_due[node] is None:
-                self._arm(node, start + (self._left[node] or 0) * self.slot_s)
+                self._arm(node, start + (self._left[node] or 0) * self.slot_s, now)
             return
-        if idle and self.env.now - self._idle_since[node] >= self.difs_s:
+        if idle and now - self._idle_since[node] >= self.difs_s:
             self._go(node)
             return
-        self._left[node] = int(self._rng.integers(0, self.cw))
+        self._left[node] = self._backoff_slots(self.cw)
         if idle:
-            self._resume(node)
+            self._resume(node, now)
 
-    def _resume(self, node: int) -> None:
+    def _resume(self, node: int, now: float) -> None:
         """Count the pending backoff down, from DIFS after the medium fell idle."""
-        start = max(self._idle_since[node] + self.difs_s, self.env.now)
+        start = max(self._idle_since[node] + self.difs_s, now)
         self._count_from[node] = start
         if not self._waiting[node]:
             return  # a post-backoff alone needs no timer (see _settle)
         pending = self._timer_due[node]
         due = start + (self._left[node] or 0) * self.slot_s
         if pending is None or pending > due + TOUCH_S:
-            self._arm(node, due)
+            self._arm(node, due, now)
 
-    def _settle(self, node: int) -> None:
+    def _settle(self, node: int, now: float) -> None:
         """End a count down that ran out while no frame waited.
 
         Such a count down (a post-backoff) has no timer: nothing happens when it ends, so
@@ -386,31 +397,30 @@ class Csma(Mac):
         if start is None or self._timer_due[node] is not None:
             return
         due = start + (self._left[node] or 0) * self.slot_s
-        if due - self.env.now <= TOUCH_S:
+        if due - now <= TOUCH_S:
             self.backoff_s[node] += due - start
             self._left[node] = self._count_from[node] = None
 
-    def _arm(self, node: int, due: float) -> None:
+    def _arm(self, node: int, due: float, now: float) -> None:
         self._generation[node] += 1
         self._timer_due[node] = due
-        event = simpy.Timeout(
-            self.env, max(due - self.env.now, 0.0), (node, self._generation[node])
-        )
+        event = simpy.Timeout(self.env, max(due - now, 0.0), (node, self._generation[node]))
         event.callbacks.append(self._expire)
 
     def _expire(self, event: simpy.Event) -> None:
         node, generation = event.value
         if generation != self._generation[node]:
             return
+        now = self.env.now
         self._timer_due[node] = None
         start = self._count_from[node]
         if start is None:
             return  # frozen: the resume arms a timer
         due = start + (self._left[node] or 0) * self.slot_s
-        if due - self.env.now > TOUCH_S:
-            self._arm(node, due)  # frozen and resumed since it was armed
+        if due - now > TOUCH_S:
+            self._arm(node, due, now)  # frozen and resumed since it was armed
             return
-        self.backoff_s[node] += self.env.now - start
+        self.backoff_s[node] += now - start
         self._left[node] = self._count_from[node] = None
         if self._waiting[node]:
             self._go(node)
@@ -422,22 +432,22 @@ class Csma(Mac):
         self._transmit(node)
 
     def busy(self, nodes: Sequence[int]) -> None:
-        left = self._left
+        now, left = self.env.now, self._left
         for node in nodes:
             if left[node] is not None:  # else no count down to freeze
-                self._freeze(node)
+                self._freeze(node, now)
 
-    def _freeze(self, node: int) -> None:
-        self._settle(node)
+    def _freeze(self, node: int, now: float) -> None:
+        self._settle(node, now)
         start = self._count_from[node]
         if start is None:
             return
-        if start + (self._left[node] or 0) * self.slot_s - self.env.now <= TOUCH_S:
+        if start + (self._left[node] or 0) * self.slot_s - now <= TOUCH_S:
             # Its count ends in this very slot: carrier sense takes a slot to see the other
             # transmission, so both go (the collisions of 802.11's slotted contention).
             return
         # Freeze: the slots that went by whole, after DIFS, are counted down.
-        elapsed = self.env.now - start
+        elapsed = now - start
         if elapsed > 0:
             done = math.floor(elapsed / self.slot_s + 1e-9)
             self._left[node] = max((self._left[node] or 0) - done, 0)
@@ -458,15 +468,16 @@ class Csma(Mac):
                     # Bianchi's model).
                     left[node] = max((left[node] or 0) - 1, 0)
                     frozen[node] = False
-                self._resume(node)
+                self._resume(node, now)
 
     def sent(self, node: int) -> None:
         # Its own frame kept its medium busy for it: DIFS, then a fresh backoff.
-        self._idle_since[node] = self.env.now
-        self._left[node] = int(self._rng.integers(0, self.cw))
+        now = self.env.now
+        self._idle_since[node] = now
+        self._left[node] = self._backoff_slots(self.cw)
         self._frozen[node] = False
         if self.medium.on_air_near[node] == 0:
-            self._resume(node)
+            self._resume(node, now)
 
     def backoff_totals_s(self) -> list[float]:
         # Counts still running, or run out unobserved (a post-backoff is settled only
@@ -485,11 +496,11 @@ class Csma(Mac):
         ``cw_max_slots``), counted down like any other."""
         window = min(self.cw << attempt, self.cw_max)
         self._waiting[node] = True
-        self._left[node] = int(self._rng.integers(0, window))
+        self._left[node] = self._backoff_slots(window)
         self._frozen[node] = False
         self._count_from[node] = None
         if self.medium.on_air_near[node] == 0:
-            self._resume(node)
+            self._resume(node, self.env.now)
 
     def kill(self, node: int) -> None:
         self._waiting[node] = False

@@ -268,14 +268,16 @@ def test_hidden_unicasts_collide_then_both_get_through_on_retries():
 
 
 def test_a_lost_ack_brings_a_retransmission_the_receiver_drops_as_a_copy():
-    """With 30 % loss on data and ACKs alike, every frame is delivered exactly once."""
+    """With 30 % loss on data and ACKs alike, every frame is delivered at most once, and
+    every frame not given up at least once (one given up may have arrived, its ACKs lost)."""
     env, network, heard = _unicast_network(nx.path_graph(2), loss=0.3)
     for uid in range(200):
         network.send(0, Transmit(Frame(uid), hops=1, destination=1))
     env.run()
     uids = [uid for _t, _node, uid in heard]
     c = network.counters()
-    assert len(uids) == len(set(uids)) == 200 - c.unacked
+    assert len(uids) == len(set(uids))
+    assert 200 - c.unacked <= len(uids) <= 200
     assert c.duplicates > 20  # ACKs lost: the copies came and were dropped
     assert c.retries > 50 and c.dropped > 50
     assert network.in_flight == 0
