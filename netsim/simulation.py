@@ -397,23 +397,24 @@ def simulate(
     peek, step = env.peek, env.step
     changes: list[LinkChange] = []
     grid_s = links.step_s if links is not None and links.changes_over_time else math.inf
-    tick = 0
+    tick, grid_t_s = 0, 0.0 if grid_s < math.inf else math.inf  # the next grid instant
     while True:
         if progress.unfinished == 0 and network.in_flight == 0:
             reason, end_s = EndReason.CONVERGED, env.now
             break
         next_s = peek()
-        # Grid instants up to the next event (none once nothing is left to happen).
-        while tick * grid_s <= next_s <= until_s:
-            t_s = tick * grid_s
-            added, removed = network.set_links(links.edges_at(t_s))
-            changes.extend(LinkChange(t_s, a, b, True) for a, b in added)
-            changes.extend(LinkChange(t_s, a, b, False) for a, b in removed)
-            tick += 1
         if next_s > until_s:
             reason = EndReason.STALLED if next_s == math.inf else EndReason.TIME_BOUND
             end_s = env.now if reason is EndReason.STALLED else until_s
             break
+        # Grid instants up to the next event (none once nothing is left to happen).
+        while grid_t_s <= next_s:
+            assert links is not None
+            added, removed = network.set_links(links.edges_at(grid_t_s))
+            changes.extend(LinkChange(grid_t_s, a, b, True) for a, b in added)
+            changes.extend(LinkChange(grid_t_s, a, b, False) for a, b in removed)
+            tick += 1
+            grid_t_s = tick * grid_s
         step()
         events += 1
 
