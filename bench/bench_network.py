@@ -1,8 +1,15 @@
 """How fast is the network layer next to bare SimPy doing the same work?
 
 Workload: every UAV of a random connected graph floods ``--floods`` messages, one
-every 50 ms, through :func:`netsim.simulation.simulate` (hosts, timers, flooding,
-duplicate suppression, loss and latency draws, counters: the whole hot path).
+every 50 ms. It runs twice on our side:
+
+* **network**: on :class:`netsim.network.Network` alone (flooding, duplicate
+  suppression, loss and latency draws, counters), driven exactly as the baseline
+  drives its floods (:func:`time_network_alone`): the network layer by itself;
+* **hosted**: through :func:`netsim.simulation.simulate`, which adds what a run
+  needs around the network: a host per UAV, the agents' timers and callbacks,
+  decision tracking and the convergence check after every event (the whole hot path
+  of a run).
 
 The baseline is the smallest bare-SimPy program with **the same event structure**:
 the same floods on the same graph, one ``env.timeout`` per origination, one per
@@ -11,12 +18,12 @@ suppression with a set per node, a re-broadcast for each first copy and a call o
 (no-op) handler for it, as the network hands each first copy to its node. Both sides
 therefore put the same events in the same queue at the same times and hand the same
 number of first copies (*deliveries*; duplicates are not counted) to their nodes;
-the runs assert that frames and deliveries agree. The ratio is the baseline's wall
-time over ours (1.0: the network layer costs nothing over the bare flood).
+the runs assert that frames and deliveries agree. A ratio is the baseline's wall
+time over ours (1.0: our layer costs nothing over the bare flood).
 
 Channels: constant and exponential latency drawn per frame (one event carries all
 receptions of a frame), and exponential latency drawn per link (one event per
-reception). Best of ``--repeat`` runs each, interleaved so both sides see the same
+reception). Best of ``--repeat`` runs each, interleaved so all sides see the same
 machine load.
 
 Run: ``python bench/bench_network.py [--nodes 60] [--degree 6] [--floods 20]``.
@@ -33,6 +40,7 @@ import numpy as np
 import simpy
 
 from netsim.channel import ChannelConfig, ConstantLatency, ExponentialLatency
+from netsim.network import Network
 from netsim.simulation import simulate
 from netsim.topology import build_topology
 from protocol.base import Action, SetTimer, Transmit
@@ -89,6 +97,32 @@ def time_network(graph: nx.Graph, channel: ChannelConfig, floods: int) -> tuple[
     wall_s = time.perf_counter() - start
     assert result.converged
     return wall_s, result.counters.transmissions, result.counters.delivered
+
+
+def time_network_alone(
+    graph: nx.Graph, channel: ChannelConfig, floods: int
+) -> tuple[float, int, int]:
+    """The flood workload on :class:`~netsim.network.Network` alone, driven as the
+    baseline drives its floods: one ``env.timeout`` per origination calling
+    ``Network.send``, and a no-op handler for each delivery, so there are no hosts,
+    agents or convergence checks (``simulate``'s layer). Returns (wall seconds of
+    ``env.run()``, frames, deliveries)."""
+    env = simpy.Environment()
+    network = Network(env, graph, channel, np.random.default_rng(0), lambda _node, _m: None)
+
+    def originate(event: simpy.Event) -> None:
+        node, k = event.value
+        network.send(node, Transmit(Ping(node), hops=None))
+        if k + 1 < floods:
+            env.timeout(PERIOD_S, (node, k + 1)).callbacks.append(originate)
+
+    for node in range(graph.number_of_nodes()):
+        env.timeout(0.0, (node, 0)).callbacks.append(originate)
+    start = time.perf_counter()
+    env.run()
+    wall_s = time.perf_counter() - start
+    counters = network.counters()
+    return wall_s, counters.transmissions, counters.delivered
 
 
 def time_bare_flood(
@@ -164,7 +198,15 @@ def main() -> None:
         f"graph: {graph.number_of_nodes()} nodes, {graph.number_of_edges()} edges, "
         f"diameter {nx.diameter(graph)}; {args.floods} floods per node"
     )
-    columns = ("frames", 9), ("deliveries", 11), ("netsim /s", 12), ("bare /s", 12), ("ratio", 8)
+    columns = (
+        ("frames", 9),
+        ("deliveries", 11),
+        ("network /s", 12),
+        ("hosted /s", 12),
+        ("bare /s", 12),
+        ("network", 9),
+        ("hosted", 8),
+    )
     print(f"{'channel':<12}" + "".join(f"{name:>{width}}" for name, width in columns))
     channels = {
         "const 5 ms": (ChannelConfig(latency=ConstantLatency(LATENCY_S), ttl=64), False, False),
@@ -176,18 +218,20 @@ def main() -> None:
         ),
     }
     for label, (channel, per_link, draw) in channels.items():
-        ours_s = bare_s = float("inf")
+        alone_s = hosted_s = bare_s = float("inf")
         for _ in range(args.repeat):
             wall_s, frames, deliveries = time_network(graph, channel, args.floods)
-            ours_s = min(ours_s, wall_s)
-            bare_wall, bare_frames, bare_deliveries = time_bare_flood(
-                graph, args.floods, per_link, draw
-            )
-            assert (bare_frames, bare_deliveries) == (frames, deliveries), "not the same work"
-            bare_s = min(bare_s, bare_wall)
+            hosted_s = min(hosted_s, wall_s)
+            wall_s, *work = time_network_alone(graph, channel, args.floods)
+            assert tuple(work) == (frames, deliveries), "not the same work"
+            alone_s = min(alone_s, wall_s)
+            wall_s, *work = time_bare_flood(graph, args.floods, per_link, draw)
+            assert tuple(work) == (frames, deliveries), "not the same work"
+            bare_s = min(bare_s, wall_s)
         print(
-            f"{label:<12}{frames:>9}{deliveries:>11}{deliveries / ours_s:>12,.0f}"
-            f"{deliveries / bare_s:>12,.0f}{bare_s / ours_s:>7.2f}x"
+            f"{label:<12}{frames:>9}{deliveries:>11}{deliveries / alone_s:>12,.0f}"
+            f"{deliveries / hosted_s:>12,.0f}{deliveries / bare_s:>12,.0f}"
+            f"{bare_s / alone_s:>8.2f}x{bare_s / hosted_s:>7.2f}x"
         )
 
 

@@ -11,7 +11,8 @@ best-of-``--repeat``, so compare ratios run to run, not seconds):
    fitted exponents over the benchmark's series 25-200 (and to 400);
 4. ``netsim run`` on paper (decide, fly, record), timed as a command, against its own
    work (``run`` + ``write_recording`` in a warm process);
-5. the network layer against bare SimPy doing the same work (``bench_network.py``).
+5. the network layer, alone and hosted by ``simulate``, against bare SimPy doing the
+   same work (``bench_network.py``).
 
 Parts 1-3 measure the transport, so they run in the world of t = 0 (:data:`STILL`: links
 and gains as at the start, what the reference decision is computed on); what the moving
@@ -32,7 +33,13 @@ from pathlib import Path
 
 import networkx as nx
 import numpy as np
-from bench_network import LATENCY_S, connected_graph, time_bare_flood, time_network
+from bench_network import (
+    LATENCY_S,
+    connected_graph,
+    time_bare_flood,
+    time_network,
+    time_network_alone,
+)
 
 from netsim.channel import ChannelConfig, ConstantLatency
 from netsim.recording import write_recording
@@ -175,11 +182,15 @@ def main() -> None:
     print("5. network layer vs bare SimPy, the same floods (bench_network.py)")
     graph = connected_graph(60, 6.0, seed=1)
     channel = ChannelConfig(latency=ConstantLatency(LATENCY_S), ttl=64)
-    ours = bare = float("inf")
+    alone = hosted = bare = float("inf")
     for _ in range(args.repeat):
-        ours = min(ours, time_network(graph, channel, 20)[0])
+        alone = min(alone, time_network_alone(graph, channel, 20)[0])
+        hosted = min(hosted, time_network(graph, channel, 20)[0])
         bare = min(bare, time_bare_flood(graph, 20, per_link=False, draw=False)[0])
-    print(f"   const 5 ms, one event per frame: {bare / ours:.2f}x (goal >= 0.5x)")
+    print(
+        f"   const 5 ms, one event per frame: the network layer {bare / alone:.2f}x "
+        f"(goal >= 0.5x), hosted by simulate {bare / hosted:.2f}x"
+    )
 
 
 if __name__ == "__main__":

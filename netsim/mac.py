@@ -57,7 +57,7 @@ queue goes on the air, and the next one waits until it has left.
   collision waits DIFS like after any frame, so after a unicast collision the others
   start counting while the colliders still wait for their ACK timeout. Against
   Bianchi's model, which has all stations count again together (``bench/bench_mac.py``),
-  that head start gives 0.5-2.6 % more throughput for 5-50 saturated senders (the
+  that head start gives 0.9-2.7 % more throughput for 5-50 saturated senders (the
   colliders sit out part of the next contention) and a share of frames given up
   within 20 % of the model's.
 

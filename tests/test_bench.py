@@ -1,0 +1,54 @@
+"""The benchmarks compare like with like: our side and the bare-SimPy baseline do the
+same work (frames, first copies handed over, SimPy events), or their ratio means nothing."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
+from bench_mac import count_events
+from bench_network import (
+    LATENCY_S,
+    connected_graph,
+    time_bare_flood,
+    time_network,
+    time_network_alone,
+)
+
+from netsim.channel import ChannelConfig, ConstantLatency, ExponentialLatency
+
+
+@pytest.mark.parametrize(
+    ("channel", "per_link", "draw"),
+    [
+        (ChannelConfig(latency=ConstantLatency(LATENCY_S), ttl=64), False, False),
+        (ChannelConfig(latency=ExponentialLatency(LATENCY_S), ttl=64), False, True),
+        (
+            ChannelConfig(latency=ExponentialLatency(LATENCY_S), latency_per_link=True, ttl=64),
+            True,
+            True,
+        ),
+    ],
+    ids=["const", "exp-frame", "exp-link"],
+)
+def test_the_network_benchmark_sides_do_the_same_work(
+    channel: ChannelConfig, per_link: bool, draw: bool
+) -> None:
+    graph = connected_graph(20, 4.0, seed=3)
+    floods = 3
+    work = {
+        "hosted": lambda: time_network(graph, channel, floods),
+        "network": lambda: time_network_alone(graph, channel, floods),
+        "bare": lambda: time_bare_flood(graph, floods, per_link, draw),
+    }
+    done = {side: run()[1:] for side, run in work.items()}
+    frames = 20 * 20 * floods  # every node relays every flood once
+    assert done["hosted"] == done["network"] == done["bare"] == (frames, 19 * 20 * floods)
+    # One event per origination, and one per frame (per reception with per-link draws).
+    receptions_per_flood = 2 * graph.number_of_edges()
+    carried = floods * 20 * receptions_per_flood if per_link else frames
+    events = {side: count_events(run) for side, run in work.items()}
+    assert events == dict.fromkeys(work, 20 * floods + carried)
