@@ -61,7 +61,9 @@ queue goes on the air, and the next one waits until it has left.
   colliders sit out part of the next contention) and a share of frames given up
   within 20 % of the model's.
 
-Every draw (the backoffs) comes from the run's generator, in event order.
+Every draw (the backoffs) comes from the run's generator, in event order: uniform
+draws taken a block at a time (``netsim.channel.DrawBuffer``), a backoff from a window
+of W slots being ``floor(u * W)``, which is below W for every u < 1.
 
 Counters (per node, summed in :class:`~netsim.network.TrafficCounters`): ``collisions``
 (receptions lost to overlap), ``deferrals`` (times CSMA found the medium busy or froze its
