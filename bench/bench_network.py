@@ -90,7 +90,8 @@ def connected_graph(n: int, degree: float, seed: int) -> nx.Graph:
 
 
 def time_network(graph: nx.Graph, channel: ChannelConfig, floods: int) -> tuple[float, int, int]:
-    """Run the flood workload once; return (wall seconds, frames, deliveries)."""
+    """Run the flood workload once through ``simulate``; return (wall seconds of the whole
+    call, its set-up and summary included, frames, deliveries)."""
     agents = [Flooder(k, floods) for k in range(graph.number_of_nodes())]
     start = time.perf_counter()
     result = simulate(agents, graph, channel, np.random.default_rng(0), until_s=1e6)
