@@ -16,7 +16,8 @@ Prints, in one run:
    floods on a grid: the delivered share and the delay of the nodes one relay reaches
    and of those two hidden relays reach, against their exact model.
 3. **Cost**: the network layer under ``--mac csma`` floods against bare SimPy
-   (``bench_network.py``), frames per second over frames per second; and ``paper`` decided
+   (``bench_network.py``), frames per second over frames per second, and one-hop
+   broadcasts, which make the same frames on both sides; and ``paper`` decided
    under CSMA against the same run without a MAC, wall time (goals: >= 0.25x and <= 3x).
 
 Run: ``python bench/bench_mac.py [--frames 100000] [--seconds 20]``.
@@ -308,7 +309,7 @@ def bianchi_broadcast(n: int, cw: int, slot_s: float, airtime_s: float, difs_s: 
 
 
 def time_bare_csma_flood(
-    graph: nx.Graph, floods: int, channel: ChannelConfig
+    graph: nx.Graph, floods: int, channel: ChannelConfig, relay: bool = True
 ) -> tuple[float, int, int, int]:
     """``bench_network``'s flood workload in bare SimPy, on a CSMA skeleton with the event
     structure of ``--mac csma``: a frame that finds the medium idle goes at once; one
@@ -317,7 +318,8 @@ def time_bare_csma_flood(
     an end-of-airtime event (carrier sense falls) and one reception event. A reception
     collides when another overlaps it at its receiver or the receiver transmits
     meanwhile. No freezing, no post-backoff, no counters, no agents: the least a MAC with
-    collisions costs in SimPy.
+    collisions costs in SimPy. ``relay`` False: one-hop broadcasts (nobody relays), so
+    the frames are ``floods`` per node whatever collides.
 
     Returns (wall seconds, frames, deliveries, events).
     """
@@ -405,7 +407,8 @@ def time_bare_csma_flood(
             if clean and key not in seen[r]:
                 seen[r].add(key)
                 counts[1] += 1
-                enqueue(r, key)
+                if relay:
+                    enqueue(r, key)
                 handle(r, key)
 
     def originate(event: simpy.Event) -> None:
@@ -526,6 +529,22 @@ def main() -> None:
     print(
         f"   bare-SimPy flood without a MAC: 1 event per frame, {1e6 * bare:.1f} us per frame: "
         f"csma keeps {bare / ours:.2f}x its rate"
+    )
+    # Floods relay first copies, so what collides changes how many frames there are;
+    # one-hop broadcasts make the same frames on both sides whatever collides.
+    ours = skeleton = math.inf
+    for _ in range(args.repeat):
+        seconds, frames, _ = time_network(graph, csma, 100, hops=1)
+        ours = min(ours, seconds / frames)
+        seconds, skeleton_frames, _, skeleton_events = time_bare_csma_flood(
+            graph, 100, csma, relay=False
+        )
+        skeleton = min(skeleton, seconds / skeleton_frames)
+    events = count_events(lambda: time_network(graph, csma, 100, hops=1))
+    print(
+        f"   one-hop broadcasts, {frames} frames on both sides: {events / frames:.2f} events "
+        f"per frame, {1e6 * ours:.1f} us; the skeleton {skeleton_events / skeleton_frames:.2f}, "
+        f"{1e6 * skeleton:.1f} us: csma keeps {skeleton / ours:.2f}x its rate (goal >= 0.25x)"
     )
     walls = {}
     for mac in ("none", "csma"):

@@ -56,13 +56,15 @@ class Ping:
 
 
 class Flooder:
-    """Floods ``floods`` pings, one every PERIOD_S; finished after the last."""
+    """Floods ``floods`` pings, one every PERIOD_S; finished after the last. ``hops``: how
+    far each goes (None: the channel's TTL, a flood; 1: a one-hop broadcast)."""
 
-    def __init__(self, uav: int, floods: int) -> None:
+    def __init__(self, uav: int, floods: int, hops: int | None = None) -> None:
         self.uav = uav
         self.decision: int | None = None
         self.view = ()
         self._left = floods
+        self._hops = hops
 
     @property
     def finished(self) -> bool:
@@ -77,7 +79,7 @@ class Flooder:
     def on_timer(self, key: str, now_s: float) -> list[Action]:
         self._left -= 1
         more = [SetTimer("next", PERIOD_S)] if self._left else []
-        return [Transmit(Ping(self.uav), hops=None), *more]
+        return [Transmit(Ping(self.uav), hops=self._hops), *more]
 
 
 def connected_graph(n: int, degree: float, seed: int) -> nx.Graph:
@@ -89,10 +91,13 @@ def connected_graph(n: int, degree: float, seed: int) -> nx.Graph:
             return graph
 
 
-def time_network(graph: nx.Graph, channel: ChannelConfig, floods: int) -> tuple[float, int, int]:
-    """Run the flood workload once through ``simulate``; return (wall seconds of the whole
-    call, its set-up and summary included, frames, deliveries)."""
-    agents = [Flooder(k, floods) for k in range(graph.number_of_nodes())]
+def time_network(
+    graph: nx.Graph, channel: ChannelConfig, floods: int, hops: int | None = None
+) -> tuple[float, int, int]:
+    """Run the flood workload once through ``simulate`` (``hops``: see :class:`Flooder`);
+    return (wall seconds of the whole call, its set-up and summary included, frames,
+    deliveries)."""
+    agents = [Flooder(k, floods, hops) for k in range(graph.number_of_nodes())]
     start = time.perf_counter()
     result = simulate(agents, graph, channel, np.random.default_rng(0), until_s=1e6)
     wall_s = time.perf_counter() - start

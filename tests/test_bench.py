@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
-from bench_mac import count_events
+from bench_mac import BITRATE_BPS, count_events, time_bare_csma_flood
 from bench_network import (
     LATENCY_S,
     connected_graph,
@@ -52,3 +52,20 @@ def test_the_network_benchmark_sides_do_the_same_work(
     carried = floods * 20 * receptions_per_flood if per_link else frames
     events = {side: count_events(run) for side, run in work.items()}
     assert events == dict.fromkeys(work, 20 * floods + carried)
+
+
+def test_one_hop_broadcasts_under_csma_make_the_same_frames_on_both_sides() -> None:
+    """The CSMA cost ratio's like-for-like case: the skeleton and the network send the
+    same frames, with about the same events per frame (ours add a post-backoff)."""
+    graph = connected_graph(20, 4.0, seed=3)
+    csma = ChannelConfig(latency=ConstantLatency(1e-4), bitrate_bps=BITRATE_BPS, mac="csma")
+    _, frames, delivered = time_network(graph, csma, 10, hops=1)
+    _, skeleton_frames, skeleton_delivered, skeleton_events = time_bare_csma_flood(
+        graph, 10, csma, relay=False
+    )
+    assert frames == skeleton_frames == 20 * 10
+    events = count_events(lambda: time_network(graph, csma, 10, hops=1))
+    assert abs(events / frames - skeleton_events / skeleton_frames) < 0.5
+    # Both deliver only clean receptions: fewer than every neighbour of every frame.
+    assert 0 < delivered < 10 * 2 * graph.number_of_edges()
+    assert 0 < skeleton_delivered < 10 * 2 * graph.number_of_edges()
