@@ -72,7 +72,15 @@ absentees (``_try_adopt``) from its own records and adopts it; every copy that
 meets it does the same, so the swarm converges on one branch. (Leaving a speaker
 out, not waiting for it, is the rule every copy can apply alone: including a record
 needs the record. The price is that one impatient copy can cost a UAV its place
-until the next epoch.) An agent that finds itself absent asks to
+until the next epoch.) Every section carries its *lineage* (the state it
+arose from and the speakers left out); a neighbour seen behind us on another branch
+is sent ours for its round once, as a section with nothing else. A finished agent
+answers only pulls from its own branch, so it also repeats to a straggler still
+deciding on another branch the lineage of the round where the straggler's branch
+left its own (the only one it can use, however far it went on alone), whenever the
+straggler's frames reach it, a retransmission timeout apart and then at doubling
+gaps: one lost section must not strand a UAV (one with two neighbours on a fading
+channel once decided alone for 30 s). An agent that finds itself absent asks to
 rejoin (its frames carry a join request); speakers copy the request into their
 records and the state readmits it at the next epoch. Any other difference is
 noted and makes ``knows_disagreement`` true; so does a neighbour's final frame
@@ -220,7 +228,18 @@ class _Knowledge:
 class _Neighbour:
     """The latest a neighbour said about itself."""
 
-    __slots__ = ("basis", "covered", "decision", "done", "foreign", "round", "table")
+    __slots__ = (
+        "basis",
+        "covered",
+        "decision",
+        "done",
+        "foreign",
+        "fork",
+        "lineage_gap_s",
+        "lineage_s",
+        "round",
+        "table",
+    )
 
     def __init__(self) -> None:
         self.round = -1
@@ -230,6 +249,11 @@ class _Neighbour:
         self.done = False
         self.decision: int | None = None
         self.foreign = False
+        # Where its branch left ours, as (round r, fingerprint of our state of round
+        # r - 1): our lineage of round r is the one it can use (``_lineage_due``).
+        self.fork: tuple[int, int] | None = None
+        self.lineage_s = -math.inf  # when we, finished, last sent it that lineage
+        self.lineage_gap_s = 0.0  # and how long until we may again
 
 
 class DcsdmAgent:
@@ -398,6 +422,7 @@ class DcsdmAgent:
         for piece in message.fragments:
             wanted |= self._merge_piece(piece)
         actions += self._check_branch(message, neighbour, now_s)
+        wanted |= self._lineage_due(neighbour, now_s) is not None
         self._sample_rtt(neighbour, now_s)
         if not neighbour.foreign and self._lacks(message, neighbour, now_s):
             self._answers[message.sender] = (message.round, message.basis, neighbour.covered)
@@ -680,6 +705,11 @@ class DcsdmAgent:
         for section in frame.sections:
             mine = self._chain.get(section.round)
             forked = mine is not None and mine.fingerprint != section.basis
+            if forked and section.parent is not None:
+                prev = self._chain.get(section.round - 1)
+                fork = (section.round, section.parent)
+                if prev is not None and prev.fingerprint == fork[1] and fork != neighbour.fork:
+                    neighbour.fork, neighbour.lineage_gap_s = fork, 0.0
             closed_ours = mine is None and section.round == self._state.round + 1
             if (forked or closed_ours) and self._try_adopt(section):
                 adopted = section.round
@@ -943,23 +973,35 @@ class DcsdmAgent:
                 budget -= section.size_bytes
             answered.add(puller)
         # Neighbours behind us on another branch: how our branch left theirs, so that the
-        # one that should adopt the other can (``_try_adopt``).
+        # one that should adopt the other can (``_try_adopt``): the lineage of its round,
+        # once; and, once we are finished, the lineage it can use, while it stays behind.
+        lineages: set[int] = set()
         for n in self._neighbours.values():
-            ours = self._chain.get(n.round)
-            if not (
+            first = (
                 n.foreign
                 and n.round < state.round
-                and ours is not None
+                and n.round in self._chain
                 and n.round not in self._lineage_sent
-            ):
+            )
+            round_ = n.round if first else self._lineage_due(n, now_s)
+            if round_ is None:
                 continue
-            # Its size grows with the absentees it names: it may not fit this frame.
-            lineage = self._lineage(n.round)
-            if lineage.size_bytes <= budget:
+            if round_ not in lineages:
+                # Its size grows with the absentees it names: it may not fit this frame.
+                lineage = self._lineage(round_)
+                if lineage.size_bytes > budget:
+                    continue
+                lineages.add(round_)
                 sections.append(lineage)
                 budget -= lineage.size_bytes
-                self._lineage_sent.add(n.round)
                 news = True
+            if first:
+                self._lineage_sent.add(round_)
+            if n.fork is not None and round_ == n.fork[0] and done:
+                n.lineage_s = now_s
+                n.lineage_gap_s = min(
+                    self.config.max_round_timeout_s, max(self._rto_s(), 2.0 * n.lineage_gap_s)
+                )
         # Our own rounds: unsent records, and what pullers in those rounds lack; the
         # current round always, for its summary.
         rounds = self._push_rounds if done else self._push_rounds | {state.round}
@@ -1068,6 +1110,33 @@ class DcsdmAgent:
             table=table,
             records=tuple(records),
         )
+
+    def _lineage_due(self, neighbour: _Neighbour, now_s: float) -> int | None:
+        """The round whose lineage we, finished, should send ``neighbour`` now, if any.
+
+        It is still deciding, behind us on another branch, and we saw where that branch
+        left ours: at round r, from our state of round r - 1. Only our lineage of round r
+        can move it (``_try_adopt`` needs a parent it holds), however far it went on
+        alone. Its frames prompt it: a straggler keeps pulling, so it keeps being told
+        until it adopts, and a lost section no longer strands it. The gaps start at a
+        retransmission timeout and double (up to ``max_round_timeout_s``): a neighbour
+        that is busy with other copies of its own branch, not stranded, must not have
+        its channel filled with what it does not need yet.
+        """
+        fork = neighbour.fork
+        if (
+            not self._state.done
+            or fork is None
+            or not neighbour.foreign
+            or neighbour.done
+            or now_s - neighbour.lineage_s < neighbour.lineage_gap_s
+        ):
+            return None
+        round_, parent = fork
+        prev = self._chain.get(round_ - 1)
+        if round_ not in self._chain or prev is None or prev.fingerprint != parent:
+            return None
+        return round_
 
     def _lineage(self, round_: int) -> Section:
         """A section with no summary or records: only how our state of ``round_`` arose."""

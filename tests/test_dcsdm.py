@@ -371,6 +371,44 @@ def test_a_uav_whose_record_was_lost_adopts_the_branch_and_rejoins():
     assert not any(a.knows_disagreement for a in agents)
 
 
+def test_a_finished_swarm_repeats_the_lineage_a_straggler_lost_until_it_adopts():
+    """UAV 3's first bid is lost to everyone, and UAV 3 hears nothing of the others' round 1
+    until they have all finished; the first lineage each finished UAV sends it is lost too.
+
+    Finished UAVs ignore a pull from another branch, so without a second lineage UAV 3 would
+    time its rounds out alone and decide apart from the swarm. Its pulls prompt the finished
+    UAVs to send the lineage of the round where the branches parted again; it adopts the
+    swarm's branch and ends on its view.
+    """
+    gain = [[80, 60], [30, 70], [40, 80], [90, 30]]
+    problem = AllocationProblem.from_gains(gain, [100, 100], [2, 2])
+    agents = agents_for(problem)
+    lost_lineage: list[int] = []
+
+    def lost(receiver: int, message: Frame) -> bool:
+        if message.sender == 3:
+            return any(s.round == 0 and s.mask >> 3 & 1 for s in message.sections)
+        if receiver != 3 or agents[3].adoptions:
+            return False
+        later = [s for s in message.sections if s.round >= 1]
+        if not message.done or any(s.speakers is not None for s in later):
+            return bool(later)  # nothing of round 1 and after reaches UAV 3 ...
+        if later and message.sender not in lost_lineage:
+            lost_lineage.append(message.sender)  # ... nor each finished UAV's first lineage
+            return True
+        return False
+
+    run = run_loopback(agents, np.random.default_rng(0), drop_if=lost)
+    assert all(run.finished) and run.quiescent
+    assert sorted(lost_lineage) == [0, 1, 2]
+    assert agents[3].adoptions == 1
+    assert len({a.view for a in agents}) == 1
+    assert not any(a.knows_disagreement for a in agents)
+    done_s = max(t for t, uav, kind, _ in run.notes if kind == "done" and uav != 3)
+    adopt_s = next(t for t, uav, kind, _ in run.notes if kind == "adopt" and uav == 3)
+    assert adopt_s - done_s < DcsdmConfig().round_timeout_s  # not after a round timed out
+
+
 def test_a_tiny_mtu_fragments_large_records_and_changes_no_decision():
     rng = np.random.default_rng(2)
     problem = AllocationProblem.from_gains(rng.uniform(10, 90, (6, 20)), [100.0] * 20, [1] * 20)

@@ -47,3 +47,17 @@ def test_an_interrupted_study_resumes_without_running_a_finished_task_again(tmp_
     assert {s["protocol"] for s in summary} == {"cbaa", "dcsdm"}
     assert all(int(s["runs"]) == 1 for s in summary)
     assert (out / "medium.png").stat().st_size > 10_000
+
+
+def test_a_straggler_that_lost_its_only_lineage_still_joins_the_swarms_branch():
+    """The study, once (100 UAVs, 50 m, seed 0): UAV 99, with two neighbours and half their
+    frames lost, missed the one lineage section sent to it, never adopted the branch the
+    swarm closed round 3 on, and decided alone for 30 s (a disagreement). Lineages now go
+    again to a straggler still behind an RTO later, for every round the branches may have
+    parted at."""
+    from netsim.runner import run
+
+    result = run(medium.MediumTask("dcsdm", 100, 50.0, 0).config())
+    assert result.converged, result.end_reason
+    assert any(e.kind == "adopt" and e.text.startswith("UAV 99 ") for e in result.sim.log)
+    assert result.sim.decision_time_s < 10.0
