@@ -711,7 +711,7 @@ class DcsdmAgent:
                 if prev is not None and prev.fingerprint == fork[1] and fork != neighbour.fork:
                     neighbour.fork, neighbour.lineage_gap_s = fork, 0.0
             closed_ours = mine is None and section.round == self._state.round + 1
-            if (forked or closed_ours) and self._try_adopt(section):
+            if (forked or closed_ours) and self._try_adopt(section, final=frame.done):
                 adopted = section.round
                 break
         mine = self._chain.get(frame.round)
@@ -728,7 +728,7 @@ class DcsdmAgent:
             text += " (it was found absent)"
         return [Note("adopt", text), *self._enter_round(now_s)]
 
-    def _try_adopt(self, section: Section) -> bool:
+    def _try_adopt(self, section: Section, *, final: bool = False) -> bool:
         """Move to the sender's branch, or to one both copies can agree on, if we should.
 
         ``section`` names the sender's state of its round and how it arose: from the
@@ -744,6 +744,9 @@ class DcsdmAgent:
           converges (a copy on it adopts nothing further). It is refused when it would
           leave out several speakers and most of those we heard: two halves of a
           healed partition each left the other out, and their intersection is nobody.
+          From a ``final`` frame (the sender is finished) only the sender's own branch
+          is adopted: a finished copy never moves, so a third branch would take us and
+          every copy that follows us away from it for good.
         """
         if self._state.done or section.parent is None:
             return False
@@ -764,6 +767,8 @@ class DcsdmAgent:
             removed = (mine & ~target).bit_count()
             if target == mine or (removed > 1 and 2 * target.bit_count() <= mine.bit_count()):
                 return False
+            if final and target != theirs:
+                return False  # a finished copy never moves: only its own branch meets it
         known = self._know_of(prev.round, prev.fingerprint).known
         if prev.phase is Phase.BID and not self._exact_without(prev, known & mine, mine & ~target):
             return False
@@ -1115,9 +1120,10 @@ class DcsdmAgent:
         """The round whose lineage we, finished, should send ``neighbour`` now, if any.
 
         It is still deciding, behind us on another branch, and we saw where that branch
-        left ours: at round r, from our state of round r - 1. Only our lineage of round r
-        can move it (``_try_adopt`` needs a parent it holds), however far it went on
-        alone. Its frames prompt it: a straggler keeps pulling, so it keeps being told
+        left ours: at round r, from our state of round r - 1, which we closed without
+        some speakers (a lineage that leaves nobody out moves no one). Only our lineage
+        of round r can move it (``_try_adopt`` needs a parent it holds), however far it
+        went on alone. Its frames prompt it: a straggler keeps pulling, so it keeps being told
         until it adopts, and a lost section no longer strands it. The gaps start at a
         retransmission timeout and double (up to ``max_round_timeout_s``): a neighbour
         that is busy with other copies of its own branch, not stranded, must not have
@@ -1136,6 +1142,8 @@ class DcsdmAgent:
         prev = self._chain.get(round_ - 1)
         if round_ not in self._chain or prev is None or prev.fingerprint != parent:
             return None
+        if self._present.get(prev.round) == prev.speaker_mask:
+            return None  # we left nobody out: the fork is not one a lineage can mend
         return round_
 
     def _lineage(self, round_: int) -> Section:
