@@ -711,7 +711,7 @@ class DcsdmAgent:
                 if prev is not None and prev.fingerprint == fork[1] and fork != neighbour.fork:
                     neighbour.fork, neighbour.lineage_gap_s = fork, 0.0
             closed_ours = mine is None and section.round == self._state.round + 1
-            if (forked or closed_ours) and self._try_adopt(section, final=frame.done):
+            if (forked or closed_ours) and self._try_adopt(section):
                 adopted = section.round
                 break
         mine = self._chain.get(frame.round)
@@ -728,7 +728,7 @@ class DcsdmAgent:
             text += " (it was found absent)"
         return [Note("adopt", text), *self._enter_round(now_s)]
 
-    def _try_adopt(self, section: Section, *, final: bool = False) -> bool:
+    def _try_adopt(self, section: Section) -> bool:
         """Move to the sender's branch, or to one both copies can agree on, if we should.
 
         ``section`` names the sender's state of its round and how it arose: from the
@@ -744,9 +744,6 @@ class DcsdmAgent:
           converges (a copy on it adopts nothing further). It is refused when it would
           leave out several speakers and most of those we heard: two halves of a
           healed partition each left the other out, and their intersection is nobody.
-          From a ``final`` frame (the sender is finished) only the sender's own branch
-          is adopted: a finished copy never moves, so a third branch would take us and
-          every copy that follows us away from it for good.
         """
         if self._state.done or section.parent is None:
             return False
@@ -767,8 +764,6 @@ class DcsdmAgent:
             removed = (mine & ~target).bit_count()
             if target == mine or (removed > 1 and 2 * target.bit_count() <= mine.bit_count()):
                 return False
-            if final and target != theirs:
-                return False  # a finished copy never moves: only its own branch meets it
         known = self._know_of(prev.round, prev.fingerprint).known
         if prev.phase is Phase.BID and not self._exact_without(prev, known & mine, mine & ~target):
             return False

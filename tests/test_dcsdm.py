@@ -409,6 +409,37 @@ def test_a_finished_swarm_repeats_the_lineage_a_straggler_lost_until_it_adopts()
     assert adopt_s - done_s < DcsdmConfig().round_timeout_s  # not after a round timed out
 
 
+def test_a_straggler_a_finished_swarm_left_out_steps_aside_instead_of_striking_alone():
+    """UAVs 0-2 never hear UAV 3 before they finish, so they close round 0 without it; UAV 3
+    never gets UAV 0's bid, so it closes round 0 without UAV 0, on a branch of its own.
+
+    The finished UAVs repeat their lineage to it: it adopts the branch that leaves out both
+    absentees (which it can compute), finds itself absent there and takes no target. Alone
+    on its own branch it would have taken T0, which UAV 0 already strikes. Its view still
+    differs from theirs (the swarm finished first), so this is a disagreement, and known.
+    """
+    gain = [[50, 40], [30, 70], [40, 80], [5, 5]]
+    problem = AllocationProblem.from_gains(gain, [100, 100], [1, 1])
+    agents = agents_for(problem)
+
+    def lost(receiver: int, message: Frame) -> bool:
+        if message.sender == 3:
+            return not agents[receiver].finished
+        if receiver != 3:
+            return False
+        if agents[3].state.round == 0 and any(
+            s.round == 0 and s.mask & 1 for s in message.sections
+        ):
+            return True
+        return not message.done and any(s.round >= 1 for s in message.sections)
+
+    run = run_loopback(agents, np.random.default_rng(0), drop_if=lost)
+    assert all(run.finished) and run.quiescent
+    assert agents[3].adoptions == 1 and 3 in agents[3].state.absent
+    assert run.decisions == (0, None, 1, None)
+    assert agents[3].knows_disagreement
+
+
 def test_a_tiny_mtu_fragments_large_records_and_changes_no_decision():
     rng = np.random.default_rng(2)
     problem = AllocationProblem.from_gains(rng.uniform(10, 90, (6, 20)), [100.0] * 20, [1] * 20)
