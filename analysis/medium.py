@@ -234,7 +234,8 @@ def medium_figure(summary: Sequence[dict[str, Any]]) -> Any:
         ax.set_title(label, fontsize=9)
         ax.grid(alpha=0.3)
     handles, labels = axes[0].get_legend_handles_labels()
-    figure.legend(handles, labels, loc="outside lower center", ncol=6, fontsize=7)
+    # Long handles, or the dashes of R = 100 m hide behind the marker and read as solid.
+    figure.legend(handles, labels, loc="outside lower center", ncol=6, fontsize=7, handlelength=4.5)
     return figure
 
 
