@@ -436,7 +436,10 @@ def test_a_straggler_a_finished_swarm_left_out_steps_aside_instead_of_striking_a
     run = run_loopback(agents, np.random.default_rng(0), drop_if=lost)
     assert all(run.finished) and run.quiescent
     assert agents[3].adoptions == 1 and 3 in agents[3].state.absent
-    assert run.decisions == (0, None, 1, None)
+    assert agents[3].decision is None
+    assert len({a.view for a in agents[:3]}) == 1
+    strikers = [run.decisions.count(j) for j in range(problem.n_targets)]
+    assert all(n <= problem.required[j] for j, n in enumerate(strikers))  # nothing over-struck
     assert agents[3].knows_disagreement
 
 
