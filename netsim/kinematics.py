@@ -79,7 +79,7 @@ phi_max (Eq. 14-16) versus the direct check
 Both criteria reduce to one number, the horizontal straight leg ``l`` that the plan needs
 (:func:`required_leg_m`: Eq. 13 distance, pitch-over and dive). :func:`phi_max_rad` solves
 the paper's triangle O-A-B (Eq. 14-15, with the chord ``|OA| = 2 r sin(theta/2)``; the paper
-prints ``2 r sin(theta)``) for the turn angle with ``scipy.optimize.brentq`` and returns the
+prints ``2 r sin(theta)``) for the turn angle by Brent's method (netsim.roots) and returns the
 bearing offset at which the leg is exactly ``l``. For a target at horizontal distance ``D``
 and bearing offset ``psi`` the horizontal leg is ``sqrt(D^2 - 2 D r |sin psi|)``, which is
 symmetric about ``|psi| = pi/2``. Hence the direct check accepts ``|psi| <= phi_max`` *and*
@@ -120,6 +120,7 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import ArrayLike
 
+from netsim.roots import bracketed_root
 from scenarios.model import KinematicLimits, UAVState, Vec3
 
 TWO_PI = 2.0 * math.pi
@@ -462,7 +463,7 @@ def phi_max_rad(
     Solves the triangle O (UAV), A (tangent point), B (target) of Fig. 2: with turn angle
     theta, ``|OA| = 2 r sin(theta/2)``, ``angle OAB = pi - theta/2`` and ``|AB|`` the required
     horizontal leg, the cosine law gives ``D^2 = 4 r^2 sin^2(theta/2) + |AB|^2 + 2 r |AB|
-    sin(theta)``, whose root theta is found with ``brentq``; then ``phi_max = angle AOB +
+    sin(theta)``, whose root theta is found by Brent's method; then ``phi_max = angle AOB +
     theta/2`` (Eq. 15 gets angle AOB from the cosine law; we use the law of sines, which
     is the same angle without round-off near 0).
 
@@ -497,9 +498,7 @@ def phi_max_rad(
         return 4 * r**2 * math.sin(half) ** 2 + leg**2 + 2 * r * leg * math.sin(theta) - d**2
 
     theta_peak = math.pi - math.atan2(leg, r)
-    from scipy.optimize import brentq  # scipy only where used: `netsim --help` stays fast
-
-    theta = brentq(excess, 0.0, theta_peak, xtol=1e-14)
+    theta = bracketed_root(excess, 0.0, theta_peak, xtol=1e-14)
     # angle OAB = pi - theta/2 is obtuse (theta < pi), so angle AOB is acute and the law of
     # sines gives it without the round-off of acos near 0.
     return math.asin(min(leg * math.sin(theta / 2.0) / d, 1.0)) + theta / 2.0
@@ -862,7 +861,6 @@ def _arrival(
     dt_s: float,
 ) -> tuple[float, str]:
     """Time into a step (s) of ground contact or closest approach, whichever is first."""
-    from scipy.optimize import brentq
 
     def at(tau: float) -> PointMass:
         return advance(state, *controls, tau)
@@ -875,9 +873,9 @@ def _arrival(
 
     events = []
     if height(0.0) > 0.0 >= height(dt_s):
-        events.append((brentq(height, 0.0, dt_s), "ground"))
+        events.append((bracketed_root(height, 0.0, dt_s), "ground"))
     if closing(dt_s) >= 0.0:
-        tau = 0.0 if closing(0.0) >= 0.0 else brentq(closing, 0.0, dt_s)
+        tau = 0.0 if closing(0.0) >= 0.0 else bracketed_root(closing, 0.0, dt_s)
         events.append((tau, "closest approach"))
     return min(events)
 
