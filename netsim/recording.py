@@ -115,11 +115,11 @@ import numpy as np
 import pyarrow as pa
 import rerun as rr
 import rerun.blueprint as rrb
-from scipy.spatial import ConvexHull
 
 from netsim.errors import UserError
 from netsim.flight import FlightResult
 from netsim.network import TransmissionRecord
+from netsim.roots import bracketed_root
 from netsim.runner import RunResult, commit_times_s
 from netsim.simulation import LogEntry
 
@@ -183,9 +183,15 @@ CAMERA_MARGIN = 0.05
 """Share of the 3-D view's half-width and half-height left free around the area."""
 
 LAYOUT_NODE_LIMIT = 300
-"""A connected component of the graph up to this many UAVs is laid out by Kamada-Kawai
-(O(n^2) memory and time per step: 0.7 s for 200 UAVs); a larger one is drawn at the
-UAVs' start positions."""
+"""A connected component of the graph up to this many UAVs is laid out by
+:func:`stress_layout` (O(n^2) memory and time per step: about 0.3 s for 150 UAVs); a
+larger one is drawn at the UAVs' start positions."""
+
+LAYOUT_TOLERANCE = 1e-7
+""":func:`stress_layout` stops when a step lowers the energy by less than this share."""
+
+LAYOUT_MAX_STEPS = 1000
+""":func:`stress_layout` stops after this many steps (a line of 20 UAVs needs about 470)."""
 
 _RING_SHARE = 1.7
 """Impact ring radius, as a multiple of its target's sphere radius."""
@@ -327,14 +333,15 @@ def _state_style(
 def graph_layout(graph: nx.Graph, start_m: np.ndarray) -> np.ndarray:
     """Fixed 2-D positions of the communication graph's nodes, shape ``(n, 2)``.
 
-    Each connected component is laid out by Kamada-Kawai (straight-line distances track
-    hop counts, which spreads the nodes evenly: a chain of UAVs on a line becomes a
-    readable curve), then rotated or mirrored onto its UAVs' start positions (least
-    squares), scaled so that its mean edge has its mean geometric length, and centred on
-    its UAVs. So the picture keeps the map's orientation, and the components of a
-    partitioned swarm sit where they are. A single UAV, and every UAV of a component
-    larger than :data:`LAYOUT_NODE_LIMIT`, sits at its start position. Deterministic:
-    the solver starts from a circle, never from a random draw.
+    Each connected component is laid out by :func:`stress_layout` (Kamada-Kawai's
+    energy: straight-line distances track hop counts, which spreads the nodes evenly: a
+    chain of UAVs on a line becomes a readable curve), then rotated or mirrored onto its
+    UAVs' start positions (least squares), scaled so that its mean edge has its mean
+    geometric length, and centred on its UAVs. So the picture keeps the map's
+    orientation, and the components of a partitioned swarm sit where they are. A single
+    UAV, and every UAV of a component larger than :data:`LAYOUT_NODE_LIMIT`, sits at its
+    start position. Deterministic: the layout starts from a circle, never from a random
+    draw.
 
     Parameters
     ----------
@@ -348,8 +355,7 @@ def graph_layout(graph: nx.Graph, start_m: np.ndarray) -> np.ndarray:
         if len(nodes) < 2 or len(nodes) > LAYOUT_NODE_LIMIT:
             continue
         component = graph.subgraph(nodes)
-        solved = nx.kamada_kawai_layout(component)
-        layout = np.array([solved[v] for v in nodes])
+        layout = stress_layout(component)
         target = start_m[nodes]
         index = {v: i for i, v in enumerate(nodes)}
         ends = np.array([(index[a], index[b]) for a, b in component.edges])
@@ -361,6 +367,59 @@ def graph_layout(graph: nx.Graph, start_m: np.ndarray) -> np.ndarray:
         scale = (_mean_edge(target, ends) or own) / own
         out[nodes] = scale * centred @ (u @ vt) + target.mean(axis=0)
     return out
+
+
+def stress_layout(graph: nx.Graph) -> np.ndarray:
+    """2-D positions of a connected graph's nodes (in sorted order) by stress majorization.
+
+    It minimises Kamada and Kawai's energy ``sum_{i<j} (|x_i - x_j| - d_ij)^2 / d_ij^2``
+    (``d_ij`` the hop count) as networkx's ``kamada_kawai_layout`` does, but by the
+    majorization of Gansner, Koren and North ("Graph drawing by stress majorization",
+    2004) instead of scipy's quasi-Newton solver, so that recording a run needs no scipy
+    (importing it costs about a third of a second, as much as a small run's work). Each
+    step is the Guttman transform ``X <- L^+ B(X) X``, with ``L`` the Laplacian of the
+    weights ``d_ij^-2`` and ``B(X)`` that of ``d_ij / |x_i - x_j|`` times the weights; it
+    never raises the energy. It starts from the nodes on a circle, as networkx does
+    (never from a random draw, so the picture is the same in every recording), and stops
+    when a step gains less than :data:`LAYOUT_TOLERANCE` of the energy, or after
+    :data:`LAYOUT_MAX_STEPS` steps.
+
+    Parameters
+    ----------
+    graph : a connected graph of at least two nodes.
+
+    Returns
+    -------
+    Positions, shape ``(n, 2)``, row k for the k-th node in sorted order; their scale is
+    that of the hop counts (one hop, about one unit).
+    """
+    nodes = sorted(graph)
+    n = len(nodes)
+    index = {v: i for i, v in enumerate(nodes)}
+    hops = np.zeros((n, n))
+    for v, lengths in nx.all_pairs_shortest_path_length(graph):
+        for u, length in lengths.items():
+            hops[index[v], index[u]] = length
+    off = ~np.eye(n, dtype=bool)
+    weight = np.zeros((n, n))
+    weight[off] = hops[off] ** -2.0
+    laplacian = np.diag(weight.sum(axis=1)) - weight
+    inverse = np.linalg.pinv(laplacian)
+    angle = 2.0 * math.pi * np.arange(n) / n
+    x = np.column_stack((np.cos(angle), np.sin(angle)))
+    energy = math.inf
+    for _ in range(LAYOUT_MAX_STEPS):
+        squared = (x**2).sum(axis=1)
+        span = np.sqrt(np.clip(squared[:, None] + squared[None, :] - 2.0 * x @ x.T, 0.0, None))
+        now = float((weight * (span - hops) ** 2).sum()) / 2.0
+        if energy - now <= LAYOUT_TOLERANCE * now:
+            break
+        energy = now
+        with np.errstate(divide="ignore", invalid="ignore"):
+            pull = np.where(span > 0.0, weight * hops / span, 0.0)
+        np.fill_diagonal(pull, 0.0)
+        x = inverse @ ((np.diag(pull.sum(axis=1)) - pull) @ x)
+    return x
 
 
 def _mean_edge(points: np.ndarray, ends: np.ndarray) -> float:
@@ -390,54 +449,151 @@ def fit_camera(points_m: np.ndarray, aspect: float) -> Camera:
 
     For each of :data:`CAMERA_ELEVATIONS_DEG`, the eye looks north at that elevation with
     the viewer's field of view (:data:`VIEW_FOV_Y_DEG`) on a view ``aspect`` (width /
-    height) wide, backs off until every point is inside the view less
-    :data:`CAMERA_MARGIN`, then moves sideways to centre the points' picture
-    (perspective makes the near side the widest, so the points' centre is not their
-    picture's), and again. The elevation whose picture fills most of the view wins.
+    height) wide, as close as it can with every point inside the view less
+    :data:`CAMERA_MARGIN` and the points' picture centred (perspective makes the near
+    side the widest, so the points' centre is not their picture's; :func:`_aim` solves
+    for that eye exactly). The elevation whose picture fills most of the view wins.
+
+    The camera depends on the points only through their convex hull: a point inside the
+    hull can be dropped, or added, without changing it. So the fit first keeps only the
+    points that can bound a picture (:func:`outline_mask`): a few dozen of the tens of
+    thousands of flown samples of a large swarm.
     """
-    points_m = np.asarray(points_m, dtype=float)
+    points_m = np.asarray(points_m, dtype=float).reshape(-1, 3)
+    outline = points_m[outline_mask(points_m, CAMERA_ELEVATIONS_DEG)]
     return max(
-        (_aim(points_m, elevation, aspect) for elevation in CAMERA_ELEVATIONS_DEG),
+        (_aim(outline, elevation, aspect) for elevation in CAMERA_ELEVATIONS_DEG),
         key=lambda camera: camera.fill,
     )
 
 
-def _aim(points_m: np.ndarray, elevation_deg: float, aspect: float) -> Camera:
-    """The closest centred camera at ``elevation_deg`` that sees every point (fit_camera)."""
+def _view_axes(elevation_deg: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Unit vectors right, up and forward of an eye looking north ``elevation_deg`` down."""
     elevation = math.radians(elevation_deg)
     forward = np.array([0.0, math.cos(elevation), -math.sin(elevation)])
     right = np.array([1.0, 0.0, 0.0])
-    up = np.cross(right, forward)
+    return right, np.cross(right, forward), forward
+
+
+def _aim(points_m: np.ndarray, elevation_deg: float, aspect: float) -> Camera:
+    """The closest centred camera at ``elevation_deg`` that sees every point (fit_camera).
+
+    A point p is in the view of an eye e when ``|(p - e) . right| <= tan_x (p - e) .
+    forward``, and the same with ``up`` and ``tan_y``: four linear conditions on e, one
+    per side of the view, each ``e . n <= min over p of p . n``. Adding the two of a
+    direction bounds ``e . forward``, how close the eye may come; the bound is reached
+    with the eye centred between those two sides. So the tighter pair sets the distance
+    and the eye's offset in its direction. In the other direction the picture is
+    narrower than the view, and centring it means finding the half-width ``t <= tan`` at
+    which both of its sides touch points again: the root of a concave function of t,
+    negative at 0 and not at ``tan``, hence one root.
+    """
+    right, up, forward = _view_axes(elevation_deg)
     tan_y = math.tan(math.radians(VIEW_FOV_Y_DEG) / 2.0) * (1.0 - CAMERA_MARGIN)
-    tan_x = tan_y * aspect
-    look = points_m.mean(axis=0)
-    size = float(np.ptp(points_m, axis=0).max()) or 1.0
+    sides = ((right, tan_y * aspect), (up, tan_y))
 
-    def picture(distance: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Points in the view (tangents right and up of the view axis), and their depths."""
-        rel = points_m - (look - distance * forward)
-        depth = rel @ forward
-        return rel @ right / depth, rel @ up / depth, depth
+    def touching(axis: np.ndarray, t: float) -> tuple[float, float]:
+        """``min p . n`` of the two sides of half-width tangent t across ``axis``."""
+        low = float(np.min(points_m @ (t * forward - axis)))
+        return low, float(np.min(points_m @ (t * forward + axis)))
 
-    def fits(distance: float) -> bool:
-        x, y, depth = picture(distance)
-        return bool(np.all(depth > 0) and np.all(np.abs(x) <= tan_x) and np.all(np.abs(y) <= tan_y))
+    # How far along the view axis the eye may come (e . forward), the tighter pair's bound.
+    ahead = min(sum(touching(axis, tan)) / (2.0 * tan) for axis, tan in sides)
+    offsets, shares = [], []
+    for axis, tan in sides:
 
-    distance = size
-    for _ in range(3):
-        near, far = 0.0, 20.0 * size
-        for _ in range(50):
-            mid = 0.5 * (near + far)
-            near, far = (near, mid) if fits(mid) else (mid, far)
-        distance = far
-        x, y, _ = picture(distance)
-        # Moving the eye by d sideways moves a point at depth ~distance by d / distance.
-        look = look + distance * (
-            0.5 * (x.max() + x.min()) * right + 0.5 * (y.max() + y.min()) * up
-        )
-    x, y, _ = picture(distance)
-    fill = float(np.ptp(x) * np.ptp(y) / (4.0 * tan_x * tan_y)) * (1.0 - CAMERA_MARGIN) ** 2
-    return Camera(look - distance * forward, look, elevation_deg, fill)
+        def gap(t: float, axis: np.ndarray = axis) -> float:
+            return sum(touching(axis, t)) - 2.0 * t * ahead
+
+        t = tan if gap(tan) <= 0.0 else bracketed_root(gap, 0.0, tan)
+        low, high = touching(axis, t)
+        offsets.append(0.5 * (high - low))
+        shares.append(t / tan)
+    eye = offsets[0] * right + offsets[1] * up + ahead * forward
+    # Look at the middle of the points' box, or rather at the point of the view axis as
+    # deep as it: where the viewer's camera orbits from.
+    middle = 0.5 * (points_m.min(axis=0) + points_m.max(axis=0))
+    look = eye + float((middle - eye) @ forward) * forward
+    fill = shares[0] * shares[1] * (1.0 - CAMERA_MARGIN) ** 2
+    return Camera(eye, look, elevation_deg, fill)
+
+
+def outline_mask(points_m: np.ndarray, elevations_deg: Iterable[float]) -> np.ndarray:
+    """Which of ``points_m`` (shape ``(n, 3)``) can bound a picture of :func:`_aim`.
+
+    Everything :func:`_aim` takes from the points is the smallest or largest value, over
+    the points, of a linear function of the point: ``p . (t forward -+ right)`` and ``p .
+    (t forward -+ up)`` for the sides of the view, and the bounding box (east, north, up)
+    for the look target. The gradients of these functions lie in a few planes: the
+    north-up plane (it holds ``up`` and ``forward`` of every elevation) and, for each
+    elevation, the plane of ``right`` and ``forward``. A linear function whose gradient
+    lies in a plane depends only on the points' projection onto that plane, and its
+    extremes over them are taken at corners of the projection's convex hull. A point that
+    is no such corner in any of these planes is never needed; dropping it changes no
+    extreme (the few found within 1e-12 of the extent of a hull edge, the level flight on
+    the top of the north-up picture, say, change it only in the last digits).
+
+    Parameters
+    ----------
+    points_m : the points, metres.
+    elevations_deg : the elevations of the cameras (:data:`CAMERA_ELEVATIONS_DEG`).
+
+    Returns
+    -------
+    A boolean mask of shape ``(n,)``, True for the points to keep.
+    """
+    points_m = np.asarray(points_m, dtype=float).reshape(-1, 3)
+    planes = [(points_m[:, 1], points_m[:, 2])]
+    for elevation in elevations_deg:
+        right, _, forward = _view_axes(elevation)
+        planes.append((points_m @ right, points_m @ forward))
+    keep = np.zeros(len(points_m), dtype=bool)
+    if len(points_m) == 0:
+        return keep
+    for u, v in planes:
+        # A coarse polygon drops most points cheaply, a fine one on the rest drops the
+        # points near the hull's edges; a hull corner survives both.
+        near = np.flatnonzero(~_within_extremes(u, v, 8))
+        near = near[~_within_extremes(u[near], v[near], 64)]
+        keep[near] = True
+    return keep
+
+
+def _within_extremes(u: np.ndarray, v: np.ndarray, directions: int) -> np.ndarray:
+    """Which points (u, v) no linear function in the plane needs (outline_mask).
+
+    The polygon through the extreme points in ``directions`` evenly spread directions
+    (in angular order, so counter-clockwise) lies inside the points' convex hull. A point
+    strictly inside it is strictly inside the hull, and a point on one of its edges is
+    a convex combination of the edge's ends: neither is ever the only maximum of a linear
+    function. Near-flat pictures (fewer than three distinct extremes) drop nothing.
+    """
+    # Column by column, not as (n, directions) arrays: numpy reduces those along the
+    # short axis several times slower.
+    angles = np.linspace(0.0, 2.0 * math.pi, directions, endpoint=False)
+    corners = np.array([np.argmax(math.cos(a) * u + math.sin(a) * v) for a in angles])
+    cu, cv = u[corners], v[corners]
+    # One point is the extreme of several neighbouring directions (and two points may
+    # coincide): each corner once, so that no edge has zero length.
+    distinct = (cu != np.roll(cu, 1)) | (cv != np.roll(cv, 1))
+    corners, cu, cv = corners[distinct], cu[distinct], cv[distinct]
+    if len(corners) < 3:
+        return np.zeros(len(u), dtype=bool)
+    eu, ev = np.roll(cu, -1) - cu, np.roll(cv, -1) - cv
+    within = np.ones(len(u), dtype=bool)
+    for k in range(len(corners)):  # strictly left of every edge
+        within &= eu[k] * v - ev[k] * u > eu[k] * cv[k] - ev[k] * cu[k]
+    # The others may lie on an edge: close to its line and strictly between its ends
+    # (where along it: 0 and 1 at the ends, exactly).
+    rest = np.flatnonzero(~within)
+    du, dv = u[rest, None] - cu, v[rest, None] - cv
+    inside = (eu * dv - ev * du) / np.hypot(eu, ev)
+    along = (eu * du + ev * dv) / (eu * eu + ev * ev)
+    slack = 1e-12 * max(float(np.ptp(u)), float(np.ptp(v)))
+    on_edge = (np.abs(inside) <= slack) & (along > 0.0) & (along < 1.0)
+    within[rest] = np.any(on_edge, axis=1)
+    within[corners] = False
+    return within
 
 
 # ---------------------------------------------------------------- what happened
@@ -568,9 +724,16 @@ class _States:
 class _Rows:
     """Some rows of a component column, in the two methods ``send_columns`` reads."""
 
-    def __init__(self, column: rr.ComponentColumn, keep: pa.BooleanArray) -> None:
+    def __init__(self, column: rr.ComponentColumn, keep: np.ndarray) -> None:
         self._descriptor = column.component_descriptor()
-        self._array = column.as_arrow_array().filter(keep)
+        array = column.as_arrow_array()
+        rows = np.flatnonzero(keep)
+        if rows[-1] - rows[0] + 1 == rows.size:
+            # One run of rows, as time-ordered data splits at the decision's end: a slice,
+            # which spares importing pyarrow's compute kernels (30 ms) for the filter.
+            self._array = array.slice(int(rows[0]), int(rows.size))
+        else:
+            self._array = array.filter(pa.array(keep))
 
     def component_descriptor(self) -> rr.ComponentDescriptor:
         return self._descriptor
@@ -605,7 +768,7 @@ class _Recorder:
         ):
             if not keep.any():
                 continue
-            rows = columns if keep.all() else [_Rows(c, pa.array(keep)) for c in columns]
+            rows = columns if keep.all() else [_Rows(c, keep) for c in columns]
             self.stream.send_columns(
                 path,
                 indexes=[rr.TimeColumn(name, duration=times_s[keep]) for name in timelines],
@@ -660,12 +823,10 @@ def _scene(result: RunResult, tracks: _Tracks) -> _Scene:
     top = float(value.max(initial=1.0)) or 1.0
     start = np.array([u.position_m[:2] for u in result.scenario.uavs], dtype=float)
     # What the 3-D view must show: the ground and every flown point (not the empty air
-    # above the far targets, which a box around it all would add). A pinhole keeps a
-    # convex set convex, so the corners of their hull are enough to fit ("QJ": a flat
-    # swarm has a flat hull, which Qhull refuses unless it may jiggle the points).
+    # above the far targets, which a box around it all would add). fit_camera keeps only
+    # the few of them that can bound its pictures.
     ground = np.array([[x, y, 0.0] for x in (low[0], high[0]) for y in (low[1], high[1])])
     seen = np.vstack((ground, *tracks.points))
-    seen = seen[ConvexHull(seen, qhull_options="QJ").vertices]
     layout_m = graph_layout(result.graph, start)
     ends = np.array(result.graph.edges, dtype=np.int64).reshape(-1, 2)
     edge_m = (_mean_edge(layout_m, ends) if len(ends) else 0.0) or 1.0

@@ -28,6 +28,7 @@ from netsim.flight import FlightResult
 from netsim.recording import (
     RecordingStats,
     graph_layout,
+    stress_layout,
     target_colors,
     target_path,
     uav_path,
@@ -654,6 +655,41 @@ def test_graph_layout_follows_the_map_and_spreads_a_line(recorded):
     # Kept along the line, as on the map, and the same on every call (no random draw).
     assert np.ptp(spread[:, 0]) > np.ptp(spread[:, 1])
     np.testing.assert_array_equal(spread, graph_layout(line, start_m))
+
+
+def _largest_component(graph: nx.Graph) -> nx.Graph:
+    members = max(nx.connected_components(graph), key=len)
+    return nx.convert_node_labels_to_integers(graph.subgraph(members))
+
+
+def _kamada_kawai_energy(graph: nx.Graph, layout: np.ndarray) -> float:
+    """Kamada-Kawai's energy of ``layout`` (rows: sorted nodes) at its best scale."""
+    nodes = sorted(graph)
+    hops = np.array(nx.floyd_warshall_numpy(graph, nodelist=nodes))
+    upper = np.triu_indices(len(nodes), 1)
+    d, span = hops[upper], pdist(layout)
+    weight = d**-2.0
+    scale = (weight * span * d).sum() / (weight * span**2).sum()
+    return float((weight * (scale * span - d) ** 2).sum())
+
+
+@pytest.mark.parametrize(
+    "graph",
+    [
+        nx.Graph((a, b) for a in range(20) for b in range(a + 1, min(a + 3, 20))),
+        nx.convert_node_labels_to_integers(nx.grid_2d_graph(6, 6)),
+        nx.barbell_graph(8, 4),
+        _largest_component(nx.random_geometric_graph(80, 0.22, seed=3)),
+    ],
+    ids=["line", "grid", "barbell", "range-graph"],
+)
+def test_stress_layout_reaches_the_energy_of_networkx_kamada_kawai(graph):
+    ours = stress_layout(graph)
+    solved = nx.kamada_kawai_layout(graph)  # scipy's quasi-Newton on the same energy
+    theirs = np.array([solved[v] for v in sorted(graph)])
+    assert _kamada_kawai_energy(graph, ours) <= 1.01 * _kamada_kawai_energy(graph, theirs)
+    # From the same circle, never a random draw: the same picture on every call.
+    np.testing.assert_array_equal(ours, stress_layout(graph))
 
 
 @pytest.mark.parametrize("name", ALL)
