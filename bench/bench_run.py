@@ -25,6 +25,7 @@ Run: ``python bench/bench_run.py [--repeat 3]``.
 from __future__ import annotations
 
 import argparse
+import os
 import subprocess
 import sys
 import tempfile
@@ -164,15 +165,17 @@ def main() -> None:
     )
 
     print("4. netsim run on paper (decide, fly, record): command vs its own work")
+    # As a user's Python runs it: bytecode is cached after the first run (some sandboxes
+    # set PYTHONDONTWRITEBYTECODE, which recompiles every module of ours on every start).
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
     with tempfile.TemporaryDirectory() as tmp:
         command = [sys.executable, "-m", "netsim.cli", "run", "--force", "--record", f"{tmp}/a.rrd"]
-        total = float("inf")
-        for _ in range(args.repeat):
+        subprocess.run(command, check=True, capture_output=True, env=env)  # writes bytecode
+        total = work = float("inf")
+        for _ in range(args.repeat):  # interleaved, so both see the same machine load
             start = time.perf_counter()
-            subprocess.run(command, check=True, capture_output=True)
+            subprocess.run(command, check=True, capture_output=True, env=env)
             total = min(total, time.perf_counter() - start)
-        work = float("inf")
-        for _ in range(args.repeat):
             start = time.perf_counter()
             result = run(RunConfig(log_transmissions=True))
             write_recording(result, result.flight, Path(tmp) / "b.rrd")

@@ -39,8 +39,15 @@ class _OneLineParser(argparse.ArgumentParser):
         self.exit(2, f"netsim: error: {where}{message}\n")
 
 
-def build_parser() -> _OneLineParser:
-    """Return the top-level parser with every subcommand registered."""
+def build_parser(argv: Sequence[str] | None = None) -> _OneLineParser:
+    """Return the top-level parser with every subcommand registered.
+
+    When ``argv`` names a subcommand first (``netsim run ...``), only that command's
+    module is imported and the others are registered by name alone: a command pays for
+    its own imports, not for ``compare``'s statistics and plots. Otherwise (no
+    ``argv``, ``--help`` or ``--version`` first) every command is registered in full.
+    """
+    chosen = argv[0] if argv and argv[0] in COMMANDS else None
     parser = _OneLineParser(
         prog="netsim",
         description="Simulate what communication does to a UAV swarm's strike decision. "
@@ -50,7 +57,10 @@ def build_parser() -> _OneLineParser:
     parser.add_argument("--version", action="version", version=f"netsim {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in COMMANDS:
-        importlib.import_module(f"netsim.commands.{name}").add_parser(sub)
+        if chosen in (None, name):
+            importlib.import_module(f"netsim.commands.{name}").add_parser(sub)
+        else:
+            sub.add_parser(name)  # never parsed: argv names another command
     parser.commands = sub.choices
     return parser
 
@@ -74,7 +84,7 @@ def parse(parser: _OneLineParser, argv: Sequence[str] | None) -> argparse.Namesp
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the console script; returns the process exit status."""
-    parser = build_parser()
+    parser = build_parser(sys.argv[1:] if argv is None else argv)
     try:
         try:
             args = parse(parser, argv)

@@ -44,6 +44,27 @@ def test_help_imports_no_heavy_library():
     assert loaded.isdisjoint(HEAVY), loaded & set(HEAVY)
 
 
+def test_run_on_paper_imports_only_what_it_uses(tmp_path):
+    # Decide, score against G*, fly and record, as the Quickstart does: scipy (a third of a
+    # second to import) is used by none of it, nor is another command's module.
+    probe = textwrap.dedent(
+        f"""
+        import contextlib, io, sys
+        from netsim.cli import main
+        with contextlib.redirect_stdout(io.StringIO()):
+            assert main(["run", "--record", {str(tmp_path / "a.rrd")!r}]) == 0
+        print(" ".join(sorted(sys.modules)))
+        """
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", probe], capture_output=True, text=True, check=True, timeout=300
+    )
+    loaded = set(done.stdout.split())
+    assert {"rerun", "netsim.recording", "analysis.optimum"} <= loaded  # it did record, score
+    assert not any(m == "scipy" or m.startswith("scipy.") for m in loaded)
+    assert not {"netsim.commands.compare", "analysis.compare"} & loaded
+
+
 def test_strict_exits_3_when_the_run_did_not_converge(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     argv = ["run", "--topology", "swarmB", "--no-record", "--quiet"]
