@@ -3,8 +3,11 @@
 Each run goes in a child process of its own, so its peak memory is its own (read from
 ``getrusage`` of the child). Prints, per run: how it ended, the simulated decision
 time, frames, bytes, the largest frame, SimPy events, dead timer expiries, round
-timeouts, wall time and peak RSS; while it runs, one progress line every
-``--every`` seconds (wall and simulated time), so a run that will take hours shows it.
+timeouts, wall time, peak RSS, and the views of the decision in all and within each
+component of the range graph at t = 0 (a component of one UAV decides alone, so a
+world whose graph is split cannot converge, however well each side agrees); while it
+runs, one progress line every ``--every`` seconds (wall and simulated time), so a run
+that will take hours shows it.
 
 These are the issue's scale goals (60 s wall and 2 GB at 1000x100, 10 % loss); they
 take minutes to hours and stay out of the test run.
@@ -56,6 +59,9 @@ print(json.dumps({
     "timeouts": sum(1 for e in r.sim.log if e.kind == "timeout"),
     "wall_s": time.perf_counter() - start,
     "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,  # KiB on Linux
+    "components": [len(c) for c in r.sim.network.components],
+    "views": r.partition.views,
+    "component_views": list(r.partition.component_views),
 }))
 """
 
@@ -88,7 +94,7 @@ def main() -> int:
     args = parser.parse_args()
     header = f"{'scenario':<18} {'protocol':<8} {'end':<12} {'decided':>8} {'frames':>9}"
     header += f" {'MB sent':>8} {'max B':>6} {'events':>9} {'dead':>5} {'t/o':>4}"
-    header += f" {'wall s':>7} {'peak MB':>8}"
+    header += f" {'wall s':>7} {'peak MB':>8}  views (per component of t = 0)"
     print(header)
     for size in args.sizes.split(","):
         for protocol in args.protocols.split(","):
@@ -101,7 +107,12 @@ def main() -> int:
                 f"{r['decision_time_s'] or float('nan'):8.3f} {r['frames']:9d} "
                 f"{r['bytes'] / 1e6:8.1f} {r['max_frame_bytes']:6d} {r['events']:9d} "
                 f"{r['dead_timer_events']:5d} {r['timeouts']:4d} {r['wall_s']:7.1f} "
-                f"{r['peak_mb']:8.0f}",
+                f"{r['peak_mb']:8.0f}  {r['views']} ("
+                + ", ".join(
+                    f"{v} in {n}"
+                    for n, v in zip(r["components"], r["component_views"], strict=True)
+                )
+                + ")",
                 flush=True,
             )
     return 0

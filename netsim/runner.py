@@ -68,10 +68,11 @@ from scenarios.builtin import get_scenario
 from scenarios.loader import dump_scenario
 from scenarios.model import Scenario
 
-SCHEMA_VERSION = 3
+SCHEMA_VERSION = 4
 """Version of the ``netsim run --json`` document (``docs/run.schema.json``); 2 added the
 verdict, the configuration and the provenance keys, 3 the moving swarm (link changes,
-jammed receptions, the mobility options, the outcome of the strike)."""
+jammed receptions, the mobility options, the outcome of the strike), 4 the number of
+views within each network component (``agreement.per_component[].views``)."""
 
 PROTOCOLS = ("dcsdm", "dcsdm-vector", "cbaa")
 """``dcsdm`` is the paper's exchange, ``dcsdm-vector`` the full-information variant
@@ -234,6 +235,9 @@ class PartitionReport:
         view (only when the views agree).
     per_component : for each component (sorted UAV indices), the assignment its
         members chose, target index -> sorted UAV indices.
+    component_views : for each component of ``per_component``, the number of distinct
+        views among its live members (0 if none is alive). All ones on a partitioned
+        network is the best a swarm can do there: every side agreed within itself.
     """
 
     over_struck: dict[int, int]
@@ -243,6 +247,7 @@ class PartitionReport:
     knew_disagreement: int
     inconsistent: tuple[int, ...]
     per_component: tuple[tuple[tuple[int, ...], dict[int, tuple[int, ...]]], ...]
+    component_views: tuple[int, ...]
 
 
 @dataclass(frozen=True)
@@ -711,6 +716,9 @@ def _partition_report(
         )
     live = [k for k, alive in enumerate(sim.alive) if alive]
     live_views = {agents[k].view for k in live}
+    component_views = tuple(
+        len({agents[k].view for k in members if sim.alive[k]}) for members in components
+    )
     inconsistent: tuple[int, ...] = ()
     if len(live_views) == 1:
         (view,) = live_views
@@ -723,6 +731,7 @@ def _partition_report(
         knew_disagreement=sum(bool(getattr(agents[k], "knows_disagreement", False)) for k in live),
         inconsistent=inconsistent,
         per_component=tuple(per_component),
+        component_views=component_views,
     )
 
 
@@ -841,8 +850,11 @@ def run_json(result: RunResult) -> dict[str, Any]:
                 {
                     "uavs": [uid[k] for k in members],
                     "assignment": {str(tid[j]): [uid[k] for k in ks] for j, ks in teams.items()},
+                    "views": views,
                 }
-                for members, teams in part.per_component
+                for (members, teams), views in zip(
+                    part.per_component, part.component_views, strict=True
+                )
             ],
         },
         "network": {

@@ -82,6 +82,8 @@ def test_swarm_b_partition_each_component_decides_alone():
     assert doc["network"]["diameter"] is None
     assert not doc["converged"] and doc["end_reason"] == "disagreement"
     assert doc["agreement"]["views"] == 3
+    # Three views, one per component: every side agreed within itself.
+    assert [c["views"] for c in doc["agreement"]["per_component"]] == [1, 1, 1]
     assert doc["agreement"]["decided_alone"] == [1]
     # Each component decides what the reference decides for its own UAVs alone (its members
     # time out waiting for the others once, mark them absent, and go on without them).
@@ -399,3 +401,11 @@ def test_an_edited_scenario_under_the_same_name_records_elsewhere(tmp_path, caps
     assert main(["run", "--scenario", str(edited), "--topology", "swarmB"]) == 0
     names = sorted(p.name for p in (tmp_path / "runs").glob("swarmB_dcsdm_seed0_*.rrd"))
     assert len(names) == 2
+
+
+def test_views_within_a_component_tell_a_split_swarm_from_one_that_disagrees_inside():
+    # Connected, but 85 % loss: the one component itself ends with many views.
+    doc = run(RunConfig(loss=0.85, fly=False)).to_json()
+    assert doc["end_reason"] == "disagreement" and len(doc["network"]["components"]) == 1
+    (component,) = doc["agreement"]["per_component"]
+    assert component["views"] == doc["agreement"]["views"] > 1
