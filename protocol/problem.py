@@ -98,13 +98,45 @@ class AllocationProblem:
             length = np.where(feasible, (v / n - g) / cost_per_m, np.nan)
         else:
             length = np.where(feasible, 0.0, np.nan)
-        n_u, n_t = g.shape
+        return cls._numbered(v, n, feasible, length, g, cost_per_m)
+
+    @classmethod
+    def from_lengths(
+        cls,
+        path_length_m: Sequence[Sequence[float]] | np.ndarray,
+        value: Sequence[float],
+        required: Sequence[int],
+        cost_per_m: float,
+    ) -> AllocationProblem:
+        """Build a problem from a path-length table (NaN = infeasible), for tests.
+
+        Gains follow from ``a_ij = V_j/N_j - c L_ij``; either dimension may be 0.
+        """
+        length = np.asarray(path_length_m, dtype=float)
+        v = np.asarray(value, dtype=float)
+        n = np.asarray(required, dtype=int)
+        feasible = np.isfinite(length)
+        gain = np.where(feasible, v / n - cost_per_m * length, np.nan)
+        return cls._numbered(v, n, feasible, length, gain, cost_per_m)
+
+    @classmethod
+    def _numbered(
+        cls,
+        value: np.ndarray,
+        required: np.ndarray,
+        feasible: np.ndarray,
+        path_length_m: np.ndarray,
+        gain: np.ndarray,
+        cost_per_m: float,
+    ) -> AllocationProblem:
+        """The problem with UAVs and targets numbered 1, 2, ... in table order."""
+        n_u, n_t = feasible.shape
         return cls(
-            value=v,
-            required=n,
+            value=value,
+            required=required,
             feasible=feasible,
-            path_length_m=length,
-            gain=g,
+            path_length_m=path_length_m,
+            gain=gain,
             cost_per_m=cost_per_m,
             uav_ids=tuple(range(1, n_u + 1)),
             target_ids=tuple(range(1, n_t + 1)),

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -24,20 +25,13 @@ NAN = math.nan
 
 def make_problem(value, required, length_m, cost_per_m, uav_ids=None, target_ids=None):
     """A problem from path lengths (NaN = infeasible), gains by a_ij = V_j/N_j - c L_ij."""
-    v = np.asarray(value, dtype=float)
-    n = np.asarray(required, dtype=int)
-    length = np.asarray(length_m, dtype=float)
-    feasible = np.isfinite(length)
-    n_u, n_t = length.shape
-    return AllocationProblem(
-        value=v,
-        required=n,
-        feasible=feasible,
-        path_length_m=length,
-        gain=np.where(feasible, v / n - cost_per_m * length, NAN),
-        cost_per_m=cost_per_m,
-        uav_ids=uav_ids or tuple(range(1, n_u + 1)),
-        target_ids=target_ids or tuple(range(1, n_t + 1)),
+    problem = AllocationProblem.from_lengths(length_m, value, required, cost_per_m)
+    if uav_ids is None and target_ids is None:
+        return problem
+    return dataclasses.replace(
+        problem,
+        uav_ids=uav_ids or problem.uav_ids,
+        target_ids=target_ids or problem.target_ids,
     )
 
 

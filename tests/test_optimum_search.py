@@ -25,22 +25,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def make_problem(value, required, length_m, cost_per_m):
     """A problem from (N_u, N_t) path lengths (NaN = infeasible); N_u or N_t may be 0."""
-    v = np.asarray(value, dtype=float)
-    n = np.asarray(required, dtype=int)
-    length = np.asarray(length_m, dtype=float)
-    feasible = np.isfinite(length)
-    gain = np.where(feasible, v / n - cost_per_m * length, NAN)
-    n_u, n_t = length.shape
-    return AllocationProblem(
-        value=v,
-        required=n,
-        feasible=feasible,
-        path_length_m=length,
-        gain=gain,
-        cost_per_m=cost_per_m,
-        uav_ids=tuple(range(1, n_u + 1)),
-        target_ids=tuple(range(1, n_t + 1)),
-    )
+    return AllocationProblem.from_lengths(length_m, value, required, cost_per_m)
 
 
 @st.composite
