@@ -660,7 +660,14 @@ def judge(problem: AllocationProblem, agents: Sequence[Agent], sim: SimResult) -
         return Verdict(reason, (f"the decision phase ended at the {reason} with UAVs deciding",))
     views = {agents[k].view for k in live}
     if len(views) > 1:
-        return Verdict(EndReason.DISAGREEMENT, (f"{len(views)} different views of the decision",))
+        problem_text = f"{len(views)} different views of the decision"
+        components = sim.network.components
+        if len(components) > 1 and all(
+            len({agents[k].view for k in members if sim.alive[k]}) <= 1 for members in components
+        ):
+            # A split network cannot agree; say that each side did, where it did.
+            problem_text += f"; each of the {len(components)} components of t = 0 agreed in itself"
+        return Verdict(EndReason.DISAGREEMENT, (problem_text,))
     (view,) = views
     inconsistent = [k for k in live if agents[k].decision != view[k]]
     if inconsistent:

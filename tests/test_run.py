@@ -84,6 +84,9 @@ def test_swarm_b_partition_each_component_decides_alone():
     assert doc["agreement"]["views"] == 3
     # Three views, one per component: every side agreed within itself.
     assert [c["views"] for c in doc["agreement"]["per_component"]] == [1, 1, 1]
+    assert doc["problems"] == [
+        "3 different views of the decision; each of the 3 components of t = 0 agreed in itself"
+    ]
     assert doc["agreement"]["decided_alone"] == [1]
     # Each component decides what the reference decides for its own UAVs alone (its members
     # time out waiting for the others once, mark them absent, and go on without them).
@@ -409,3 +412,4 @@ def test_views_within_a_component_tell_a_split_swarm_from_one_that_disagrees_ins
     assert doc["end_reason"] == "disagreement" and len(doc["network"]["components"]) == 1
     (component,) = doc["agreement"]["per_component"]
     assert component["views"] == doc["agreement"]["views"] > 1
+    assert doc["problems"] == [f"{component['views']} different views of the decision"]

@@ -370,11 +370,9 @@ def summary(result: RunResult, d: dict[str, Any]) -> str:
     agreement = d["agreement"]
     if agreement["views"] > 1:
         knew = agreement["knew_disagreement"]
-        split = all(c["views"] <= 1 for c in agreement["per_component"]) and comps > 1
         lines.append(
             f"agreement: {agreement['views']} different views of the decision; "
             f"{knew} UAV{'s' * (knew != 1)} knew they disagreed with a neighbour"
-            + (f"; each of the {comps} components of t = 0 agreed within itself" * split)
         )
         for comp in agreement["per_component"] if comps > 1 else []:
             chosen = "; ".join(f"T{t}: {v}" for t, v in comp["assignment"].items()) or "nothing"
