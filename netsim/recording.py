@@ -184,8 +184,9 @@ CAMERA_MARGIN = 0.05
 
 LAYOUT_NODE_LIMIT = 300
 """A connected component of the graph up to this many UAVs is laid out by
-:func:`stress_layout` (O(n^2) memory and time per step: about 0.3 s for 150 UAVs); a
-larger one is drawn at the UAVs' start positions."""
+:func:`stress_layout` (O(n^2) memory and time per step: 0.02 s for 100 UAVs, 0.2 s for
+300 on a range graph, where networkx's Kamada-Kawai took 0.4 and 1 s); a larger one is
+drawn at the UAVs' start positions."""
 
 LAYOUT_TOLERANCE = 1e-7
 """:func:`stress_layout` stops when a step lowers the energy by less than this share."""
