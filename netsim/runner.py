@@ -661,12 +661,10 @@ def judge(problem: AllocationProblem, agents: Sequence[Agent], sim: SimResult) -
     views = {agents[k].view for k in live}
     if len(views) > 1:
         problem_text = f"{len(views)} different views of the decision"
-        components = sim.network.components
-        if len(components) > 1 and all(
-            len({agents[k].view for k in members if sim.alive[k]}) <= 1 for members in components
-        ):
+        within = views_per_component(agents, sim)
+        if len(within) > 1 and max(within) <= 1:
             # A split network cannot agree; say that each side did, where it did.
-            problem_text += f"; each of the {len(components)} components of t = 0 agreed in itself"
+            problem_text += f"; each of the {len(within)} components of t = 0 agreed in itself"
         return Verdict(EndReason.DISAGREEMENT, (problem_text,))
     (view,) = views
     inconsistent = [k for k in live if agents[k].decision != view[k]]
@@ -687,6 +685,24 @@ def judge(problem: AllocationProblem, agents: Sequence[Agent], sim: SimResult) -
     if problems:
         return Verdict(EndReason.INVALID_DECISION, tuple(problems))
     return Verdict(EndReason.CONVERGED, ())
+
+
+def views_per_component(agents: Sequence[Agent], sim: SimResult) -> tuple[int, ...]:
+    """The number of distinct views among the live UAVs of each component of t = 0.
+
+    Parameters
+    ----------
+    agents : the run's agents, by UAV index, in their final state.
+    sim : the simulation result (its network's components, and who is alive).
+
+    Returns
+    -------
+    One count per component of ``sim.network.components``, in that order (0 where no
+    member is alive).
+    """
+    return tuple(
+        len({agents[k].view for k in members if sim.alive[k]}) for members in sim.network.components
+    )
 
 
 def decided_assignment(agents: Sequence[Agent], sim: SimResult, verdict: Verdict) -> Assignment:
@@ -723,9 +739,6 @@ def _partition_report(
         )
     live = [k for k, alive in enumerate(sim.alive) if alive]
     live_views = {agents[k].view for k in live}
-    component_views = tuple(
-        len({agents[k].view for k in members if sim.alive[k]}) for members in components
-    )
     inconsistent: tuple[int, ...] = ()
     if len(live_views) == 1:
         (view,) = live_views
@@ -738,7 +751,7 @@ def _partition_report(
         knew_disagreement=sum(bool(getattr(agents[k], "knows_disagreement", False)) for k in live),
         inconsistent=inconsistent,
         per_component=tuple(per_component),
-        component_views=component_views,
+        component_views=views_per_component(agents, sim),
     )
 
 
