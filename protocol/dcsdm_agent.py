@@ -131,8 +131,8 @@ from protocol.gossip import (
     RttEstimator,
     Section,
     SharedRounds,
-    bitmap_bytes,
     fragment_count,
+    summary_bytes,
 )
 from protocol.problem import AllocationProblem
 
@@ -1082,7 +1082,7 @@ class DcsdmAgent:
         covered = knowledge.covered & state.speaker_mask
         table = self._forwardable(round_) if pruned else None
         header = SECTION_HEADER_BYTES + 2 * len(excluded)
-        header += bitmap_bytes(n_speakers) * (1 + (table is not None))
+        header += summary_bytes(n_speakers, covered, table)
         if header > budget:
             return None
         room = budget - header

@@ -31,11 +31,20 @@ Byte layout (little-endian, what the sizes count)
 Frame header 12 bytes: sender u16, round u16, state fingerprint u32 (low 32 bits
 of the 64-bit fingerprint), flags u8 (pull, done), join count u8, section count
 u8, fragment count u8; then u32 decision fingerprint when done; u16 per join
-request. Section: round u16, fingerprint u32, parent fingerprint u32, flags u8,
-excluded count u8 and u16 each, summary ceil(E/8) and table ceil(E/8) bits over
-the E speakers of the round (when present), record count u16, then the records
-(``protocol.dcsdm`` gives their sizes). Fragment: round u16, fingerprint u32,
-author u16, index u8, count u8, then its share of the record.
+request. Section: round u16, fingerprint u32, parent fingerprint u32, flags u8
+(which of summary and table are present, and each one's form), excluded count u8
+and u16 each, the summary and the table (when present), record count u16, then the
+records (``protocol.dcsdm`` gives their sizes). Fragment: round u16, fingerprint
+u32, author u16, index u8, count u8, then its share of the record.
+
+The summary is a set of the round's E speakers and the table a subset of the
+summary (what a UAV holds it has accounted for), so the table is a set over the
+summary's members. Each set goes in the shortest of three forms (:func:`set_bytes`):
+a bitmap, or the positions of its members, or of its non-members; flag bits of the
+section say which. A BID round's table holds up to K bids per target and its
+summary fills up as the round goes on, so the table's bitmap over the summary and
+the summary's list of the few speakers it still lacks are what usually go: at 400
+UAVs this makes the bitmaps 31 % of the bytes rather than 48 % (``bench/bench_run.py``).
 
 Shared storage
 --------------
@@ -62,12 +71,43 @@ DONE_BYTES = 4
 JOIN_BYTES = 2
 SECTION_HEADER_BYTES = 14  # round, fingerprint, parent, flags, excluded count, record count
 FRAGMENT_HEADER_BYTES = 10
+LIST_COUNT_BYTES = 2  # a set sent as a list of positions starts with its u16 length
 WIRE_MASK = 0xFFFFFFFF  # fingerprints travel as their low 32 bits
 
 
 def bitmap_bytes(n_bits: int) -> int:
     """Bytes of a bitmap over ``n_bits`` entries."""
     return (n_bits + 7) // 8
+
+
+def set_bytes(members: int, universe: int) -> int:
+    """Bytes of a set of ``members`` out of ``universe`` positions, in its shortest form.
+
+    A bitmap over the universe, or a u16 count followed by the u16 positions of the
+    members, or of the non-members (module docstring, "Byte layout").
+    """
+    return min(bitmap_bytes(universe), LIST_COUNT_BYTES + 2 * min(members, universe - members))
+
+
+def summary_bytes(speakers: int, covered: int, table: int | None) -> int:
+    """Bytes of a section's summary and table (module docstring, "Byte layout").
+
+    Parameters
+    ----------
+    speakers : E, the round's speakers.
+    covered : the summary mask.
+    table : the table mask, or None outside BID rounds.
+
+    Returns
+    -------
+    The summary as a set over the E speakers plus the table as a set over the
+    summary's members (over the E speakers, should it hold a UAV the summary does not).
+    """
+    size = set_bytes(covered.bit_count(), speakers)
+    if table is not None:
+        universe = covered.bit_count() if table & ~covered == 0 else speakers
+        size += set_bytes(table.bit_count(), universe)
+    return size
 
 
 @dataclass(frozen=True)
@@ -107,7 +147,7 @@ class Section:
     def size_bytes(self) -> int:
         size = SECTION_HEADER_BYTES + 2 * len(self.excluded)
         if self.speakers is not None:
-            size += bitmap_bytes(self.speakers) * (1 + (self.table is not None))
+            size += summary_bytes(self.speakers, self.covered or 0, self.table)
         return size + sum(r.size_bytes for r in self.records)
 
 

@@ -28,7 +28,7 @@ from protocol.dcsdm import (
     solve_reference,
 )
 from protocol.dcsdm_agent import DcsdmAgent, DcsdmConfig, decision_bound_s
-from protocol.gossip import Frame, SharedRounds
+from protocol.gossip import Frame, Section, SharedRounds, bitmap_bytes, set_bytes, summary_bytes
 from protocol.loopback import run_loopback
 from protocol.problem import AllocationProblem
 
@@ -470,6 +470,48 @@ def test_frame_sizes_count_header_sections_and_records():
     assert isinstance(record, Bid) and record.size_bytes == 3 + 6
     # frame header 12; section header 14 + two 1-byte bitmaps over 2 speakers; the bid
     assert frame.size_bytes == 12 + 14 + 2 + 9
+
+
+def test_a_set_goes_in_its_shortest_form():
+    # 400 speakers: a bitmap is 50 bytes; a list is a u16 count and u16 positions.
+    assert set_bytes(0, 400) == 2 and set_bytes(400, 400) == 2  # nobody / everybody
+    assert set_bytes(10, 400) == 2 + 20 and set_bytes(395, 400) == 2 + 10
+    assert set_bytes(200, 400) == 50
+    assert set_bytes(0, 0) == 0
+
+
+@given(st.integers(1, 600), st.data())
+def test_summary_and_table_never_cost_more_than_two_bitmaps(speakers, data):
+    covered = data.draw(st.integers(0, 2**speakers - 1))
+    table = data.draw(st.integers(0, 2**speakers - 1))
+    inside = table & covered
+    assert summary_bytes(speakers, covered, None) <= bitmap_bytes(speakers)
+    assert summary_bytes(speakers, covered, table) <= 2 * bitmap_bytes(speakers)
+    # A table within the summary is a set over the summary's members.
+    assert summary_bytes(speakers, covered, inside) - summary_bytes(
+        speakers, covered, None
+    ) == set_bytes(inside.bit_count(), covered.bit_count())
+    if table & ~covered:  # not a subset: a set over every speaker
+        assert summary_bytes(speakers, covered, table) - summary_bytes(
+            speakers, covered, None
+        ) == set_bytes(table.bit_count(), speakers)
+
+
+def test_a_full_summary_with_a_small_table_is_a_few_bytes():
+    # The end of a BID round at 400 UAVs: all accounted for, 40 bids that can matter.
+    speakers, table = 400, sum(1 << k for k in range(0, 400, 10))
+    section = Section(
+        round=1,
+        basis=7,
+        parent=None,
+        excluded=(),
+        speakers=speakers,
+        covered=2**speakers - 1,
+        table=table,
+        records=(),
+    )
+    assert section.size_bytes == 14 + 2 + set_bytes(40, 400)
+    assert section.size_bytes < 14 + 2 * bitmap_bytes(speakers)
 
 
 @pytest.mark.parametrize(

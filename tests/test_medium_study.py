@@ -49,15 +49,16 @@ def test_an_interrupted_study_resumes_without_running_a_finished_task_again(tmp_
     assert (out / "medium.png").stat().st_size > 10_000
 
 
-def test_a_straggler_that_lost_its_only_lineage_still_joins_the_swarms_branch():
+def test_the_world_where_a_straggler_lost_its_only_lineage_converges():
     """The study, once (100 UAVs, 50 m, seed 0): UAV 99, with two neighbours and half their
     frames lost, missed the one lineage section sent to it, never adopted the branch the
     swarm closed round 3 on, and decided alone for 30 s (a disagreement). Lineages now go
-    again to a straggler still behind an RTO later, for every round the branches may have
-    parted at."""
+    again to a straggler still behind an RTO later; ``tests/test_dcsdm.py`` pins that rule
+    down with chosen losses. Since frames carry their summaries in the shortest form
+    (``protocol.gossip``), this world's frames are shorter, collide less and no UAV here
+    needs a lineage any more: what stays checked is that the world decides, and fast."""
     from netsim.runner import run
 
     result = run(medium.MediumTask("dcsdm", 100, 50.0, 0).config())
     assert result.converged, result.end_reason
-    assert any(e.kind == "adopt" and e.text.startswith("UAV 99 ") for e in result.sim.log)
     assert result.sim.decision_time_s < 10.0
