@@ -156,8 +156,8 @@ def main() -> None:
         return float(np.polyfit(np.log(sizes[:k]), np.log(series[:k]), 1)[0])
 
     print(
-        f"   bytes ~ N^{fit(volume, 4):.2f} over 25-200 (goal <= 1.5), "
-        f"N^{fit(volume, 5):.2f} over 25-400"
+        f"   bytes ~ N^{fit(volume, 4):.3f} over 25-200, "
+        f"N^{fit(volume, 5):.3f} over 25-400 (goal <= 1.5 over the series)"
     )
     print(
         f"   CPU of a run (engagement, simulation, optimum) ~ N^{fit(cpu, 5):.2f} over "

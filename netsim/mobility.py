@@ -50,7 +50,9 @@ dive while the swarm talked drops out of what the UAV bids for. Fresh informatio
 takes pairs away: a pair infeasible at t = 0 stays out, so that the decision stays inside
 the t = 0 problem, against which G/G* and the judge's structural checks are made (a pair
 can also become feasible as a UAV flies on; that opportunity is not taken).
-``--stale-information`` gives every UAV its t = 0 row throughout.
+``--stale-information`` gives every UAV its t = 0 row throughout. DCSDM reads fresh
+rows; CBAA bids with those of t = 0 in any case, since its consensus needs scores
+that do not move (``protocol.cbaa``).
 """
 
 from __future__ import annotations

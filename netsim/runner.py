@@ -130,7 +130,8 @@ class RunConfig:
     static_topology : keep a range topology's links of t = 0 while the UAVs fly
         (default False: ``disk:R`` and ``knn:K`` follow the positions, ``netsim.mobility``).
     stale_information : each UAV computes what it publishes from its t = 0 position, as
-        before the UAVs moved (default False: from where it is when it publishes).
+        before the UAVs moved (default False: from where it is when it publishes). DCSDM
+        only: CBAA always bids with the gains of t = 0 (``protocol.cbaa``).
     cuts : ``A-B@T1[:T2]`` specs, links down for a while (1-based UAV ids, seconds).
     jams : ``X,Y,R@T1[:T2]`` specs, circles (metres) in which receptions are lost.
     restrike : survivors re-decide when a striker is lost in flight (default True,
@@ -474,6 +475,8 @@ def build_agents(
 
     ``gains(k, t_s)`` is UAV k's gain row at time t (fresh information,
     :meth:`netsim.mobility.SwarmMotion.gain_row`); None: the rows of ``problem``.
+    DCSDM reads it for every record it publishes; CBAA bids with the rows of its start
+    whatever ``gains`` is (``protocol.cbaa``, "Scores are those of the auction's start").
     """
 
     def own(k: int) -> Callable[[float], np.ndarray] | None:
@@ -486,8 +489,7 @@ def build_agents(
     if protocol == "cbaa":
         cbaa = CbaaConfig(max_time_s=min(CbaaConfig.max_time_s, config.until_s))
         return [
-            CbaaAgent(k, problem, cbaa, mtu_bytes=config.mtu_bytes, gains=own(k))
-            for k in range(problem.n_uavs)
+            CbaaAgent(k, problem, cbaa, mtu_bytes=config.mtu_bytes) for k in range(problem.n_uavs)
         ]
     raise UserError(f"unknown protocol {protocol!r} (choose from {', '.join(PROTOCOLS)})")
 

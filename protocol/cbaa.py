@@ -99,6 +99,21 @@ early can leave its view and its decision apart; the simulator reports it) but
 keeps merging, answering and re-broadcasting changes, so the agents still
 deciding converge. ``view`` is always the outcome of the current table.
 
+Scores are those of the auction's start
+---------------------------------------
+A UAV that flies on while it talks sees its gains move, but CBAA's agreement rests on
+consistent scores: a table keeps the greatest bid ever made on each slot, so a UAV that
+re-bid with a score read later would set a bid of one instant against bids of another. A
+re-bid on a score that has moved can outbid a standing bid that was greater when it was
+made; the displaced UAV re-bids on its own moved score, and the auction churns instead
+of settling. (Measured on the medium study's ``random:50x5:0`` at 50 m,
+``analysis.medium``: with a score read at each bid, 8,113 frames and a disagreement
+after 15.8 s; with the scores of the start, 1,234 frames and agreement at 2.6 s.) As
+CBBA does between its replans, an agent therefore bids with the gain row it starts with,
+``problem.gain[uav]``. Fresh information (``netsim.mobility``) is DCSDM's: each of its
+rounds is decided on the records of that round alone, so a record may carry the gains of
+its own instant.
+
 Knobs (:class:`CbaaConfig`, seconds of simulated time)
 ------------------------------------------------------
 ``coalesce_s`` = 0.002, ``rebroadcast_s`` = 0.05, ``repeats`` = 3,
@@ -116,7 +131,7 @@ from __future__ import annotations
 
 import math
 import struct
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -341,9 +356,6 @@ class CbaaAgent:
     config : timing knobs (default :class:`CbaaConfig`).
     mtu_bytes : largest frame (default 1500); a table that does not fit is sent in
         runs of slots.
-    gains : ``gains(t_s)``, the UAV's gain row at time ``t_s``, read whenever it looks
-        for a slot to bid on (fresh information: the simulator's UAVs move while they
-        talk); default: ``problem.gain[uav]`` throughout.
 
     Raises
     ------
@@ -358,7 +370,6 @@ class CbaaAgent:
         config: CbaaConfig | None = None,
         *,
         mtu_bytes: int = 1500,
-        gains: Callable[[float], np.ndarray] | None = None,
     ) -> None:
         if not 0 <= uav < problem.n_uavs:
             raise ValueError(f"uav must be in [0, {problem.n_uavs}), got {uav}")
@@ -367,7 +378,6 @@ class CbaaAgent:
         self.uav = uav
         self.config = config or CbaaConfig()
         self._choices = _choices(problem.gain[uav])
-        self._gains = gains
         self._slot_target = slot_targets(problem.required)
         self._slots_of = {
             j: [s for s, t in enumerate(self._slot_target) if t == j]
@@ -496,8 +506,6 @@ class CbaaAgent:
         """Rule 2: if free and still deciding, claim the best slot it can outbid."""
         if self._finished or self._slot is not None:
             return []
-        if self._gains is not None:
-            self._choices = _choices(self._gains(now_s))
         for score, j in self._choices:
             mine = (score, -self.uav)
             for s in self._slots_of[j]:

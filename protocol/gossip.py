@@ -43,8 +43,9 @@ summary's members. Each set goes in the shortest of three forms (:func:`set_byte
 a bitmap, or the positions of its members, or of its non-members; flag bits of the
 section say which. A BID round's table holds up to K bids per target and its
 summary fills up as the round goes on, so the table's bitmap over the summary and
-the summary's list of the few speakers it still lacks are what usually go: at 400
-UAVs this makes the bitmaps 31 % of the bytes rather than 48 % (``bench/bench_run.py``).
+the summary's list of the few speakers it still lacks are what usually go. On
+``random:400x10:0`` (lossless) the sets take 1.38 MB where bitmaps took 2.09 MB, and
+the decision 3.67 MB rather than 4.38 MB (``bench/bench_run.py``, section 3).
 
 Shared storage
 --------------

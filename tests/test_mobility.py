@@ -151,6 +151,26 @@ def test_fresh_gains_are_those_of_the_moved_uav():
     assert np.array_equal(stale.gain_row(3, t_s), engagement.gain[3], equal_nan=True)
 
 
+def test_cbaa_bids_with_the_scores_of_its_start_while_dcsdm_reads_fresh_ones():
+    """Gains move on this slow channel (DCSDM's bids differ with fresh information), but a
+    CBAA run is the same with or without it: its consensus needs scores that hold still."""
+    world = {"scenario": "random:12x4:1", "latency": "const:0.3", "static_topology": True}
+    runs = {
+        (protocol, stale): run(RunConfig(protocol=protocol, stale_information=stale, **world))
+        for protocol in ("dcsdm", "cbaa")
+        for stale in (False, True)
+    }
+
+    def bids(result):
+        return [e.text for e in result.sim.log if e.kind == "bid"]
+
+    assert bids(runs["dcsdm", False]) != bids(runs["dcsdm", True])
+    fresh, stale = runs["cbaa", False], runs["cbaa", True]
+    assert fresh.converged and fresh.assignment == stale.assignment
+    assert bids(fresh) == bids(stale)
+    assert fresh.sim.counters.transmissions == stale.sim.counters.transmissions
+
+
 def test_fresh_information_changes_what_is_published_but_keeps_decisions_valid():
     fresh = run(RunConfig(latency="const:0.3", static_topology=True))
     stale = run(RunConfig(latency="const:0.3", static_topology=True, stale_information=True))

@@ -84,7 +84,7 @@ def add_fixed_options(p: argparse.ArgumentParser) -> None:
         "--stale-information",
         action="store_true",
         help="every UAV publishes the gains of its t = 0 position (default: of where it "
-        "is when it publishes)",
+        "is when it publishes; DCSDM only, CBAA always bids with those of t = 0)",
     )
     p.add_argument(
         "--no-restrike",
