@@ -13,7 +13,8 @@ These are the issue's scale goals (60 s wall and 2 GB at 1000x100, 10 % loss); t
 take minutes to hours and stay out of the test run.
 
 Run: ``python bench/bench_scale.py [--sizes 1000x100,2000x200] [--protocols dcsdm,cbaa]
-[--loss 0.1] [--wall 3600]``.
+[--loss 0.1] [--wall 3600] [--relay backbone]`` (``--relay`` applies to DCSDM; its runs
+show as ``dcsdm/bb``).
 """
 
 from __future__ import annotations
@@ -29,7 +30,8 @@ import json, resource, sys, time
 import simpy
 from netsim.runner import RunConfig, run
 
-scenario, protocol, loss, every = sys.argv[1], sys.argv[2], float(sys.argv[3]), float(sys.argv[4])
+scenario, protocol, relay = sys.argv[1], sys.argv[2], sys.argv[5]
+loss, every = float(sys.argv[3]), float(sys.argv[4])
 start = time.perf_counter()
 last = [start]
 step = simpy.Environment.step
@@ -46,7 +48,7 @@ def reporting_step(env):
 
 
 simpy.Environment.step = reporting_step
-r = run(RunConfig(scenario=scenario, protocol=protocol, loss=loss, fly=False))
+r = run(RunConfig(scenario=scenario, protocol=protocol, loss=loss, fly=False, relay=relay))
 c = r.sim.counters
 print(json.dumps({
     "end_reason": r.end_reason,
@@ -66,12 +68,14 @@ print(json.dumps({
 """
 
 
-def measure(scenario: str, protocol: str, loss: float, wall_s: float, every_s: float) -> dict:
+def measure(
+    scenario: str, protocol: str, loss: float, wall_s: float, every_s: float, relay: str = "all"
+) -> dict:
     """Run one decision in a child process; its result, or how it was stopped."""
     start = time.perf_counter()
     try:
         done = subprocess.run(
-            [sys.executable, "-c", CHILD, scenario, protocol, str(loss), str(every_s)],
+            [sys.executable, "-c", CHILD, scenario, protocol, str(loss), str(every_s), relay],
             stdout=subprocess.PIPE,
             text=True,
             timeout=wall_s,
@@ -91,6 +95,9 @@ def main() -> int:
     parser.add_argument("--loss", type=float, default=0.1)
     parser.add_argument("--wall", type=float, default=3600.0, help="wall bound per run, s")
     parser.add_argument("--every", type=float, default=30.0, help="progress period, s")
+    parser.add_argument(
+        "--relay", choices=("all", "backbone"), default="all", help="DCSDM's relays (--relay)"
+    )
     args = parser.parse_args()
     header = f"{'scenario':<18} {'protocol':<8} {'end':<12} {'decided':>8} {'frames':>9}"
     header += f" {'MB sent':>8} {'max B':>6} {'events':>9} {'dead':>5} {'t/o':>4}"
@@ -98,7 +105,10 @@ def main() -> int:
     print(header)
     for size in args.sizes.split(","):
         for protocol in args.protocols.split(","):
-            r = measure(f"random:{size}", protocol, args.loss, args.wall, args.every)
+            relay = args.relay if protocol.startswith("dcsdm") else "all"
+            r = measure(f"random:{size}", protocol, args.loss, args.wall, args.every, relay)
+            if relay != "all":
+                protocol = f"{protocol}/bb"
             if "frames" not in r:
                 print(f"{'random:' + size:<18} {protocol:<8} {r['end_reason']}", flush=True)
                 continue

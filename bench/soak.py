@@ -1,16 +1,17 @@
 """Soak: thousands of random runs, looking for the defects a simulator must not have.
 
-Every configuration is drawn from one seeded generator: a random swarm (2-60 UAVs,
-1-12 targets) of any built-in family (``random``, ``scarce``: more UAVs asked for than
-there are; ``constrained``: many pairs infeasible), any topology, any latency model,
-loss up to 1 (sometimes in bursts), a bitrate down to 57.6 kbit/s, an MTU of 252 or
-1500 bytes, 0-3 UAVs killed during the decision, and one of the protocols; links that
-follow the UAVs or stay as at t = 0, fresh or stale gains, sometimes a cut link or a
-jammer, a shared medium (ALOHA, slotted ALOHA or CSMA) on some of the runs with a bitrate,
-reception against distance (log-distance path loss, Rayleigh or Nakagami fading) on a quarter
-(on half of those with a shared medium, carrier sense and interference out to 400 m),
-and one run in four flown as a mission with one more UAV shot down in flight (restrike
-waves). Each run has a wall-clock bound. A run is a failure when it
+Every configuration is drawn from one seeded generator: a random swarm (2-60 UAVs, 1-12
+targets) of any built-in family (``random``, ``scarce``: more UAVs asked for than there
+are; ``constrained``: many pairs infeasible), any topology, any latency model, loss up
+to 1 (sometimes in bursts), a bitrate down to 57.6 kbit/s, an MTU of 252 or 1500 bytes,
+0-3 UAVs killed during the decision, and one of the protocols; links that follow the
+UAVs or stay as at t = 0, fresh or stale gains, sometimes a cut link or a jammer, DCSDM
+relaying by every UAV or by a backbone (half each), a shared medium (ALOHA, slotted
+ALOHA or CSMA) on some of the runs with a bitrate, reception against distance
+(log-distance path loss, Rayleigh or Nakagami fading) on a quarter (on half of those
+with a shared medium, carrier sense and interference out to 400 m), and one run in four
+flown as a mission with one more UAV shot down in flight (restrike waves). Each run has
+a wall-clock bound. A run is a failure when it
 
 * **hangs** (exceeds the wall bound) or **crashes** (raises anything);
 * says **converged** while its decision breaks a structural constraint, or while a
@@ -100,6 +101,7 @@ def draw_config(rng: np.random.Generator) -> RunConfig:
     sensing = mac != "none" and reception != "disk" and (seed >> 17) % 2 == 0
     cuts = (f"1-2@{0.01 * ((seed >> 9) % 10):g}:0.4",) if n_uavs > 1 and seed % 7 == 0 else ()
     jams = ("0,0,30@0:0.3",) if seed % 11 == 0 else ()
+    relay = "backbone" if protocol != "cbaa" and (seed >> 19) % 2 == 0 else "all"
     return RunConfig(
         scenario=scenario.replace("random", family, 1),
         topology=None if topology == "default" else topology,
@@ -121,6 +123,7 @@ def draw_config(rng: np.random.Generator) -> RunConfig:
         reception=reception,
         fading=fading,
         sensing_range_m=400.0 if sensing else None,
+        relay=relay,
     )
 
 
@@ -151,6 +154,7 @@ def reproducer(config: RunConfig) -> str:
         argv += ["--sensing-range", f"{config.sensing_range_m:g}"]
     argv += ["--static-topology"] if config.static_topology else []
     argv += ["--stale-information"] if config.stale_information else []
+    argv += ["--relay", config.relay] if config.relay != "all" else []
     for cut in config.cuts:
         argv += ["--cut", cut]
     for jam in config.jams:

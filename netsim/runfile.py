@@ -26,6 +26,7 @@ fields, units in the names::
     until_s = 300.0
     round_timeout_s = 1.0
     resend_interval_s = 0.05
+    relay = "all"                # or "backbone" (DCSDM)
     kills = [[8, 0.039]]         # [UAV id, seconds], any number
     static_topology = false
     stale_information = false
@@ -81,6 +82,7 @@ FIELDS: dict[str, tuple[str, tuple[type, ...]]] = {
     "until_s": ("until", (int, float)),
     "round_timeout_s": ("round_timeout", (int, float)),
     "resend_interval_s": ("resend_interval", (int, float)),
+    "relay": ("relay", (str,)),
     "kills": ("kill", (list,)),
     "static_topology": ("static_topology", (bool,)),
     "stale_information": ("stale_information", (bool,)),

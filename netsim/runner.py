@@ -61,7 +61,7 @@ from netsim.topology import build_topology
 from protocol.base import Agent
 from protocol.cbaa import CbaaAgent, CbaaConfig, filled_assignment, sequential_greedy, slot_targets
 from protocol.dcsdm import Rules, Variant, solve_reference
-from protocol.dcsdm_agent import DcsdmAgent, DcsdmConfig
+from protocol.dcsdm_agent import DcsdmAgent, DcsdmConfig, Relay
 from protocol.gossip import SharedRounds
 from protocol.problem import AllocationProblem, Assignment
 from scenarios.builtin import get_scenario
@@ -75,6 +75,8 @@ jammed receptions, the mobility options, the outcome of the strike), 4 the numbe
 views within each network component (``agreement.per_component[].views``)."""
 
 PROTOCOLS = ("dcsdm", "dcsdm-vector", "cbaa")
+RELAYS = tuple(r.value for r in Relay)
+"""Values of ``RunConfig.relay`` (``protocol.dcsdm_agent.Relay``)."""
 """``dcsdm`` is the paper's exchange, ``dcsdm-vector`` the full-information variant
 (``protocol.dcsdm.Variant``), ``cbaa`` the consensus-based auction."""
 
@@ -125,6 +127,8 @@ class RunConfig:
     kills : ((UAV id, time s), ...): UAVs that die, by their 1-based scenario id.
     mtu_bytes : largest frame, bytes (default 1500, see ``netsim.channel``).
     round_timeout_s, resend_interval_s : DCSDM agent timing (see ``DcsdmConfig``).
+    relay : which DCSDM agents forward others' records: ``all`` (default) or
+        ``backbone`` (``protocol.dcsdm_agent``, "Who relays"). DCSDM only.
     log_transmissions : keep every frame (for recordings).
     fly : fly the decision afterwards (``netsim.flight``), default True.
     static_topology : keep a range topology's links of t = 0 while the UAVs fly
@@ -166,6 +170,7 @@ class RunConfig:
     kills: tuple[tuple[int, float], ...] = ()
     round_timeout_s: float = DcsdmConfig.round_timeout_s
     resend_interval_s: float = DcsdmConfig.resend_interval_s
+    relay: str = DcsdmConfig.relay.value
     log_transmissions: bool = False
     fly: bool = True
     static_topology: bool = False
@@ -406,6 +411,13 @@ def check_config(config: RunConfig) -> Scenario:
             f"--ttl and --routing shape messages the network relays; {config.protocol} sends "
             "one-hop frames and relays itself, so they would change nothing: leave them out"
         )
+    if config.relay not in RELAYS:
+        raise UserError(f"--relay must be one of {', '.join(RELAYS)}, got {config.relay!r}")
+    if config.relay != defaults.relay and config.protocol not in ("dcsdm", "dcsdm-vector"):
+        raise UserError(
+            f"--relay chooses which DCSDM agents forward records; {config.protocol} has no "
+            "such choice: leave it out"
+        )
     unicast_knobs = ("sifs_s", "ack_bytes", "retry_limit", "cw_max_slots")
     if config.protocol in ONE_HOP_PROTOCOLS and any(
         getattr(config, k) != getattr(defaults, k) for k in unicast_knobs
@@ -462,6 +474,7 @@ def dcsdm_config(protocol: str, config: RunConfig) -> DcsdmConfig:
         round_timeout_s=config.round_timeout_s,
         max_round_timeout_s=max(DcsdmConfig.max_round_timeout_s, config.round_timeout_s),
         resend_interval_s=config.resend_interval_s,
+        relay=Relay(config.relay),
     )
 
 

@@ -36,6 +36,26 @@ moment its radio can take one, never queues a second behind it (it waits for
   records it lacks; a neighbour lagging behind gets its round and the rounds after
   it, from the agent's history, as far as they fit.
 
+Who relays
+----------
+With ``relay="all"`` (the default) every agent forwards every record it learns: a
+record leaves each UAV once, and on a dense range graph each UAV hears it from all
+its neighbours (16 at 1,000 UAVs on the family's default graph). With
+``relay="backbone"`` an agent forwards others' records only while it is a *relay*:
+when no connected set of its neighbours of higher priority (more neighbours, then
+the higher index) reaches all of its neighbours (:func:`covered_by_higher`, Wu and
+Dai's coverage condition). On one graph the relays form a connected dominating set,
+so what they forward reaches every UAV. An agent learns the graph from the
+*neighbour lists* its neighbours put in their frames (whom they heard in the last
+``neighbour_window_s``, sent when it changes and every half window), and relays
+while it lacks a neighbour's list. A non-relay still sends its own records, pulls,
+answers and final frames, but no other record and no summary that grew on its own;
+it answers a pull only with its own record, unless the same pull comes again (the
+puller's summary has not grown since its last one): then every neighbour answers,
+so a UAV that a stale list left without a relay is not stranded. On
+``random:300x30:0`` at 10 % loss about a third of the UAVs relay, and the decision
+takes half the frames (50,289 rather than 103,008) and 1.45 s rather than 1.14 s.
+
 Records of rounds the agent has not reached are kept but not forwarded (their
 state is unknown, so they could not be pruned). A record too large for one frame
 goes as fragments (``protocol.gossip.Fragment``). Once finished, an agent sends
@@ -94,8 +114,9 @@ from __future__ import annotations
 
 import bisect
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from enum import StrEnum
 
 import numpy as np
 
@@ -132,6 +153,7 @@ from protocol.gossip import (
     Section,
     SharedRounds,
     fragment_count,
+    list_bytes,
     summary_bytes,
 )
 from protocol.problem import AllocationProblem
@@ -140,6 +162,18 @@ FINAL_REPEATS = 2
 """How many more times a finished agent repeats its final frame (RTO, then 2 RTO, apart)."""
 MIN_TIMER_S = 1e-3
 """Lower bound of every DCSDM timer option, seconds: below it a timer is a busy loop."""
+
+
+RELAY_REFRESH_S = 0.01
+"""How long an agent's relay decision stands before it is made again, seconds: the
+simulator's range links move in steps of this size."""
+
+
+class Relay(StrEnum):
+    """Which agents forward others' records (module docstring, "Who relays")."""
+
+    ALL = "all"
+    BACKBONE = "backbone"
 
 
 @dataclass(frozen=True)
@@ -164,6 +198,11 @@ class DcsdmConfig:
         the timeout is also kept below an eighth of the current round timeout, so a
         stuck round is asked about several times before it gives up.
     forward_delay_s : coalescing delay before forwarding new records. Default 0.002.
+    relay : ``all`` (default: every agent forwards) or ``backbone`` (only the relays of
+        the coverage condition do; module docstring, "Who relays").
+    neighbour_window_s : with ``backbone``, a UAV heard within this time is a
+        neighbour. Default 0.5: UAVs speak every round (tens of milliseconds), and at
+        the model's 10 m/s two UAVs move at most 10 m apart in that time.
 
     Every timer but ``forward_delay_s`` (which may be 0) must be at least
     :data:`MIN_TIMER_S`.
@@ -179,10 +218,14 @@ class DcsdmConfig:
     min_rto_s: float = 0.01
     max_rto_s: float = 2.0
     forward_delay_s: float = 0.002
+    relay: Relay = Relay.ALL
+    neighbour_window_s: float = 0.5
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "variant", Variant(self.variant))
-        for name in ("round_timeout_s", "resend_interval_s", "min_rto_s", "max_rto_s"):
+        object.__setattr__(self, "relay", Relay(self.relay))
+        timers = ("round_timeout_s", "resend_interval_s", "min_rto_s", "max_rto_s")
+        for name in (*timers, "neighbour_window_s"):
             value = getattr(self, name)
             if not (value >= MIN_TIMER_S and value < float("inf")):
                 raise ValueError(f"{name} must be a finite time >= {MIN_TIMER_S} s, got {value}")
@@ -207,6 +250,56 @@ class DcsdmConfig:
     def rules(self) -> Rules:
         """The public state machine's parameters."""
         return Rules(self.variant, self.max_rejoins)
+
+
+def covered_by_higher(uav: int, mine: int, lists: Mapping[int, int | None]) -> bool:
+    """May ``uav`` leave the forwarding of others' records to its neighbours?
+
+    True when a connected set of its neighbours of higher priority (more neighbours,
+    then the higher index) reaches all its other neighbours: a record any of them
+    forwards then reaches every neighbour of ``uav`` through the others. On a graph
+    the lists describe truly, the UAVs for which it is False form a connected
+    dominating set (Wu and Dai's coverage condition), so records forwarded by those
+    alone reach every UAV. Two neighbours count as linked only when each one's list
+    names the other.
+
+    Parameters
+    ----------
+    uav : this UAV's index.
+    mine : mask of the neighbours it hears.
+    lists : for each neighbour in ``mine``, the mask of the neighbours its last list
+        named, or None if it sent none yet (then ``uav`` cannot rely on it: False).
+
+    Returns
+    -------
+    True if ``uav`` need not forward others' records.
+    """
+    rank = (mine.bit_count(), uav)
+    higher = 0
+    for k in bits(mine):
+        listed = lists[k]
+        if listed is None:
+            return False
+        if (listed.bit_count(), k) > rank:
+            higher |= 1 << k
+    while higher:
+        seed = higher & -higher
+        component = frontier = seed
+        reach = 0
+        while frontier:
+            k = frontier.bit_length() - 1
+            frontier &= ~(1 << k)
+            listed = lists[k]
+            assert listed is not None
+            reach |= listed
+            for j in bits(listed & higher & ~component):
+                if lists[j] >> k & 1:
+                    component |= 1 << j
+                    frontier |= 1 << j
+        if mine & ~(reach | component) == 0:
+            return True
+        higher &= ~component
+    return False
 
 
 def decision_bound_s(n_uavs: int, n_targets: int, config: DcsdmConfig) -> float:
@@ -235,13 +328,19 @@ class _Neighbour:
         "done",
         "foreign",
         "fork",
+        "heard_s",
         "lineage_gap_s",
         "lineage_s",
+        "listed",
+        "pulled",
         "round",
         "table",
     )
 
     def __init__(self) -> None:
+        self.heard_s = -math.inf  # when its last frame arrived
+        self.listed: int | None = None  # the neighbours its last list named
+        self.pulled: tuple[int, int, int] | None = None  # (round, basis, summary) of its last pull
         self.round = -1
         self.basis = 0
         self.covered = 0
@@ -331,6 +430,10 @@ class DcsdmAgent:
         self._rto_armed = False
         self._longest_round_s = 0.0
         self._heard_s: dict[int, float] = {}  # UAV -> last time a new record of it arrived
+        self._relay = True  # do we forward others' records ("Who relays")
+        self._relay_s = -math.inf  # when that was last decided
+        self._listed: int | None = None  # the neighbour list we last sent, and when
+        self._listed_s = -math.inf
         self.adoptions = 0
         """How often this agent adopted a neighbour's branch."""
 
@@ -353,6 +456,11 @@ class DcsdmAgent:
     def state(self) -> PublicState:
         """This agent's copy of the public state (read-only view for reports)."""
         return self._state
+
+    @property
+    def relaying(self) -> bool:
+        """Does this agent forward others' records now (always, with ``relay="all"``)?"""
+        return self._relay
 
     @property
     def knows_disagreement(self) -> bool:
@@ -405,6 +513,9 @@ class DcsdmAgent:
         if neighbour is None:
             neighbour = self._neighbours[message.sender] = _Neighbour()
         self._heard_s[message.sender] = now_s
+        neighbour.heard_s = now_s
+        if message.neighbours is not None:
+            neighbour.listed = mask_of(message.neighbours)
         neighbour.round, neighbour.basis = message.round, message.basis
         neighbour.done, neighbour.decision = message.done, message.decision
         wanted = grew = False
@@ -424,7 +535,11 @@ class DcsdmAgent:
         actions += self._check_branch(message, neighbour, now_s)
         wanted |= self._lineage_due(neighbour, now_s) is not None
         self._sample_rtt(neighbour, now_s)
-        if not neighbour.foreign and self._lacks(message, neighbour, now_s):
+        again = False
+        if message.pull:
+            pulled = (message.round, message.basis, neighbour.covered)
+            again, neighbour.pulled = pulled == neighbour.pulled, pulled
+        if not neighbour.foreign and self._lacks(message, neighbour, now_s, again):
             self._answers[message.sender] = (message.round, message.basis, neighbour.covered)
             wanted = True
         if not self._check_armed and self._missing_from(neighbour):
@@ -546,7 +661,8 @@ class DcsdmAgent:
             ours = self._chain.get(section.round)
             if ours is not None and ours.fingerprint == section.basis:
                 self._push_rounds.add(ours.round)  # our summary grew: news for our neighbours
-        return bool(new) and is_current, grew
+        # A non-relay forwards no one's records: what it learned is no reason to send.
+        return bool(new) and is_current and self._relay, grew
 
     def _take_summaries(self, key: tuple[int, int], knowledge: _Knowledge) -> None:
         """Take over every waiting summary whose bid table we account for.
@@ -623,14 +739,18 @@ class DcsdmAgent:
     def _unsent(self, round_: int) -> int:
         """Records of ``round_`` this agent holds, would forward, and has never sent."""
         knowledge = self._know_of(round_, self._chain[round_].fingerprint)
-        return self._forwardable(round_) & ~knowledge.sent
+        unsent = self._forwardable(round_) & ~knowledge.sent
+        return unsent if self._relay else unsent & 1 << self.uav
 
     def _summary_news(self, round_: int) -> bool:
         """Has our summary of ``round_`` grown since we last sent it?
 
         In a BID round coverage can grow without new records (a neighbour's summary
-        was taken over, or a UAV said it has no bid), and only the summary carries it on.
+        was taken over, or a UAV said it has no bid), and only the summary carries it on:
+        the relays' summaries (a non-relay's never counts as news).
         """
+        if not self._relay:
+            return False
         state = self._chain[round_]
         covered = self._know_of(round_, state.fingerprint).covered & state.speaker_mask
         return self._advertised.get(round_) != covered
@@ -675,17 +795,23 @@ class DcsdmAgent:
         holds = neighbour.covered if neighbour.table is None else neighbour.table
         return bool(holds & ~self._current().covered)
 
-    def _lacks(self, frame: Frame, neighbour: _Neighbour, now_s: float) -> bool:
+    def _lacks(self, frame: Frame, neighbour: _Neighbour, now_s: float, again: bool) -> bool:
         """Should we answer this neighbour with records of its round?
 
-        Always when it pulls. Otherwise when its summary lacks records we sent more than
-        a round trip ago: frames crossing in flight cannot explain that, a lost frame
-        can, and answering at once beats waiting for its retransmission timeout.
+        When it pulls: always, as a relay or when it pulls ``again`` with the same
+        summary; as a non-relay, when it lacks our own record. Otherwise when its
+        summary lacks records we sent more than a round trip ago: frames crossing in
+        flight cannot explain that, a lost frame can, and answering at once beats
+        waiting for its retransmission timeout.
         """
-        if frame.pull:
-            return True
         ours = self._chain.get(frame.round)
-        if frame.done or ours is None or ours.fingerprint != frame.basis:
+        ours_held = ours is not None and ours.fingerprint == frame.basis
+        if frame.pull:
+            if self._relay or again:
+                return True
+            known = self._know_of(frame.round, frame.basis).known if ours_held else 0
+            return bool(known >> self.uav & 1) and not neighbour.covered >> self.uav & 1
+        if frame.done or not ours_held:
             return False
         sent_s = self._pushed_s.get(frame.round)
         rtt_s = self._rtt.srtt_s if self._rtt.srtt_s is not None else self._rtt.initial_s
@@ -929,10 +1055,28 @@ class DcsdmAgent:
             have &= n.covered
         return have
 
+    def _neighbour_list(self, now_s: float) -> int | None:
+        """With backbone relaying, decide again (if due) whether we relay, and return the
+        neighbour list a frame built now should carry (None: none is due)."""
+        if self.config.relay is Relay.ALL:
+            return None
+        window_s = self.config.neighbour_window_s
+        mine = mask_of(k for k, n in self._neighbours.items() if now_s - n.heard_s <= window_s)
+        if now_s - self._relay_s >= RELAY_REFRESH_S:
+            self._relay_s = now_s
+            lists = {k: self._neighbours[k].listed for k in bits(mine)}
+            self._relay = not covered_by_higher(self.uav, mine, lists)
+        if mine == self._listed and now_s - self._listed_s < window_s / 2:
+            return None
+        return mine
+
     def _build_frame(self, now_s: float) -> Frame | None:
         state = self._state
         done = state.done
+        heard = self._neighbour_list(now_s)
+        listed = None if heard is None else tuple(bits(heard))
         budget = self.config.mtu_bytes - FRAME_HEADER_BYTES - (DONE_BYTES if done else 0)
+        budget -= list_bytes(listed)
         # Pieces of a record too large for a frame go first: they were cut to fit a frame
         # with nothing else in it, and they hold up the record's whole round.
         fragments = []
@@ -1046,6 +1190,8 @@ class DcsdmAgent:
                 self._pushed_s[section.round] = now_s
         for puller in answered:
             del self._answers[puller]
+        if heard is not None:
+            self._listed, self._listed_s = heard, now_s
         self._joins_sent.update(k for k in joins if k != self.uav)
         frame = Frame(
             sender=self.uav,
@@ -1057,6 +1203,7 @@ class DcsdmAgent:
             joins=joins,
             sections=tuple(sections),
             fragments=tuple(fragments),
+            neighbours=listed,
         )
         self._pull_due = self._final_due = False
         if self._pushable() or self._fragments_out or self._answers:

@@ -20,7 +20,9 @@ header and *sections*, one per (round, state fingerprint):
   transition found absent, so that a UAV on another branch can tell how the two
   copies parted;
 * the **records** the sender pushes: those it has never sent, or those a
-  neighbour asked for.
+  neighbour asked for;
+* with backbone relaying only, now and then, the sender's **neighbour list**: whom it
+  heard lately, from which its neighbours tell whether it needs them to relay.
 
 A record larger than what fits in one frame travels as :class:`Fragment` pieces in
 successive frames and counts as received when every piece has arrived. The
@@ -29,9 +31,10 @@ carrier enforces the MTU; this module only sizes frames (:attr:`Frame.size_bytes
 Byte layout (little-endian, what the sizes count)
 -------------------------------------------------
 Frame header 12 bytes: sender u16, round u16, state fingerprint u32 (low 32 bits
-of the 64-bit fingerprint), flags u8 (pull, done), join count u8, section count
-u8, fragment count u8; then u32 decision fingerprint when done; u16 per join
-request. Section: round u16, fingerprint u32, parent fingerprint u32, flags u8
+of the 64-bit fingerprint), flags u8 (pull, done, neighbour list), join count u8,
+section count u8, fragment count u8; then u32 decision fingerprint when done; u16
+per join request; the neighbour list when present, a u16 count and a u16 per
+neighbour. Section: round u16, fingerprint u32, parent fingerprint u32, flags u8
 (which of summary and table are present, and each one's form), excluded count u8
 and u16 each, the summary and the table (when present), record count u16, then the
 records (``protocol.dcsdm`` gives their sizes). Fragment: round u16, fingerprint
@@ -88,6 +91,11 @@ def set_bytes(members: int, universe: int) -> int:
     members, or of the non-members (module docstring, "Byte layout").
     """
     return min(bitmap_bytes(universe), LIST_COUNT_BYTES + 2 * min(members, universe - members))
+
+
+def list_bytes(neighbours: tuple[int, ...] | None) -> int:
+    """Bytes of a frame's neighbour list (0 when it carries none)."""
+    return 0 if neighbours is None else LIST_COUNT_BYTES + 2 * len(neighbours)
 
 
 def summary_bytes(speakers: int, covered: int, table: int | None) -> int:
@@ -181,6 +189,7 @@ class Frame:
     joins: tuple[int, ...]
     sections: tuple[Section, ...]
     fragments: tuple[Fragment, ...] = ()
+    neighbours: tuple[int, ...] | None = None
 
     @cached_property
     def size_bytes(self) -> int:
@@ -188,6 +197,7 @@ class Frame:
             FRAME_HEADER_BYTES
             + (DONE_BYTES if self.done else 0)
             + JOIN_BYTES * len(self.joins)
+            + list_bytes(self.neighbours)
             + sum(s.size_bytes for s in self.sections)
             + sum(f.size_bytes for f in self.fragments)
         )

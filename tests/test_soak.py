@@ -26,4 +26,5 @@ def test_the_slice_covers_every_protocol_and_kills_and_loss():
     assert any(c.fly for c in configs) and any(c.static_topology for c in configs)
     assert any(c.stale_information for c in configs) and any(c.cuts for c in configs)
     assert any(c.mac != "none" for c in configs)
+    assert {c.relay for c in configs if c.protocol != "cbaa"} == {"all", "backbone"}
     assert any(c.reception != "disk" and c.fading != "none" for c in configs)

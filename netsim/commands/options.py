@@ -13,7 +13,7 @@ from typing import Any
 
 from netsim.channel import MACS, RECEPTIONS
 from netsim.errors import UserError
-from netsim.runner import RunConfig
+from netsim.runner import RELAYS, RunConfig
 from protocol.base import MIN_MTU_BYTES
 from protocol.dcsdm_agent import MIN_TIMER_S
 
@@ -73,6 +73,13 @@ def add_fixed_options(p: argparse.ArgumentParser) -> None:
         metavar="S",
         help="DCSDM first retransmission timeout, before round trips are measured, s "
         "(default %(default)s)",
+    )
+    p.add_argument(
+        "--relay",
+        choices=RELAYS,
+        default=DEFAULTS.relay,
+        help="which DCSDM UAVs forward others' records: all, or only a backbone of relays "
+        "chosen from the neighbour lists they exchange (default %(default)s)",
     )
     p.add_argument(
         "--static-topology",
@@ -227,6 +234,7 @@ def fixed_options(args: argparse.Namespace) -> dict[str, Any]:
         "until_s": args.until,
         "round_timeout_s": args.round_timeout,
         "resend_interval_s": args.resend_interval,
+        "relay": args.relay,
         "mtu_bytes": args.mtu,
         "static_topology": args.static_topology,
         "stale_information": args.stale_information,
