@@ -293,7 +293,10 @@ class _Team:
         """(Re-)integrate the team's flight up to ``until_s`` (or its end)."""
         # Straight flight until the first commit is known in closed form: start there (on
         # the step grid, so that every step falls where it would from t = 0).
-        t0 = math.floor(min(self._commits.values()) / FLIGHT_SAMPLE_S) * FLIGHT_SAMPLE_S
+        first_s = min(self._commits.values())
+        t0 = math.floor(first_s / FLIGHT_SAMPLE_S) * FLIGHT_SAMPLE_S
+        if t0 > first_s:  # 0.35 / 0.01 rounds to 35, and 35 * 0.01 > 0.35: a step back
+            t0 -= FLIGHT_SAMPLE_S
         uavs = []
         for k in self.order:
             uav = scenario.uavs[k]

@@ -151,6 +151,22 @@ def test_fresh_gains_are_those_of_the_moved_uav():
     assert np.array_equal(stale.gain_row(3, t_s), engagement.gain[3], equal_nan=True)
 
 
+@pytest.mark.parametrize("commit_s", [0.35, 0.41, 0.7, 0.3])
+def test_a_team_whose_first_commit_falls_on_the_sample_grid_flies(commit_s):
+    """floor(0.35 / 0.01) * 0.01 exceeds 0.35 by an ulp: the flight must start before the
+    first commit, never after it (a sweep point crashed on exactly this)."""
+    scenario = get_scenario("random:8x3:0")
+    motion = SwarmMotion(scenario, compute_engagement(scenario))
+    team = [k for k in range(scenario.n_uavs) if np.isfinite(motion.gain_row(k, 0.0)[0])]
+    required = scenario.targets[0].required
+    assert len(team) >= required
+    for k in team[:required]:
+        motion.decided(k, 0, commit_s)
+    assert motion.teams_flown and motion.teams_flown[0][1] == 0
+    later = motion.positions_m(commit_s + 0.5, team[:required])
+    assert np.all(np.isfinite(later))
+
+
 def test_cbaa_bids_with_the_scores_of_its_start_while_dcsdm_reads_fresh_ones():
     """Gains move on this slow channel (DCSDM's bids differ with fresh information), but a
     CBAA run is the same with or without it: its consensus needs scores that hold still."""
