@@ -242,9 +242,12 @@ class GridPoint:
         return self.scenario.replace("{seed}", str(self.seed))
 
     def config(self, base: RunConfig) -> RunConfig:
-        """The run of this point: ``base`` with the axis fields set."""
-        coordinates = {axis: getattr(self, axis) for axis in AXES}
+        """The run of this point: ``base`` with the axis fields set (``base.relay`` is
+        DCSDM's: a CBAA point relays as CBAA does)."""
+        coordinates: dict[str, Any] = {axis: getattr(self, axis) for axis in AXES}
         coordinates["scenario"] = self.scenario_name()
+        if self.protocol == "cbaa":
+            coordinates["relay"] = RunConfig.relay
         return dataclasses.replace(base, **coordinates)
 
     def columns(self) -> dict[str, Any]:
