@@ -54,7 +54,7 @@ it answers a pull only with its own record, unless the same pull comes again (th
 puller's summary has not grown since its last one): then every neighbour answers,
 so a UAV that a stale list left without a relay is not stranded. On
 ``random:300x30:0`` at 10 % loss about a third of the UAVs relay, and the decision
-takes half the frames (50,289 rather than 103,008) and 1.45 s rather than 1.14 s.
+takes half the frames (52,525 rather than 103,008) and 1.50 s rather than 1.14 s.
 
 Records of rounds the agent has not reached are kept but not forwarded (their
 state is unknown, so they could not be pruned). A record too large for one frame
