@@ -48,8 +48,8 @@ def test_the_relays_form_a_connected_dominating_set(graph):
 def test_on_a_dense_graph_a_third_of_the_uavs_relay():
     """The family's 1,000-UAV graph density: the coverage condition keeps about a third.
 
-    (A greedy connected dominating set of the same graph has 12 %; a local rule, in
-    which each UAV judges from two hops, cannot match a global one.)
+    (A greedy connected dominating set of the family's own 1,000-UAV graph has 12 %; this
+    local rule, in which each UAV judges from two hops, keeps 32 % of it.)
     """
     graph = nx.random_geometric_graph(1000, 0.073, seed=1)  # mean degree about 16
     giant = graph.subgraph(max(nx.connected_components(graph), key=len))
