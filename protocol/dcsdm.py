@@ -325,17 +325,31 @@ def mask_of(uavs: Iterable[int]) -> int:
 
 
 _BYTE_BITS = tuple(tuple(i for i in range(8) if b >> i & 1) for b in range(256))
+# Row i holds, for every byte value, the indices its set bits stand for at byte i of a
+# mask. Grown on demand to the widest mask seen; a memo of constants, never changed.
+_BIT_ROWS: list[tuple[tuple[int, ...], ...]] = []
+_FEW_BITS = 16  # up to this many set bits, peeling the lowest one off is quicker
 
 
 def bits(mask: int) -> list[int]:
     """The UAV indices whose bits are set in ``mask`` (>= 0), ascending."""
     if mask & (mask - 1) == 0:  # zero or one bit: the common case on the hot path
         return [mask.bit_length() - 1] if mask else []
+    if mask.bit_count() <= _FEW_BITS:
+        out = []
+        while mask:
+            low = mask & -mask
+            out.append(low.bit_length() - 1)
+            mask ^= low
+        return out
+    data = mask.to_bytes((mask.bit_length() + 7) // 8, "little")
+    while len(_BIT_ROWS) < len(data):
+        base = 8 * len(_BIT_ROWS)
+        _BIT_ROWS.append(tuple(tuple(base + i for i in row) for row in _BYTE_BITS))
     out = []
-    for i, byte in enumerate(mask.to_bytes((mask.bit_length() + 7) // 8, "little")):
+    for row, byte in zip(_BIT_ROWS, data, strict=False):  # rows may be more
         if byte:
-            base = 8 * i
-            out.extend(base + b for b in _BYTE_BITS[byte])
+            out += row[byte]
     return out
 
 
@@ -376,7 +390,7 @@ class PublicState:
     confirming: Mapping[int, frozenset[int]] = field(default_factory=dict)
     elected: Mapping[int, int] = field(default_factory=dict)
 
-    @property
+    @cached_property  # read on every frame an agent takes in
     def done(self) -> bool:
         return self.phase is Phase.DONE
 

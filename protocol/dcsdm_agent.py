@@ -114,6 +114,7 @@ from __future__ import annotations
 
 import bisect
 import math
+from collections import deque
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from enum import StrEnum
@@ -318,6 +319,51 @@ class _Knowledge:
         self.sent = 0  # records it has transmitted
 
 
+class _BidTable:
+    """The bids of one BID round that can matter (``protocol.dcsdm.bid_table``), built
+    one record at a time.
+
+    ``offers`` maps each available target to its best K bids held (K = ``depth``) as
+    ``(-score, UAV)``, best first; ``mask`` holds their authors and those whose record is
+    no bid (every copy needs those); ``folded`` the authors taken in so far.
+    """
+
+    __slots__ = ("available", "depth", "folded", "mask", "offers")
+
+    def __init__(self, available: frozenset[int], depth: int) -> None:
+        self.available = available
+        self.depth = depth
+        self.folded = 0
+        self.mask = 0
+        self.offers: dict[int, list[tuple[float, int]]] = {}
+
+    def fold(self, authors: int, bucket: Mapping[int, Record]) -> None:
+        """Take in the records of ``authors`` from ``bucket`` (skipping those taken in)."""
+        new = authors & ~self.folded
+        if not new:
+            return
+        self.folded |= new
+        available, depth, table, mask = self.available, self.depth, self.offers, self.mask
+        for k in bits(new):
+            record = bucket.get(k)
+            if not isinstance(record, Bid):
+                continue
+            if record.target not in available:
+                mask |= 1 << k  # "no bid": always kept
+                continue
+            offers = table.get(record.target)
+            if offers is None:
+                offers = table[record.target] = []
+            entry = (-record.score, k)
+            if len(offers) == depth:
+                if entry > offers[-1]:
+                    continue  # beaten by K held bids: accounted for, not kept
+                mask &= ~(1 << offers.pop()[1])
+            bisect.insort(offers, entry)
+            mask |= 1 << k
+        self.mask = mask
+
+
 class _Neighbour:
     """The latest a neighbour said about itself."""
 
@@ -396,9 +442,9 @@ class DcsdmAgent:
         self._know: dict[tuple[int, int], _Knowledge] = {}
         self._cur_state: PublicState | None = None  # the state ``_cur`` belongs to
         self._cur = _Knowledge()
-        self._table: dict[int, list[tuple[float, int]]] = {}  # current BID round: target -> bids
-        self._table_mask = 0
-        self._tables: dict[tuple[int, int], tuple[int, int]] = {}  # past BID rounds' tables
+        # (round, basis) -> bid table, for the current round and the one before (late
+        # records of it still arrive); older ones are rebuilt when asked for.
+        self._tables: dict[tuple[int, int], _BidTable] = {}
         self._pieces: dict[tuple[int, int, int], set[int]] = {}
         # Summaries not yet taken over: (round, basis) -> sender -> (covered, table), taken
         # over once we account for every bid of that table (``_take_summaries``).
@@ -429,7 +475,11 @@ class DcsdmAgent:
         self._progress_s = 0.0  # last time our round gained coverage (or began)
         self._rto_armed = False
         self._longest_round_s = 0.0
-        self._heard_s: dict[int, float] = {}  # UAV -> last time a new record of it arrived
+        self._heard_s: dict[int, float] = {}  # UAV -> last time we heard it directly
+        # (time, mask of the authors of records new to us then), oldest first, kept for
+        # max_round_timeout_s: is a speaker we miss alive lately (``_not_absent``)? A
+        # mask per reception, not a time per author: rounds bring hundreds at once.
+        self._records_heard: deque[tuple[float, int]] = deque()
         self._relay = True  # do we forward others' records ("Who relays")
         self._relay_s = -math.inf  # when that was last decided
         self._listed: int | None = None  # the neighbour list we last sent, and when
@@ -639,8 +689,7 @@ class DcsdmAgent:
         state = self._state
         is_current = section.round == state.round and section.basis == state.fingerprint
         if new:
-            for k in bits(new):
-                self._heard_s[k] = now_s  # a new record of k: k was alive lately
+            self._note_authors(new, now_s)
             knowledge.known |= new
             knowledge.covered |= new
             if is_current:
@@ -663,6 +712,16 @@ class DcsdmAgent:
                 self._push_rounds.add(ours.round)  # our summary grew: news for our neighbours
         # A non-relay forwards no one's records: what it learned is no reason to send.
         return bool(new) and is_current and self._relay, grew
+
+    def _note_authors(self, authors: int, now_s: float) -> None:
+        """New records of ``authors`` arrived: they were alive lately."""
+        log = self._records_heard
+        if log and log[-1][0] == now_s:
+            log[-1] = (now_s, log[-1][1] | authors)
+        else:
+            log.append((now_s, authors))
+        while now_s - log[0][0] >= self.config.max_round_timeout_s:
+            log.popleft()  # too old for any round timeout to ask about
 
     def _take_summaries(self, key: tuple[int, int], knowledge: _Knowledge) -> None:
         """Take over every waiting summary whose bid table we account for.
@@ -704,27 +763,19 @@ class DcsdmAgent:
                 self._add_bids(bit)
         return current
 
+    def _bid_table(self, state: PublicState, known: int) -> int:
+        """The bid-table mask of a BID round of our branch, once the records of ``known``
+        (a superset of those taken in before) are taken in."""
+        key = (state.round, state.fingerprint)
+        table = self._tables.get(key)
+        if table is None:
+            table = self._tables[key] = _BidTable(state.available, self._depth)
+        table.fold(known, self._shared.get(*key))
+        return table.mask
+
     def _add_bids(self, new: int) -> None:
-        """Fold newly held bids of the current BID round into the bid table."""
-        state = self._state
-        bucket = self._shared.get(state.round, state.fingerprint)
-        available = state.available
-        for k in bits(new):
-            record = bucket.get(k)
-            if not isinstance(record, Bid):
-                continue
-            if record.target not in available:
-                self._table_mask |= 1 << k  # "no bid": always kept, every copy needs it
-                continue
-            offers = self._table.setdefault(record.target, [])
-            entry = (-record.score, k)
-            if len(offers) == self._depth:
-                if entry > offers[-1]:
-                    continue  # beaten by K held bids: accounted for, not kept
-                _, dropped = offers.pop()
-                self._table_mask &= ~(1 << dropped)
-            bisect.insort(offers, entry)
-            self._table_mask |= 1 << k
+        """Fold newly held bids of the current BID round into its bid table."""
+        self._bid_table(self._state, new)
 
     def _forwardable(self, round_: int) -> int:
         """Records of a round of our branch worth forwarding: the bid table, or all held."""
@@ -732,9 +783,7 @@ class DcsdmAgent:
         known = self._know_of(round_, state.fingerprint).known
         if state.phase is not Phase.BID:
             return known
-        if round_ == self._state.round:
-            return self._table_mask
-        return self._history_table(state, known)
+        return self._bid_table(state, known)
 
     def _unsent(self, round_: int) -> int:
         """Records of ``round_`` this agent holds, would forward, and has never sent."""
@@ -780,6 +829,11 @@ class DcsdmAgent:
         if any(now_s - self._heard_s.get(k, -math.inf) < timeout_s for k in missing):
             return True
         wanted = mask_of(missing)
+        for heard_s, authors in reversed(self._records_heard):
+            if now_s - heard_s >= timeout_s:
+                break
+            if authors & wanted:
+                return True
         for n in self._neighbours.values():
             if n.round > state.round:
                 return True
@@ -953,7 +1007,7 @@ class DcsdmAgent:
         actions: list[Action] = []
         while True:
             state = self._state
-            self._table, self._table_mask = {}, 0
+            self._tables = {key: t for key, t in self._tables.items() if key[0] >= state.round - 1}
             if state.done:
                 text = (
                     "no target" if self.decision is None else f"T{self._target_ids[self.decision]}"
@@ -1234,19 +1288,21 @@ class DcsdmAgent:
             return None
         room = budget - header
         bucket = self._shared.get(round_, basis)
+        limit = self.config.mtu_bytes - FRAME_HEADER_BYTES - header
         records: list[Record] = []
+        end = 0  # the records of ``want`` below UAV ``end`` are sent or queued as fragments
         for k in bits(want):
             record = bucket[k]
             size = record.size_bytes
-            if size > self.config.mtu_bytes - FRAME_HEADER_BYTES - header:
+            if size > limit:
                 self._queue_fragments(round_, basis, record)
-                knowledge.sent |= 1 << k
-                continue
-            if size > room:
+            elif size > room:
                 break
-            records.append(record)
-            room -= size
-            knowledge.sent |= 1 << k
+            else:
+                records.append(record)
+                room -= size
+            end = k + 1
+        knowledge.sent |= want & ((1 << end) - 1)
         return Section(
             round=round_,
             basis=basis,
@@ -1305,18 +1361,6 @@ class DcsdmAgent:
             table=None,
             records=(),
         )
-
-    def _history_table(self, state: PublicState, known: int) -> int:
-        """The bid-table mask of an earlier BID round (recomputed when ``known`` grows)."""
-        key = (state.round, state.fingerprint)
-        cached = self._tables.get(key)
-        if cached is not None and cached[0] == known:
-            return cached[1]
-        bucket = self._shared.get(state.round, state.fingerprint)
-        table, passes = bid_table(state, (bucket[k] for k in bits(known) if k in bucket))
-        mask = mask_of(b.uav for offers in table.values() for b in offers) | mask_of(passes)
-        self._tables[key] = (known, mask)
-        return mask
 
     def _queue_fragments(self, round_: int, basis: int, record: Record) -> None:
         budget = self.config.mtu_bytes - FRAME_HEADER_BYTES - DONE_BYTES

@@ -18,6 +18,8 @@ from protocol.dcsdm import (
     Variant,
     advance,
     bid_depth,
+    bid_table,
+    bits,
     competitiveness,
     elect_spokespersons,
     eq20_bid,
@@ -27,7 +29,7 @@ from protocol.dcsdm import (
     round_bound,
     solve_reference,
 )
-from protocol.dcsdm_agent import DcsdmAgent, DcsdmConfig, decision_bound_s
+from protocol.dcsdm_agent import DcsdmAgent, DcsdmConfig, _BidTable, decision_bound_s
 from protocol.gossip import Frame, Section, SharedRounds, bitmap_bytes, set_bytes, summary_bytes
 from protocol.loopback import run_loopback
 from protocol.problem import AllocationProblem
@@ -223,6 +225,39 @@ def test_the_bid_table_keeps_k_bids_per_target_and_the_result_is_the_same():
     assert pruned.fingerprint == everyone.fingerprint
     assert pruned.spokes == everyone.spokes and pruned.ranking == everyone.ranking
     assert pruned.contending == everyone.contending
+
+
+@given(
+    problem=problems(max_uavs=40, max_targets=4),
+    order=st.randoms(use_true_random=False),
+    chunks=st.integers(1, 6),
+)
+@settings(max_examples=150, deadline=None)
+def test_a_bid_table_built_a_record_at_a_time_is_the_bid_table(problem, order, chunks):
+    """The agents' incremental table (records taken in as frames bring them, in any
+    order and batches, some twice) keeps exactly the bids and passes of ``bid_table``."""
+    state = initial_state(problem.value, problem.required, problem.n_uavs)
+    bucket = {k: own_record(state, k, problem.gain[k]) for k in range(problem.n_uavs)}
+    table, passes = bid_table(state, bucket.values())
+    authors = list(bucket)
+    order.shuffle(authors)
+    incremental = _BidTable(state.available, bid_depth(problem.required))
+    for i in range(chunks):
+        batch = authors[i * len(authors) // chunks : (i + 1) * len(authors) // chunks]
+        incremental.fold(mask_of(batch), bucket)
+        incremental.fold(mask_of(authors[: (i + 1) * len(authors) // chunks]), bucket)
+    assert incremental.offers == {j: [(-b.score, b.uav) for b in bids] for j, bids in table.items()}
+    assert incremental.mask == mask_of(b.uav for bids in table.values() for b in bids) | mask_of(
+        passes
+    )
+    assert incremental.folded == mask_of(range(problem.n_uavs))
+
+
+@given(st.sets(st.integers(0, 3000), max_size=400))
+@settings(max_examples=200, deadline=None)
+def test_bits_lists_the_set_bits_in_order(indices):
+    """Both ways ``bits`` walks a mask (few bits peeled, many by byte) list it exactly."""
+    assert bits(mask_of(indices)) == sorted(indices)
 
 
 def test_a_uav_with_nothing_left_to_bid_on_stops_competing():

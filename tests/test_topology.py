@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from netsim.errors import UserError
-from netsim.topology import TopologyError, build_topology, describe_network
+from netsim.topology import TopologyError, build_topology, describe_network, range_edges
 
 SETTINGS = settings(max_examples=40, deadline=None)
 
@@ -155,6 +155,27 @@ def test_disk_links_pairs_within_range(n: int, radius_m: float, seed: int) -> No
     }
     assert _edges(graph) == expected
     assert graph.number_of_nodes() == n
+
+
+@pytest.mark.parametrize("spec", ["disk:48", "disk:5", "knn:4"])
+def test_range_links_are_those_of_numpys_norm_bit_for_bit(spec: str) -> None:
+    """The moving-graph grid's fast distances give exactly the links of
+    ``np.linalg.norm``, including pairs at exactly the range (3-4-5 apart)."""
+    positions = _positions(400, seed=3, spread_m=500.0)
+    positions[1] = positions[0] + [3.0, 4.0, 0.0]
+    distances = np.linalg.norm(positions[:, None, :] - positions[None, :, :], axis=-1)
+    name, _, param = spec.partition(":")
+    if name == "disk":
+        expected = {
+            (i, j) for i, j in zip(*np.nonzero(distances <= float(param)), strict=True) if i < j
+        }
+    else:
+        np.fill_diagonal(distances, np.inf)
+        nearest = np.argsort(distances, axis=1, kind="stable")[:, : int(param)]
+        expected = {tuple(sorted((i, int(j)))) for i in range(400) for j in nearest[i]}
+    edges = range_edges(spec, positions)
+    assert set(edges) == expected
+    assert spec != "disk:5" or (0, 1) in edges  # exactly at range: linked
 
 
 @pytest.mark.parametrize(
