@@ -770,7 +770,8 @@ class DcsdmAgent:
         table = self._tables.get(key)
         if table is None:
             table = self._tables[key] = _BidTable(state.available, self._depth)
-        table.fold(known, self._shared.get(*key))
+        if known & ~table.folded:
+            table.fold(known, self._shared.get(*key))
         return table.mask
 
     def _add_bids(self, new: int) -> None:
