@@ -443,8 +443,10 @@ class DcsdmAgent:
         self._cur_state: PublicState | None = None  # the state ``_cur`` belongs to
         self._cur = _Knowledge()
         # (round, basis) -> bid table, for the current round and the one before (late
-        # records of it still arrive); older ones are rebuilt when asked for.
+        # records of it still arrive). Older ones keep only (folded, mask), and are
+        # rebuilt if records of their round still come.
         self._tables: dict[tuple[int, int], _BidTable] = {}
+        self._old_tables: dict[tuple[int, int], tuple[int, int]] = {}
         self._pieces: dict[tuple[int, int, int], set[int]] = {}
         # Summaries not yet taken over: (round, basis) -> sender -> (covered, table), taken
         # over once we account for every bid of that table (``_take_summaries``).
@@ -769,6 +771,9 @@ class DcsdmAgent:
         key = (state.round, state.fingerprint)
         table = self._tables.get(key)
         if table is None:
+            old = self._old_tables.get(key)
+            if old is not None and old[0] == known:
+                return old[1]
             table = self._tables[key] = _BidTable(state.available, self._depth)
         if known & ~table.folded:
             table.fold(known, self._shared.get(*key))
@@ -1008,7 +1013,9 @@ class DcsdmAgent:
         actions: list[Action] = []
         while True:
             state = self._state
-            self._tables = {key: t for key, t in self._tables.items() if key[0] >= state.round - 1}
+            for key in [key for key in self._tables if key[0] < state.round - 1]:
+                table = self._tables.pop(key)
+                self._old_tables[key] = (table.folded, table.mask)
             if state.done:
                 text = (
                     "no target" if self.decision is None else f"T{self._target_ids[self.decision]}"
