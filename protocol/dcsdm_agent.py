@@ -114,7 +114,6 @@ from __future__ import annotations
 
 import bisect
 import math
-from collections import deque
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from enum import StrEnum
@@ -477,11 +476,7 @@ class DcsdmAgent:
         self._progress_s = 0.0  # last time our round gained coverage (or began)
         self._rto_armed = False
         self._longest_round_s = 0.0
-        self._heard_s: dict[int, float] = {}  # UAV -> last time we heard it directly
-        # (time, mask of the authors of records new to us then), oldest first, kept for
-        # max_round_timeout_s: is a speaker we miss alive lately (``_not_absent``)? A
-        # mask per reception, not a time per author: rounds bring hundreds at once.
-        self._records_heard: deque[tuple[float, int]] = deque()
+        self._heard_s: dict[int, float] = {}  # UAV -> last time a new record of it arrived
         self._relay = True  # do we forward others' records ("Who relays")
         self._relay_s = -math.inf  # when that was last decided
         self._listed: int | None = None  # the neighbour list we last sent, and when
@@ -691,7 +686,8 @@ class DcsdmAgent:
         state = self._state
         is_current = section.round == state.round and section.basis == state.fingerprint
         if new:
-            self._note_authors(new, now_s)
+            for k in bits(new):
+                self._heard_s[k] = now_s  # a new record of k: k was alive lately
             knowledge.known |= new
             knowledge.covered |= new
             if is_current:
@@ -714,16 +710,6 @@ class DcsdmAgent:
                 self._push_rounds.add(ours.round)  # our summary grew: news for our neighbours
         # A non-relay forwards no one's records: what it learned is no reason to send.
         return bool(new) and is_current and self._relay, grew
-
-    def _note_authors(self, authors: int, now_s: float) -> None:
-        """New records of ``authors`` arrived: they were alive lately."""
-        log = self._records_heard
-        if log and log[-1][0] == now_s:
-            log[-1] = (now_s, log[-1][1] | authors)
-        else:
-            log.append((now_s, authors))
-        while now_s - log[0][0] >= self.config.max_round_timeout_s:
-            log.popleft()  # too old for any round timeout to ask about
 
     def _take_summaries(self, key: tuple[int, int], knowledge: _Knowledge) -> None:
         """Take over every waiting summary whose bid table we account for.
@@ -835,11 +821,6 @@ class DcsdmAgent:
         if any(now_s - self._heard_s.get(k, -math.inf) < timeout_s for k in missing):
             return True
         wanted = mask_of(missing)
-        for heard_s, authors in reversed(self._records_heard):
-            if now_s - heard_s >= timeout_s:
-                break
-            if authors & wanted:
-                return True
         for n in self._neighbours.values():
             if n.round > state.round:
                 return True
