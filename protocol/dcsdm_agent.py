@@ -693,7 +693,7 @@ class DcsdmAgent:
             if is_current:
                 self._push_rounds.add(section.round)
                 if state.phase is Phase.BID:
-                    self._add_bids(new)
+                    self._add_bids()
         if section.table is not None:
             news = section.covered & ~knowledge.covered
             if news:
@@ -748,7 +748,7 @@ class DcsdmAgent:
         if current:
             self._push_rounds.add(piece.round)
             if self._state.phase is Phase.BID:
-                self._add_bids(bit)
+                self._add_bids()
         return current
 
     def _bid_table(self, state: PublicState, known: int) -> int:
@@ -765,9 +765,9 @@ class DcsdmAgent:
             table.fold(known, self._shared.get(*key))
         return table.mask
 
-    def _add_bids(self, new: int) -> None:
-        """Fold newly held bids of the current BID round into its bid table."""
-        self._bid_table(self._state, new)
+    def _add_bids(self) -> None:
+        """Fold the bids of the current BID round held but not yet in its bid table."""
+        self._bid_table(self._state, self._current().known)
 
     def _forwardable(self, round_: int) -> int:
         """Records of a round of our branch worth forwarding: the bid table, or all held."""
@@ -1016,7 +1016,7 @@ class DcsdmAgent:
                 self._probe = (state.round, state.fingerprint, now_s)
                 actions += self._notes_for(record)
             if state.phase is Phase.BID:
-                self._add_bids(knowledge.known)
+                self._add_bids()
             if not self._complete():
                 break
             actions += self._advance()
