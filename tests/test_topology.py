@@ -162,7 +162,7 @@ def test_range_links_are_those_of_numpys_norm_bit_for_bit(spec: str) -> None:
     """The moving-graph grid's fast distances give exactly the links of
     ``np.linalg.norm``, including pairs at exactly the range (3-4-5 apart)."""
     positions = _positions(400, seed=3, spread_m=500.0)
-    positions[1] = positions[0] + [3.0, 4.0, 0.0]
+    positions[:2] = [[100.0, 100.0, 100.0], [103.0, 104.0, 100.0]]  # exactly 5 m apart
     distances = np.linalg.norm(positions[:, None, :] - positions[None, :, :], axis=-1)
     name, _, param = spec.partition(":")
     if name == "disk":
@@ -174,7 +174,7 @@ def test_range_links_are_those_of_numpys_norm_bit_for_bit(spec: str) -> None:
         nearest = np.argsort(distances, axis=1, kind="stable")[:, : int(param)]
         expected = {tuple(sorted((i, int(j)))) for i in range(400) for j in nearest[i]}
     edges = range_edges(spec, positions)
-    assert set(edges) == expected
+    assert edges == sorted(expected)  # (a, b) with a < b, in order
     assert spec != "disk:5" or (0, 1) in edges  # exactly at range: linked
 
 
