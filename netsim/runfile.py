@@ -27,6 +27,7 @@ fields, units in the names::
     round_timeout_s = 1.0
     resend_interval_s = 0.05
     relay = "all"                # or "backbone" (DCSDM)
+    transport = "paced"          # or "flood" (no jitter on a shared radio)
     kills = [[8, 0.039]]         # [UAV id, seconds], any number
     static_topology = false
     stale_information = false
@@ -83,6 +84,7 @@ FIELDS: dict[str, tuple[str, tuple[type, ...]]] = {
     "round_timeout_s": ("round_timeout", (int, float)),
     "resend_interval_s": ("resend_interval", (int, float)),
     "relay": ("relay", (str,)),
+    "transport": ("transport", (str,)),
     "kills": ("kill", (list,)),
     "static_topology": ("static_topology", (bool,)),
     "stale_information": ("stale_information", (bool,)),

@@ -63,6 +63,7 @@ from protocol.cbaa import CbaaAgent, CbaaConfig, filled_assignment, sequential_g
 from protocol.dcsdm import Rules, Variant, solve_reference
 from protocol.dcsdm_agent import DcsdmAgent, DcsdmConfig, Relay
 from protocol.gossip import SharedRounds
+from protocol.pacing import PacingConfig
 from protocol.problem import AllocationProblem, Assignment
 from scenarios.builtin import get_scenario
 from scenarios.loader import dump_scenario
@@ -77,6 +78,9 @@ views within each network component (``agreement.per_component[].views``)."""
 PROTOCOLS = ("dcsdm", "dcsdm-vector", "cbaa")
 RELAYS = tuple(r.value for r in Relay)
 """Values of ``RunConfig.relay`` (``protocol.dcsdm_agent.Relay``)."""
+TRANSPORTS = ("paced", "flood")
+"""Values of ``RunConfig.transport``: ``paced`` jitters and paces every frame on a shared
+radio (``protocol.pacing``), ``flood`` sends as the agents did before it (no jitter)."""
 """``dcsdm`` is the paper's exchange, ``dcsdm-vector`` the full-information variant
 (``protocol.dcsdm.Variant``), ``cbaa`` the consensus-based auction."""
 
@@ -129,6 +133,9 @@ class RunConfig:
     round_timeout_s, resend_interval_s : DCSDM agent timing (see ``DcsdmConfig``).
     relay : which DCSDM agents forward others' records: ``all`` (default) or
         ``backbone`` (``protocol.dcsdm_agent``, "Who relays"). DCSDM only.
+    transport : when the agents put frames on a shared radio: ``paced`` (default:
+        RFC 5148 jitter and a share of the medium, ``protocol.pacing``) or ``flood`` (at
+        once, in lockstep with the neighbours, as before). Without a MAC both are the same.
     log_transmissions : keep every frame (for recordings).
     fly : fly the decision afterwards (``netsim.flight``), default True.
     static_topology : keep a range topology's links of t = 0 while the UAVs fly
@@ -171,6 +178,7 @@ class RunConfig:
     round_timeout_s: float = DcsdmConfig.round_timeout_s
     resend_interval_s: float = DcsdmConfig.resend_interval_s
     relay: str = DcsdmConfig.relay.value
+    transport: str = "paced"
     log_transmissions: bool = False
     fly: bool = True
     static_topology: bool = False
@@ -413,6 +421,10 @@ def check_config(config: RunConfig) -> Scenario:
         )
     if config.relay not in RELAYS:
         raise UserError(f"--relay must be one of {', '.join(RELAYS)}, got {config.relay!r}")
+    if config.transport not in TRANSPORTS:
+        raise UserError(
+            f"--transport must be one of {', '.join(TRANSPORTS)}, got {config.transport!r}"
+        )
     if config.relay != defaults.relay and config.protocol not in ("dcsdm", "dcsdm-vector"):
         raise UserError(
             f"--relay chooses which DCSDM agents forward records; {config.protocol} has no "
@@ -475,7 +487,14 @@ def dcsdm_config(protocol: str, config: RunConfig) -> DcsdmConfig:
         max_round_timeout_s=max(DcsdmConfig.max_round_timeout_s, config.round_timeout_s),
         resend_interval_s=config.resend_interval_s,
         relay=Relay(config.relay),
+        pacing=pacing_config(config),
     )
+
+
+def pacing_config(config: RunConfig) -> PacingConfig:
+    """The agents' jitter and pacing for ``config``: active on a shared radio (a MAC)
+    with the ``paced`` transport, inactive otherwise (``protocol.pacing``)."""
+    return PacingConfig(shared_medium=config.mac != "none" and config.transport == "paced")
 
 
 def build_agents(
@@ -483,6 +502,7 @@ def build_agents(
     problem: AllocationProblem,
     config: RunConfig,
     gains: Callable[[int, float], np.ndarray] | None = None,
+    rng: np.random.Generator | None = None,
 ) -> list[Agent]:
     """One agent per UAV for ``protocol`` (one of :data:`PROTOCOLS`).
 
@@ -490,7 +510,18 @@ def build_agents(
     :meth:`netsim.mobility.SwarmMotion.gain_row`); None: the rows of ``problem``.
     DCSDM reads it for every record it publishes; CBAA bids with the rows of its start
     whatever ``gains`` is (``protocol.cbaa``, "Scores are those of the auction's start").
+    ``rng``: the decision's generator; when the agents jitter (:func:`pacing_config`),
+    each gets a child of it (``Generator.spawn``, which draws nothing from ``rng``);
+    required then.
     """
+    pacing = pacing_config(config)
+    if pacing.shared_medium and rng is None:
+        raise ValueError("agents that jitter need the decision's random generator")
+    rngs: list[np.random.Generator | None] = (
+        list(rng.spawn(problem.n_uavs))
+        if pacing.shared_medium and rng is not None
+        else [None] * problem.n_uavs
+    )
 
     def own(k: int) -> Callable[[float], np.ndarray] | None:
         return None if gains is None else functools.partial(gains, k)
@@ -498,11 +529,14 @@ def build_agents(
     if protocol in ("dcsdm", "dcsdm-vector"):
         dcsdm = dcsdm_config(protocol, config)
         shared = SharedRounds()
-        return [DcsdmAgent(k, problem, dcsdm, shared, own(k)) for k in range(problem.n_uavs)]
-    if protocol == "cbaa":
-        cbaa = CbaaConfig(max_time_s=min(CbaaConfig.max_time_s, config.until_s))
         return [
-            CbaaAgent(k, problem, cbaa, mtu_bytes=config.mtu_bytes) for k in range(problem.n_uavs)
+            DcsdmAgent(k, problem, dcsdm, shared, own(k), rngs[k]) for k in range(problem.n_uavs)
+        ]
+    if protocol == "cbaa":
+        cbaa = CbaaConfig(max_time_s=min(CbaaConfig.max_time_s, config.until_s), pacing=pacing)
+        return [
+            CbaaAgent(k, problem, cbaa, mtu_bytes=config.mtu_bytes, rng=rngs[k])
+            for k in range(problem.n_uavs)
         ]
     raise UserError(f"unknown protocol {protocol!r} (choose from {', '.join(PROTOCOLS)})")
 
@@ -567,7 +601,7 @@ def decide(
     gains = None if config.stale_information else motion.gain_row
     problem = engagement.problem
     radio = config.reception != "disk"
-    agents = build_agents(config.protocol, problem, config, gains)
+    agents = build_agents(config.protocol, problem, config, gains, rng)
     sim = simulate(
         agents,
         graph,

@@ -132,16 +132,18 @@ from __future__ import annotations
 import math
 import struct
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from protocol.base import Action, Message, Note, SetTimer, Transmit
+from protocol.pacing import Pacer, PacingConfig
 from protocol.problem import AllocationProblem, Assignment
 
 SEND_TIMER = "send"
 REPEAT_TIMER = "repeat"
 SETTLE_TIMER = "settle"
+JITTER_TIMER = "jitter"
 
 _HEADER = struct.Struct("<BHHH")  # kind (top bit: probe), sender, first slot, slot count
 _SLOT = struct.Struct("<Hd")  # winner (0xFFFF = none), bid
@@ -270,6 +272,8 @@ class CbaaConfig:
         Default 3.
     max_time_s : hard bound: the agent commits this long after its start at the
         latest. Default 20.0.
+    pacing : jitter and pacing on a shared radio (``protocol.pacing``): every table
+        then waits a jitter before it goes. Default: a radio of its own, nothing delayed.
     """
 
     coalesce_s: float = 0.002
@@ -278,6 +282,7 @@ class CbaaConfig:
     settle_s: float = 1.0
     probes: int = 3
     max_time_s: float = 20.0
+    pacing: PacingConfig = field(default_factory=PacingConfig)
 
     def __post_init__(self) -> None:
         if not self.coalesce_s >= 0.0:
@@ -370,6 +375,7 @@ class CbaaAgent:
         config: CbaaConfig | None = None,
         *,
         mtu_bytes: int = 1500,
+        rng: np.random.Generator | None = None,
     ) -> None:
         if not 0 <= uav < problem.n_uavs:
             raise ValueError(f"uav must be in [0, {problem.n_uavs}), got {uav}")
@@ -401,6 +407,8 @@ class CbaaAgent:
         self._peers: dict[int, _Peer] = {}
         self._in_radio = 0  # frames handed to the radio and not yet on the air
         self._held = False  # a table waits for the radio
+        self._pacer = Pacer(self.config.pacing, rng)
+        self._jitter_armed = False  # a table waits for its jitter (shared radio only)
 
     # --- the Agent interface -------------------------------------------------------
 
@@ -441,7 +449,7 @@ class CbaaAgent:
         actions = self._auction(now_s)
         if not self._changed:  # nothing worth a bid: stay silent until others speak
             return [self._settle_timer(now_s)]
-        return actions + self._broadcast()
+        return actions + self._broadcast(now_s)
 
     def on_message(self, message: Message, now_s: float) -> list[Action]:
         if not isinstance(message, BidTable):
@@ -493,11 +501,14 @@ class CbaaAgent:
     def on_timer(self, key: str, now_s: float) -> list[Action]:
         if key == SEND_TIMER:
             self._send_armed = False
-            return self._auction(now_s) + self._broadcast()
+            return self._auction(now_s) + self._broadcast(now_s)
         if key == REPEAT_TIMER:
-            return self._repeat()
+            return self._repeat(now_s)
         if key == SETTLE_TIMER:
             return self._settle(now_s)
+        if key == JITTER_TIMER:
+            self._jitter_armed = False
+            return self._transmit(now_s, jittered=True)
         raise ValueError(f"unknown timer {key!r}")
 
     # --- auction, broadcast, termination --------------------------------------------------
@@ -519,9 +530,9 @@ class CbaaAgent:
                     return [note, self._settle_timer(now_s)]
         return []
 
-    def _broadcast(self) -> list[Action]:
+    def _broadcast(self, now_s: float) -> list[Action]:
         """Send the table; a broadcast carrying a change starts a cycle of repeats."""
-        actions: list[Action] = self._transmit()
+        actions: list[Action] = self._transmit(now_s)
         if self._changed:
             self._changed = False
             self._repeats_left = self.config.repeats
@@ -529,33 +540,44 @@ class CbaaAgent:
                 actions.append(SetTimer(REPEAT_TIMER, self.config.rebroadcast_s))
         return actions
 
-    def _repeat(self) -> list[Action]:
+    def _repeat(self, now_s: float) -> list[Action]:
         if self._repeats_left == 0:
             return []
         self._repeats_left -= 1
-        actions: list[Action] = self._transmit()
+        actions: list[Action] = self._transmit(now_s)
         if self._repeats_left:
             actions.append(SetTimer(REPEAT_TIMER, self.config.rebroadcast_s))
         return actions
 
     def on_transmitted(self, now_s: float) -> list[Action]:
-        """The radio took our last frame: if a table waited for it, send it now."""
+        """The radio took our last frame: if a table waited for it, send it now (on a
+        shared radio, after a jitter)."""
         self._in_radio -= 1
+        if self._in_radio == 0:
+            self._pacer.sent(now_s)
         if self._in_radio == 0 and self._held:
             self._held = False
-            return self._transmit()
+            return self._transmit(now_s)
         return []
 
-    def _transmit(self) -> list[Action]:
+    def _transmit(self, now_s: float, *, jittered: bool = False) -> list[Action]:
         """The whole table, in runs of slots that fit one frame each.
 
         Never while earlier frames still wait for the radio: then the table (as it is
         by the time the radio is free) goes when it is, so a slow radio carries one
-        table per agent at a time instead of a growing queue of stale ones.
+        table per agent at a time instead of a growing queue of stale ones. On a shared
+        radio the table goes only after a jitter (``protocol.pacing``), as it is then.
         """
         if self._in_radio:
             self._held = True
             return []
+        if self._pacer.active and not jittered:
+            if self._jitter_armed:
+                return []
+            self._jitter_armed = True
+            live = sum(not p.gone for p in self._peers.values())
+            return [SetTimer(JITTER_TIMER, self._pacer.jitter_s(live))]
+        self._pacer.handed(now_s)
         probe, self._probing = self._probing, False
         self._in_radio = -(-len(self._winners) // self._chunk)
         return [
@@ -589,7 +611,7 @@ class CbaaAgent:
                 peer.gone = peer.unanswered > self.config.probes
             if any(not p.gone for p in waiting):
                 self._probing = True
-                return [*self._transmit(), self._settle_timer(now_s, self.config.settle_s / 2)]
+                return [*self._transmit(now_s), self._settle_timer(now_s, self.config.settle_s / 2)]
         return self._finish()
 
     def _finish(self) -> list[Action]:

@@ -56,6 +56,20 @@ so a UAV that a stale list left without a relay is not stranded. On
 ``random:300x30:0`` at 10 % loss about a third of the UAVs relay, and the decision
 takes half the frames (52,525 rather than 103,008) and 1.50 s rather than 1.14 s.
 
+On a shared radio
+-----------------
+Where neighbours share one channel (``DcsdmConfig.pacing``, set by the simulator for a
+MAC other than ``none`` with the ``paced`` transport) every frame the agent asks for --
+the first of a round, a forward, a pull, an answer, a final frame, and the one that
+waited for a busy radio -- goes after ``forward_delay_s`` plus a jitter drawn from
+``U[0, MAXJITTER]`` (RFC 5148), MAXJITTER growing with the neighbours heard and the
+airtime the agent measures of its own frames (``protocol.pacing``). Without it, UAVs
+that enter a round together send together and, under ALOHA, every frame collides. The
+timers that wait for a neighbour's answer (the round trip of repeats and checks, the
+RTO, and through it the round timeout) are held at or above twice MAXJITTER: an answer
+can take our jitter and the neighbour's. On a radio of its own (``mac = "none"``)
+nothing of this applies and the agent sends as described above.
+
 Records of rounds the agent has not reached are kept but not forwarded (their
 state is unknown, so they could not be pruned). A record too large for one frame
 goes as fragments (``protocol.gossip.Fragment``). Once finished, an agent sends
@@ -115,7 +129,7 @@ from __future__ import annotations
 import bisect
 import math
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from enum import StrEnum
 
 import numpy as np
@@ -156,6 +170,7 @@ from protocol.gossip import (
     list_bytes,
     summary_bytes,
 )
+from protocol.pacing import Pacer, PacingConfig
 from protocol.problem import AllocationProblem
 
 FINAL_REPEATS = 2
@@ -203,6 +218,8 @@ class DcsdmConfig:
     neighbour_window_s : with ``backbone``, a UAV heard within this time is a
         neighbour. Default 0.5: UAVs speak every round (tens of milliseconds), and at
         the model's 10 m/s two UAVs move at most 10 m apart in that time.
+    pacing : jitter and pacing on a shared radio (``protocol.pacing``; module docstring,
+        "When it sends"). Default: a radio of its own, nothing delayed.
 
     Every timer but ``forward_delay_s`` (which may be 0) must be at least
     :data:`MIN_TIMER_S`.
@@ -220,6 +237,7 @@ class DcsdmConfig:
     forward_delay_s: float = 0.002
     relay: Relay = Relay.ALL
     neighbour_window_s: float = 0.5
+    pacing: PacingConfig = field(default_factory=PacingConfig)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "variant", Variant(self.variant))
@@ -414,6 +432,8 @@ class DcsdmAgent:
     gains : ``gains(t_s)``, the UAV's gain row at time ``t_s``, read whenever it
         computes a record of its own (fresh information: the simulator's UAVs move
         while they talk); default: ``problem.gain[uav]`` throughout.
+    rng : the agent's random generator, drawn from only for the jitter of a shared
+        radio (``config.pacing``), where it is required.
     """
 
     def __init__(
@@ -423,9 +443,11 @@ class DcsdmAgent:
         config: DcsdmConfig | None = None,
         shared: SharedRounds | None = None,
         gains: Callable[[float], np.ndarray] | None = None,
+        rng: np.random.Generator | None = None,
     ) -> None:
         self.uav = uav
         self.config = config or DcsdmConfig()
+        self._pacer = Pacer(self.config.pacing, rng)
         self._shared = shared if shared is not None else SharedRounds()
         self._gain = problem.gain[uav].copy()
         self._gains = gains
@@ -648,11 +670,13 @@ class DcsdmAgent:
         raise ValueError(f"unknown timer {key!r}")
 
     def on_transmitted(self, now_s: float) -> list[Action]:
-        """The radio is free again: send what accumulated while it was busy."""
+        """The radio is free again: send what accumulated while it was busy (on a shared
+        radio after a jitter, so that a backlog does not leave in a burst)."""
         self._tx_busy = False
+        self._pacer.sent(now_s)
         if self._want:
             self._want = False
-            return self._send_now(now_s)
+            return self._request_send() if self._pacer.active else self._send_now(now_s)
         return []
 
     # --- knowledge ---------------------------------------------------------------------
@@ -965,12 +989,26 @@ class DcsdmAgent:
         """The current round timeout (module docstring, "Rounds, timeouts, absence")."""
         c = self.config
         measured = 0.0 if self._rtt.srtt_s is None else 8.0 * self._rtt.base_s
-        learned = max(c.timeout_multiple * self._longest_round_s, measured)
+        learned = max(
+            c.timeout_multiple * self._longest_round_s, measured, 8.0 * self._jitter_floor_s()
+        )
         return min(c.max_round_timeout_s, max(c.round_timeout_s, learned))
 
     def _rto_s(self) -> float:
         """The retransmission timeout, kept below an eighth of the round timeout."""
-        return max(self.config.min_rto_s, min(self._rtt.rto_s, self._timeout_s() / 8.0))
+        return max(
+            self.config.min_rto_s,
+            self._jitter_floor_s(),
+            min(self._rtt.rto_s, self._timeout_s() / 8.0),
+        )
+
+    def _jitter_floor_s(self) -> float:
+        """The longest a neighbour's answer can take on a shared radio: our jitter and
+        its own (``protocol.pacing``); 0 on a radio of our own. A round trip sampled
+        under jitter varies from 0 to this, and the samples are clipped at twice their
+        recent minimum (``RttEstimator.sample``), so the timers built on them are held
+        at or above it: a pull sooner than an answer can come only adds traffic."""
+        return 2.0 * self._pacer.max_jitter_s(len(self._neighbours))
 
     def _finish_round(self, now_s: float) -> list[Action]:
         """Advance past the current round with what it accounted for, then enter the next."""
@@ -1053,13 +1091,17 @@ class DcsdmAgent:
         if self._forward_armed:
             return []
         self._forward_armed = True
-        return [SetTimer("forward", self.config.forward_delay_s)]
+        delay_s = self.config.forward_delay_s
+        if self._pacer.active:
+            delay_s += self._pacer.jitter_s(len(self._neighbours))
+        return [SetTimer("forward", delay_s)]
 
     def _send_now(self, now_s: float) -> list[Action]:
         frame = self._build_frame(now_s)
         if frame is None:
             return []
         self._tx_busy = True
+        self._pacer.handed(now_s)
         actions: list[Action] = [Transmit(frame, destination=None, hops=1)]
         pending = [queue[0][0] for queue in self._repeats.values() if queue]
         if pending and not self._repeat_armed:
@@ -1068,8 +1110,10 @@ class DcsdmAgent:
         return actions
 
     def _rtt_s(self) -> float:
-        """The smoothed round trip, or the first timeout before any was measured."""
-        return self._rtt.srtt_s if self._rtt.srtt_s is not None else self._rtt.initial_s
+        """The smoothed round trip, or the first timeout before any was measured (at
+        least the jitter floor, :meth:`_jitter_floor_s`)."""
+        rtt_s = self._rtt.srtt_s if self._rtt.srtt_s is not None else self._rtt.initial_s
+        return max(rtt_s, self._jitter_floor_s())
 
     def _due_repeats(self, round_: int, now_s: float) -> int:
         """Records of ``round_`` first sent a round trip ago that a neighbour may lack."""

@@ -13,7 +13,7 @@ from typing import Any
 
 from netsim.channel import MACS, RECEPTIONS
 from netsim.errors import UserError
-from netsim.runner import RELAYS, RunConfig
+from netsim.runner import RELAYS, TRANSPORTS, RunConfig
 from protocol.base import MIN_MTU_BYTES
 from protocol.dcsdm_agent import MIN_TIMER_S
 
@@ -80,6 +80,14 @@ def add_fixed_options(p: argparse.ArgumentParser) -> None:
         default=DEFAULTS.relay,
         help="which DCSDM UAVs forward others' records: all, or only a backbone of relays "
         "chosen from the neighbour lists they exchange (default %(default)s)",
+    )
+    p.add_argument(
+        "--transport",
+        choices=TRANSPORTS,
+        default=DEFAULTS.transport,
+        help="when agents put frames on a shared radio (--mac): paced, after an RFC 5148 "
+        "jitter that grows with the airtime they measure; or flood, at once, in lockstep "
+        "with their neighbours, as before pacing (default %(default)s; the same without --mac)",
     )
     p.add_argument(
         "--static-topology",
@@ -235,6 +243,7 @@ def fixed_options(args: argparse.Namespace) -> dict[str, Any]:
         "round_timeout_s": args.round_timeout,
         "resend_interval_s": args.resend_interval,
         "relay": args.relay,
+        "transport": args.transport,
         "mtu_bytes": args.mtu,
         "static_topology": args.static_topology,
         "stale_information": args.stale_information,
