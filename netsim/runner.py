@@ -493,8 +493,17 @@ def dcsdm_config(protocol: str, config: RunConfig) -> DcsdmConfig:
 
 def pacing_config(config: RunConfig) -> PacingConfig:
     """The agents' jitter and pacing for ``config``: active on a shared radio (a MAC)
-    with the ``paced`` transport, inactive otherwise (``protocol.pacing``)."""
-    return PacingConfig(shared_medium=config.mac != "none" and config.transport == "paced")
+    with the ``paced`` transport, inactive otherwise (``protocol.pacing``). Before they
+    measure any, the agents assume the airtime of a frame of the MTU (under slotted
+    ALOHA at least a slot)."""
+    if config.mac == "none" or config.transport != "paced":
+        return PacingConfig()
+    channel = config.channel()
+    assert channel.bitrate_bps is not None  # a shared medium needs one (ChannelConfig)
+    airtime_s = 8.0 * config.mtu_bytes / channel.bitrate_bps
+    if config.mac == "slotted-aloha":
+        airtime_s = max(airtime_s, channel.slot_length_s)
+    return PacingConfig(shared_medium=True, initial_airtime_s=airtime_s)
 
 
 def build_agents(

@@ -658,6 +658,11 @@ class DcsdmAgent:
         if key == "round":
             missing = bits(self._state.speaker_mask & ~self._current().covered)
             timeout_s = self._timeout_s()
+            idle_s = now_s - self._progress_s
+            if self._pacer.active and idle_s < timeout_s:
+                # The timeout grew since it was armed (the jitter floor follows the airtime
+                # measured meanwhile): the round has not been idle that long yet.
+                return [SetTimer("round", timeout_s - idle_s)]
             if now_s - self._round_start_s < self.config.max_round_timeout_s and (
                 self._not_absent(missing, now_s, timeout_s)
             ):

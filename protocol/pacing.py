@@ -19,7 +19,8 @@ contention. ``airtime_s`` is the smoothed value (gain 1/4, as TCP's SRTT), and
 
     MAXJITTER = clip((k + 1) * airtime_s / medium_share, min_jitter_s, max_jitter_s)
 
-for an agent that hears k neighbours. If each of the k + 1 UAVs of a neighbourhood
+for an agent that hears k neighbours (before its first frame is sent, the airtime of a
+frame of the MTU, ``initial_airtime_s``). If each of the k + 1 UAVs of a neighbourhood
 sends at most one frame per MAXJITTER / 2 on average, together they hold the medium
 about ``2 * medium_share`` of the time; at the default 0.1 that is about 20 %, below
 pure ALOHA's peak (18 % of throughput at 50 % offered load) where a frame's chance to
@@ -52,8 +53,12 @@ class PacingConfig:
     medium_share : the share of the medium the agents of one neighbourhood aim to
         hold between them, halved (module docstring). Default 0.1; in (0, 1].
     min_jitter_s : the smallest MAXJITTER. Default 0.002, a few short frames at
-        1 Mbit/s: enough to break the lockstep of the first frames, before any
-        airtime is measured.
+        1 Mbit/s.
+    initial_airtime_s : the airtime assumed before any is measured, seconds: what
+        spreads the first frames, which all UAVs send at once. The simulator gives the
+        airtime of a frame of the MTU at the radio's bitrate (a radio knows its own rate;
+        under slotted ALOHA it is the slot, and a jitter shorter than a slot would put
+        every first frame in the same slot). Default 0.
     max_jitter_s : the largest MAXJITTER. Default 1.0: a jitter must stay below the
         protocols' round and settle timeouts (RFC 5148, section 5: MAXJITTER below
         the message interval).
@@ -63,8 +68,11 @@ class PacingConfig:
     medium_share: float = 0.1
     min_jitter_s: float = 0.002
     max_jitter_s: float = 1.0
+    initial_airtime_s: float = 0.0
 
     def __post_init__(self) -> None:
+        if not 0.0 <= self.initial_airtime_s < math.inf:
+            raise ValueError(f"initial_airtime_s must be >= 0, got {self.initial_airtime_s}")
         if not 0.0 < self.medium_share <= 1.0:
             raise ValueError(f"medium_share must be in (0, 1], got {self.medium_share}")
         if not 0.0 <= self.min_jitter_s <= self.max_jitter_s < math.inf:
@@ -87,7 +95,7 @@ class Pacer:
     ValueError if the medium is shared and no generator is given.
     """
 
-    __slots__ = ("_handed_s", "_rng", "airtime_s", "config")
+    __slots__ = ("_handed_s", "_rng", "_sampled", "airtime_s", "config")
 
     def __init__(self, config: PacingConfig, rng: np.random.Generator | None = None) -> None:
         if config.shared_medium and rng is None:
@@ -95,8 +103,10 @@ class Pacer:
         self.config = config
         self._rng = rng
         self._handed_s: float | None = None
-        self.airtime_s = 0.0
-        """Smoothed time from handing a frame to the radio to its being sent, seconds."""
+        self._sampled = False
+        self.airtime_s = config.initial_airtime_s
+        """Smoothed time from handing a frame to the radio to its being sent, seconds (the
+        configured initial value until the first sample)."""
 
     @property
     def active(self) -> bool:
@@ -129,4 +139,5 @@ class Pacer:
             return
         sample = now_s - self._handed_s
         self._handed_s = None
-        self.airtime_s = sample if self.airtime_s == 0.0 else 0.75 * self.airtime_s + 0.25 * sample
+        self.airtime_s = 0.75 * self.airtime_s + 0.25 * sample if self._sampled else sample
+        self._sampled = True

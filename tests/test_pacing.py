@@ -40,6 +40,15 @@ def test_maxjitter_follows_the_measured_airtime_and_the_neighbours_within_its_bo
     assert pacer.max_jitter_s(50) == config.max_jitter_s
 
 
+def test_before_its_first_frame_a_pacer_assumes_the_configured_airtime() -> None:
+    config = PacingConfig(shared_medium=True, initial_airtime_s=0.035)
+    pacer = Pacer(config, np.random.default_rng(0))
+    assert pacer.max_jitter_s(0) == pytest.approx(0.035 / config.medium_share)
+    pacer.handed(0.0)
+    pacer.sent(0.001)  # the first sample replaces the assumption
+    assert pacer.airtime_s == pytest.approx(0.001)
+
+
 def test_jitter_draws_lie_in_their_window_and_repeat_with_the_seed() -> None:
     def draws(seed: int) -> list[float]:
         pacer = Pacer(PacingConfig(shared_medium=True), np.random.default_rng(seed))
@@ -103,6 +112,27 @@ def test_csma_on_a_multi_hop_swarm_reaches_the_reference() -> None:
     )
     assert result.verdict.converged
     assert result.assignment == result.reference
+
+
+def test_first_frames_spread_over_slots_and_a_round_waits_for_the_grown_timeout() -> None:
+    """Slotted ALOHA with 35 ms slots (252 B at 57.6 kbit/s): a jitter of milliseconds put
+    every UAV's first frame in the same slot, two UAVs heard nobody within the 1 s round
+    timeout armed before any airtime was measured, decided alone, and the run ended in
+    disagreement with three views."""
+    result = run(
+        RunConfig(
+            scenario="random:5x12:702348",
+            topology="knn:3",
+            bitrate_bps=57600.0,
+            mtu_bytes=252,
+            seed=1602239475,
+            until_s=120.0,
+            mac="slotted-aloha",
+            **STILL,
+        )
+    )
+    assert result.verdict.converged
+    assert not [e for e in result.sim.log if e.kind == "timeout" and e.t_s < 2.0]
 
 
 def test_without_a_mac_both_transports_are_the_same_run() -> None:
