@@ -30,7 +30,7 @@ import itertools
 import math
 import time
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import networkx as nx
@@ -56,18 +56,21 @@ class Frame:
     size_bytes: int = FRAME_BYTES
 
 
-def aloha_throughput(mac: str, load: float, sources: int, frames: int, seed: int) -> float:
+def aloha_throughput(
+    mac: str, load: float, sources: int, frames: int, seed: int, capture: str = "none"
+) -> float:
     """Throughput S (successful frame times per frame time) at the hub of a star.
 
     ``frames`` frames at Poisson instants of total rate ``load / airtime``, each from a
-    source drawn uniformly; S counts the frames the hub received.
+    source drawn uniformly; S counts the frames the hub received. ``capture`` is the
+    disk model's rule (the textbook models have none).
     """
     graph = nx.star_graph(sources)  # node 0 is the hub
     env = simpy.Environment()
     rng = np.random.default_rng(seed)
     slot = AIRTIME_S if mac == "slotted-aloha" else None
     channel = ChannelConfig(
-        latency=ConstantLatency(0.0), bitrate_bps=BITRATE_BPS, mac=mac, slot_s=slot
+        latency=ConstantLatency(0.0), bitrate_bps=BITRATE_BPS, mac=mac, slot_s=slot, capture=capture
     )
     heard = [0]
 
@@ -87,14 +90,19 @@ def aloha_throughput(mac: str, load: float, sources: int, frames: int, seed: int
     return heard[0] * AIRTIME_S / duration_s
 
 
-def csma_saturation(n: int, seconds: float, cw: int, seed: int) -> float:
+def csma_saturation(n: int, seconds: float, cw: int, seed: int, counting: str = "dcf") -> float:
     """Throughput S of ``n`` saturated CSMA broadcasters on a complete graph over
-    ``seconds``: frame times of collision-free frames per second."""
+    ``seconds``: frame times of collision-free frames per second. ``counting`` is the
+    backoff's (``ChannelConfig.cw_counting``)."""
     graph = nx.complete_graph(n)
     env = simpy.Environment()
     rng = np.random.default_rng(seed)
     channel = ChannelConfig(
-        latency=ConstantLatency(0.0), bitrate_bps=BITRATE_BPS, mac="csma", cw_slots=cw
+        latency=ConstantLatency(0.0),
+        bitrate_bps=BITRATE_BPS,
+        mac="csma",
+        cw_slots=cw,
+        cw_counting=counting,
     )
     received: set[int] = set()
     network = Network(env, graph, channel, rng, lambda _node, m: received.add(m.uid))
@@ -221,8 +229,11 @@ GRID_FRAME_BYTES = 50
 """Frames of the grid check: 400 us at 1 Mbit/s, 20 slots, shorter than the window."""
 
 
-def grid_two_hop_floods(floods: int, seed: int) -> dict[str, tuple[float, float]]:
-    """Two-hop floods from the centre of a 5 x 5 grid (4-neighbour links) under CSMA.
+def grid_two_hop_floods(
+    floods: int, seed: int, capture: str = "first"
+) -> dict[str, tuple[float, float]]:
+    """Two-hop floods from the centre of a 5 x 5 grid (4-neighbour links) under CSMA,
+    with the disk model's ``capture`` rule.
 
     Returns, per class of node -- ``ring1`` (one hop), ``straight`` (two hops along an
     axis: one relay reaches it), ``diagonal`` (two hops diagonally: reached by two relays
@@ -242,7 +253,9 @@ def grid_two_hop_floods(floods: int, seed: int) -> dict[str, tuple[float, float]
         elif dx + dy == 2:
             classes["diagonal" if dx == dy else "straight"].append(k)
     env = simpy.Environment()
-    channel = ChannelConfig(latency=ConstantLatency(0.0), bitrate_bps=BITRATE_BPS, mac="csma")
+    channel = ChannelConfig(
+        latency=ConstantLatency(0.0), bitrate_bps=BITRATE_BPS, mac="csma", capture=capture
+    )
     heard: dict[tuple[int, int], float] = {}
     network = Network(
         env,
@@ -275,27 +288,32 @@ def grid_two_hop_floods(floods: int, seed: int) -> dict[str, tuple[float, float]
 def grid_two_hop_model(channel: ChannelConfig, frame_bytes: int) -> dict[str, tuple[float, float]]:
     """The exact model of :func:`grid_two_hop_floods`: (delivery share, mean delay s).
 
-    The centre's frame reaches ring 1 after one airtime ``T``. Each ring-1 relay then
-    waits DIFS and a backoff of B ~ U{0..W-1} slots of length s (its medium turned busy
-    with the frame it relays), independently: ring-1 nodes are two hops apart and cannot
-    hear each other. A straight node hears one relay: delivered, after
-    ``2T + DIFS + E[B] s``. A diagonal node hears two relays, hidden from each other, and
-    decodes one only when they do not overlap, |B1 - B2| s >= T (back to back is
-    fine); its first copy then comes after ``2T + DIFS + min(B1, B2) s``. Over the W^2
-    equally likely pairs this is exact; with T = a whole slots the delivered share is
-    (W - a)(W - a + 1) / W^2.
+    The centre's frame finds the medium idle: it goes DIFS later in plain DCF, at once
+    with Bianchi's counting (``cw_counting``); the delays below count from then. It
+    reaches ring 1 after one airtime ``T``. Each ring-1 relay then waits DIFS and a
+    backoff of B ~ U{0..W-1} slots of length s (its medium turned busy with the frame it
+    relays), independently: ring-1 nodes are two hops apart and cannot hear each other.
+    A straight node hears one relay: delivered, after ``2T + DIFS + E[B] s``. A diagonal
+    node hears two relays, hidden from each other. Without capture it decodes one only
+    when they do not overlap, |B1 - B2| s >= T (back to back is fine); with first-frame
+    capture whenever they begin in different slots, B1 != B2 (it locks on the first);
+    its first copy then comes after ``2T + DIFS + min(B1, B2) s``. Over the W^2 equally
+    likely pairs this is exact; with T = a whole slots and no capture the delivered share
+    is (W - a)(W - a + 1) / W^2, with capture 1 - 1 / W.
     """
     airtime_s = 8 * frame_bytes / channel.bitrate_bps
     slot_s, w = channel.slot_length_s, channel.cw_slots
     hop_s = airtime_s + channel.difs_s
+    access_s = channel.difs_s if channel.cw_counting == "dcf" else 0.0
     b = np.arange(w)
     b1, b2 = np.meshgrid(b, b)
-    apart = np.abs(b1 - b2) * slot_s >= airtime_s - 1e-12
+    gap_s = airtime_s if channel.capture == "none" else slot_s
+    apart = np.abs(b1 - b2) * slot_s >= gap_s - 1e-12
     first = np.minimum(b1, b2)[apart]
     return {
-        "ring1": (1.0, airtime_s),
-        "straight": (1.0, airtime_s + hop_s + (w - 1) / 2 * slot_s),
-        "diagonal": (apart.mean(), airtime_s + hop_s + first.mean() * slot_s),
+        "ring1": (1.0, access_s + airtime_s),
+        "straight": (1.0, access_s + airtime_s + hop_s + (w - 1) / 2 * slot_s),
+        "diagonal": (apart.mean(), access_s + airtime_s + hop_s + first.mean() * slot_s),
     }
 
 
@@ -306,6 +324,191 @@ def bianchi_broadcast(n: int, cw: int, slot_s: float, airtime_s: float, difs_s: 
     success = n * tau * (1.0 - tau) ** (n - 1) / busy
     occupied = airtime_s + difs_s  # a success and a collision alike
     return success * busy * airtime_s / ((1.0 - busy) * slot_s + busy * occupied)
+
+
+def dcf_broadcast(n: int, cw: int, slot_s: float, airtime_s: float, difs_s: float) -> float:
+    """Saturation throughput of ``n`` plain-DCF broadcasters with a fixed window ``cw``
+    (``cw_counting="dcf"``): Bianchi's fixed point with the slot after a busy period not
+    counting, and the retransmissions that slot lets through.
+
+    Derivation. Number the slots after a busy period and its DIFS 0, 1, 2, ... A UAV
+    whose count down was frozen with c >= 1 slots left sends in slot c (it decrements
+    only at the end of an idle slot); one that has just sent draws b ~ U{0 .. W - 1} and
+    sends in slot b. So slot 0 holds only the UAVs that have just sent and drew 0, each
+    with probability q = 1 / W, and when nobody sends in it, it is one idle slot that
+    ends every busy period. Merge it into the busy period: a *group* is a busy period of
+    T + DIFS (success or collision alike), the slot-0 busy periods that follow it, and the
+    idle slot 0 that closes it. On this chain of virtual slots (idle slots of length s
+    and groups) every frozen count down drops by exactly one per virtual slot, as in
+    Bianchi's chain; a UAV that sent draws b and sends again after b virtual slots if
+    b >= 1, or within the same group if b = 0. The virtual slots between a UAV's first
+    attempts of two groups are therefore U{1 .. W - 1}, of mean W / 2, and Bianchi's
+    fixed point (m = 0: no window doubling) gives tau = 2 / W per UAV and virtual slot.
+
+    With the decoupling approximation a virtual slot is idle with probability
+    (1 - tau)^n, and a group opens with k ~ Binomial(n, tau) senders. Of k senders,
+    j ~ Binomial(k, q) send again in slot 0: with j >= 1 another busy period (a success
+    if j = 1), then again slot 0 for those j. Its expected extra busy periods f(k) and
+    extra successes g(k) solve ``f(k) = sum_j P(j | k) (1 + f(j))`` and
+    ``g(k) = P(1 | k) + sum_j P(j | k) g(j)`` (j = 1 .. k; the j = k term is moved
+    left). Then
+
+        S = T E[successes] / E[length],
+        E[successes] = P(k = 1) + sum_k P(k) g(k),
+        E[length] = (1 - tau)^n s + sum_k P(k) ((1 + f(k)) (T + DIFS) + s).
+
+    Against ``cw_counting="bianchi"``, whose busy period counts as a slot, the UAVs
+    frozen with one slot left no longer pile into slot 0: fewer collisions from about 20
+    UAVs on (S = 0.267 against Bianchi's 0.225 at 40 UAVs, W = 32, T = 2,080 us).
+    """
+    tau, q = 2.0 / cw, 1.0 / cw
+    busy_s = airtime_s + difs_s
+    extra_busy = [0.0] * (n + 1)
+    extra_success = [0.0] * (n + 1)
+    for k in range(1, n + 1):
+        again = [math.comb(k, j) * q**j * (1.0 - q) ** (k - j) for j in range(k + 1)]
+        extra_busy[k] = (sum(again[j] * (1.0 + extra_busy[j]) for j in range(1, k)) + again[k]) / (
+            1.0 - again[k]
+        )
+        extra_success[k] = (again[1] + sum(again[j] * extra_success[j] for j in range(1, k))) / (
+            1.0 - again[k]
+        )
+    length_s = (1.0 - tau) ** n * slot_s
+    successes = 0.0
+    for k in range(1, n + 1):
+        opens = math.comb(n, k) * tau**k * (1.0 - tau) ** (n - k)
+        length_s += opens * ((1.0 + extra_busy[k]) * busy_s + slot_s)
+        successes += opens * ((k == 1) + extra_success[k])
+    return successes * airtime_s / length_s
+
+
+REFERENCE_BYTES = 260
+"""The issue's 802.11b reference frame: a 236-byte MPDU behind the 192 us long PLCP
+preamble and header, 2,080 us at 1 Mbit/s, here 260 bytes at 1 Mbit/s."""
+REFERENCE_AIRTIME_S = 8 * REFERENCE_BYTES / BITRATE_BPS
+LOADS: tuple[float | None, ...] = (0.1, 0.3, 0.5, 1.0, 2.0, 4.0, None)
+"""Offered loads G (frames per frame time, all senders together); None: saturated."""
+STATIONS = (2, 5, 10, 20, 40)
+"""Senders of the single collision domain."""
+REFERENCE_HIDDEN = dict(zip(LOADS, (0.950, 0.848, 0.747, 0.496, 0.127, 0.063, 0.150), strict=True))
+"""The issue's reference (ns-3 3.44, 802.11b DSSS 1 Mbit/s, plain DCF, no ACK): the share
+of A's and C's broadcasts B decodes in A - B - C, A and C hidden from each other."""
+REFERENCE_SINGLE = {(40, None): (0.1065, 0.265), (40, 4.0): (0.0675, 0.269)}
+"""The issue's reference on one collision domain, (stations, G): (delivery, S); the
+other points it quotes only as agreeing with netsim."""
+
+
+@dataclass(frozen=True)
+class LoadPoint:
+    """What the senders of :func:`offered_load` achieved.
+
+    Attributes
+    ----------
+    delivery : frames decoded by someone over frames offered (saturated: over frames
+        sent).
+    delivery_se : its standard error, from the means of ten batches of simulated time.
+    s : decoded frame times per second.
+    access_delay_s : mean time from a frame reaching the head of its sender's queue to
+        the start of its transmission.
+    """
+
+    delivery: float
+    delivery_se: float
+    s: float
+    access_delay_s: float
+
+
+def offered_load(
+    graph: nx.Graph,
+    senders: Sequence[int],
+    load: float | None,
+    seconds: float,
+    seed: int,
+    frame_bytes: int = REFERENCE_BYTES,
+    **knobs: object,
+) -> LoadPoint:
+    """Broadcasts of ``frame_bytes`` from ``senders`` under CSMA over ``seconds``: Poisson
+    arrivals of ``load`` frames per frame time in all (split evenly), or every sender
+    saturated (``load`` None). ``knobs`` go to ChannelConfig (``cw_counting``,
+    ``capture``, ...)."""
+    env = simpy.Environment()
+    rng = np.random.default_rng(seed)
+    airtime_s = 8 * frame_bytes / BITRATE_BPS
+    channel = ChannelConfig(
+        latency=ConstantLatency(0.0), bitrate_bps=BITRATE_BPS, mac="csma", **knobs
+    )
+    decoded: dict[int, float] = {}
+    ended: dict[int, list[float]] = {k: [] for k in senders}
+    network = Network(
+        env,
+        graph,
+        channel,
+        rng,
+        lambda _node, m: decoded.setdefault(m.uid, env.now),
+        transmitted=lambda node: ended[node].append(env.now),
+    )
+    uid = itertools.count()
+    arrivals: dict[int, list[float]] = {}
+    if load is None:
+        per_sender = math.ceil(seconds / airtime_s) + 1  # more than it can send
+        for k in senders:
+            arrivals[k] = [0.0] * per_sender
+            for _ in range(per_sender):
+                network.send(k, Transmit(Frame(next(uid), frame_bytes), hops=1))
+    else:
+        rate = load / airtime_s / len(senders)
+        for k in senders:
+            gaps = rng.exponential(1.0 / rate, math.ceil(rate * seconds * 1.2) + 10)
+            times = np.cumsum(gaps)
+            arrivals[k] = times[times < seconds].tolist()
+        for t_s, k in sorted((t, k) for k, times in arrivals.items() for t in times):
+            event = env.timeout(t_s)
+            event.callbacks.append(
+                lambda _e, k=k: network.send(k, Transmit(Frame(next(uid), frame_bytes), hops=1))
+            )
+    env.run(until=seconds)
+    delays = []
+    for k in senders:
+        free_s = 0.0  # when the sender's previous frame left
+        for arrived_s, end_s in zip(arrivals[k], ended[k], strict=False):
+            delays.append(end_s - airtime_s - max(arrived_s, free_s))
+            free_s = end_s
+    # Per batch of simulated time: frames decoded in it over frames offered (or sent) in it.
+    batches = 10
+    edges = np.linspace(0.0, seconds, batches + 1)
+    offered = np.concatenate(
+        [arrivals[k] if load is not None else ended[k] for k in senders] or [[]]
+    )
+    per_batch = np.histogram(list(decoded.values()), edges)[0] / np.maximum(
+        np.histogram(offered, edges)[0], 1
+    )
+    return LoadPoint(
+        delivery=len(decoded) / max(len(offered), 1),
+        delivery_se=float(np.std(per_batch, ddof=1) / math.sqrt(batches)),
+        s=len(decoded) * airtime_s / seconds,
+        access_delay_s=float(np.mean(delays)) if delays else math.nan,
+    )
+
+
+def hidden_capture_delivery(load: float | None, channel: ChannelConfig, airtime_s: float) -> float:
+    """The share of A's and C's broadcasts that B decodes in A - B - C (A and C hidden from
+    each other, the same Poisson load each, ``load`` in all) with first-frame capture:
+    1 - g.
+
+    B decodes a frame of A unless it is locked on one of C's when A's begins: A's frames
+    start independently of C's, so they find C on the air with the share of time C
+    transmits, g = min(G / 2, c), where c = T / (T + DIFS + (W - 1) s / 2) is the share a
+    saturated sender keeps (each frame waits DIFS and a mean backoff after the last).
+    Once G / 2 > c a sender only gets c / (G / 2) of its frames on the air, so the share
+    of those offered is (1 - g) c / (G / 2); saturated (``load`` None), of those sent,
+    1 - c.
+    """
+    cycle_s = airtime_s + channel.difs_s + (channel.cw_slots - 1) / 2 * channel.slot_length_s
+    kept = airtime_s / cycle_s
+    if load is None:
+        return 1.0 - kept
+    g = min(load / 2, kept)
+    return (1.0 - g) * min(1.0, kept / (load / 2))
 
 
 def time_bare_csma_flood(

@@ -58,7 +58,11 @@ One hop, from a node deciding to transmit until a neighbour holds the message::
   then stands for propagation and processing only: the MAC models the access itself.
   ``slot_s`` is slotted ALOHA's slot (default: the airtime of an MTU frame) and CSMA's
   backoff slot (default 20 us, 802.11b); ``difs_s`` (default 50 us) and ``cw_slots``
-  (default 32: backoff of 0-31 slots, 802.11's CWmin) are CSMA's. Broadcasts are not
+  (default 32: backoff of 0-31 slots, 802.11's CWmin) are CSMA's. ``cw_counting`` says
+  how a backoff counts down (:mod:`netsim.mac`): ``"dcf"`` (default), plain 802.11 DCF,
+  one slot per idle slot after DIFS, and a frame that arrives to an idle medium goes
+  DIFS later; ``"bianchi"``, the busy stretch counts one slot (Bianchi's model, and
+  EDCA's rule), and such a frame goes at once. Broadcasts are not
   acknowledged, so their window stays at ``cw_slots``. A link-layer unicast (a hop of
   ``routing="shortest"``) is, as in 802.11 DCF: ``sifs_s`` (default 10 us) after its
   receiver has decoded it, the receiver sends an ACK of ``ack_bytes`` (default 14, at
@@ -75,7 +79,12 @@ One hop, from a node deciding to transmit until a neighbour holds the message::
   SINR threshold (:mod:`netsim.reception`; ``tx_power_dbm`` 20, ``reference_loss_db`` 40 at
   1 m, ``path_loss_exponent`` 2.7, ``noise_dbm`` -95, ``sinr_threshold_db`` 10, ``fading``
   ``none`` / ``rayleigh`` / ``nakagami:M``), and the topology ``radio`` is the unit disk of
-  its range (:attr:`ChannelConfig.radio_range_m`).
+  its range (:attr:`ChannelConfig.radio_range_m`). On a shared medium a receiver decodes one
+  frame at a time. ``capture`` is the disk model's rule for overlapping receptions:
+  ``"first"`` (default) the receiver keeps the frame it locked on first (802.11's preamble
+  lock) and loses those that reach it meanwhile, ``"none"`` all overlapping receptions are
+  lost. The log-distance model has its own rule, by SINR (:mod:`netsim.mac`), and takes
+  only the default.
 
 Without a shared medium there is no link-layer retransmission, and with one only a
 unicast is retried (above): a lost broadcast reception is gone, and protocols that must
@@ -100,6 +109,10 @@ MACS: tuple[str, ...] = ("none", "aloha", "slotted-aloha", "csma")
 """Medium access models (module docstring, "Medium access")."""
 RECEPTIONS: tuple[str, ...] = ("disk", "logdistance")
 """Reception models (module docstring, "Reception")."""
+CW_COUNTINGS: tuple[str, ...] = ("dcf", "bianchi")
+"""How CSMA counts its backoff down (module docstring, "Medium access")."""
+CAPTURES: tuple[str, ...] = ("first", "none")
+"""The disk model's rule for overlapping receptions (module docstring, "Reception")."""
 
 LATENCY_FORMS = "const:S, uniform:LO:HI, exp:MEAN, lognormal:MEDIAN:SIGMA (seconds)"
 BURST_FORM = "ge:P_GB:P_BG:LOSS_BAD"
@@ -284,6 +297,8 @@ class ChannelConfig:
     ack_bytes : a CSMA ACK frame, bytes (default 14).
     retry_limit : CSMA's retransmissions of an unacknowledged unicast (default 7).
     cw_max_slots : CSMA's largest contention window, slots (default 1024; >= cw_slots).
+    cw_counting : how CSMA's backoff counts down, one of :data:`CW_COUNTINGS` (default
+        ``"dcf"``).
     reception : ``"disk"`` (default) or ``"logdistance"`` (``netsim.reception``).
     tx_power_dbm, reference_loss_db, path_loss_exponent, noise_dbm, sinr_threshold_db,
     fading : the log-distance model's transmit power (dBm, default 20), loss at 1 m (dB,
@@ -291,6 +306,8 @@ class ChannelConfig:
         (``none``, ``rayleigh``, ``nakagami:M``).
     sensing_range_m : a shared medium's carrier-sense and interference range, metres
         (None, the default: the graph neighbours; needs ``reception="logdistance"``).
+    capture : the disk model's rule for overlapping receptions, one of :data:`CAPTURES`
+        (default ``"first"``).
     """
 
     latency: LatencyModel = ConstantLatency(0.005)
@@ -310,6 +327,7 @@ class ChannelConfig:
     ack_bytes: int = 14
     retry_limit: int = 7
     cw_max_slots: int = 1024
+    cw_counting: str = "dcf"
     reception: str = "disk"
     tx_power_dbm: float = 20.0
     reference_loss_db: float = 40.0
@@ -318,6 +336,7 @@ class ChannelConfig:
     sinr_threshold_db: float = 10.0
     fading: str = "none"
     sensing_range_m: float | None = None
+    capture: str = "first"
 
     def __post_init__(self) -> None:
         if not isinstance(self.latency, tuple(_LATENCY_MODELS.values())):
@@ -380,6 +399,14 @@ class ChannelConfig:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < low:
                 raise ChannelError(f"{name} must be an integer >= {low}, got {value!r}")
+        if self.cw_counting not in CW_COUNTINGS:
+            raise ChannelError(
+                f"cw_counting must be one of {', '.join(CW_COUNTINGS)}, got {self.cw_counting!r}"
+            )
+        if self.capture not in CAPTURES:
+            raise ChannelError(
+                f"capture must be one of {', '.join(CAPTURES)}, got {self.capture!r}"
+            )
         if self.reception not in RECEPTIONS:
             raise ChannelError(
                 f"reception must be one of {', '.join(RECEPTIONS)}, got {self.reception!r}"
@@ -404,6 +431,10 @@ class ChannelConfig:
             )
         if self.fading != "none" and self.reception != "logdistance":
             raise ChannelError("--fading needs --reception logdistance (a disk does not fade)")
+        if self.capture != "first" and self.reception != "disk":
+            raise ChannelError(
+                "--capture is the disk model's rule: the log-distance model captures by SINR"
+            )
         if self.sensing_range_m is not None:
             if not (math.isfinite(self.sensing_range_m) and self.sensing_range_m > 0):
                 raise ChannelError(

@@ -103,11 +103,16 @@ class Medium:
     powers : whether receptions are judged on their powers (a reception model's SINR),
         which needs every reception that overlapped one until it ends; without, the marks
         made when a transmission begins are all the judging there is.
+    capture : the disk model's first-frame capture (``ChannelConfig.capture``): a
+        reception survives the ones that begin after it; without, overlaps lose both.
     """
 
-    def __init__(self, neighbours: list[tuple[int, ...]], powers: bool = False) -> None:
+    def __init__(
+        self, neighbours: list[tuple[int, ...]], powers: bool = False, capture: bool = False
+    ) -> None:
         n = len(neighbours)
         self._powers = powers
+        self._capture = capture
         # The network's own list, not a copy: kills and moving links update it in place.
         self.neighbours = neighbours
         # Per receiver, what reached it (begin, end, frame, power, reception) and what it
@@ -170,7 +175,7 @@ class Medium:
         busy = []
         receptions = []
         on_air_near, all_heard, sending_until = self.on_air_near, self._heard, self._sending_until
-        busy_from = self._busy_from
+        busy_from, capture = self._busy_from, self._capture
         powers = repeat(1.0) if powers_mw is None else powers_mw
         for r, power in zip(reached, powers, strict=False):
             heard = all_heard[r]
@@ -181,7 +186,12 @@ class Medium:
             ok = sending_until[r] <= lo
             for b, e, _, _, other in heard:
                 if b < hi and e > lo:
-                    other[0] = ok = False
+                    # With capture the receiver keeps the frame whose preamble it locked on
+                    # first: only the one that began later is lost (both, if together).
+                    if not capture or b > begin - TOUCH_S:
+                        other[0] = False
+                    if not capture or b < begin + TOUCH_S:
+                        ok = False
             clean = [ok]
             heard.append((begin, end, frame, power, clean))
             receptions.append(clean)
@@ -229,27 +239,46 @@ class Medium:
         once it has: "ok", "collided" (another transmission reached it meanwhile, or it
         transmitted) or, with a reception model, "faded" (too weak over noise alone).
 
-        With the disk model any overlap collides; with a reception model the frame is
-        decoded if its SINR over the overlapping ones clears the threshold (capture), and
-        a transmission of the receiver's own always collides. Intervals that only touch
-        (back to back in slots) do not overlap: times closer than :data:`TOUCH_S` count
-        as equal."""
+        With the disk model the marks of :meth:`start` decide (any overlap, or with
+        capture one that began first or together); with a reception model the frame is
+        decoded if its SINR over the overlapping ones clears the threshold (capture),
+        unless a frame that began later clears it too and takes the receiver over (only
+        possible below 0 dB); a transmission of the receiver's own always collides.
+        Intervals that only touch (back to back in slots) do not overlap: times closer
+        than :data:`TOUCH_S` count as equal."""
         if reception is None:
             return "ok" if clean[0] else "collided"
-        signal, interference, overlapped = 0.0, 0.0, False
         heard = self._heard[receiver]
         mine = next(entry for entry in heard if entry[2] == frame)
         lo, hi = mine[0] + TOUCH_S, mine[1] - TOUCH_S
         if any(b < hi and e > lo for b, e in self._own[receiver]):
             return "collided"
         signal = mine[3]
-        for b, e, other, power, _ in heard:
-            if other != frame and b < hi and e > lo:
-                overlapped = True
-                interference += power
-        if reception.decodes(signal, interference):
-            return "ok"
-        return "collided" if overlapped and reception.decodes(signal) else "faded"
+        rivals = self._overlapping(heard, mine[0], mine[1], frame)
+        if not reception.decodes(signal, sum(entry[3] for entry in rivals)):
+            return "collided" if rivals and reception.decodes(signal) else "faded"
+        if reception.threshold < 1.0:
+            # Below 0 dB two overlapping frames can both clear the threshold, but a
+            # receiver decodes one: a frame that begins later (or together, and no weaker)
+            # and clears it too captures the receiver from this one.
+            for b, e, other, power, _ in rivals:
+                later = b > mine[0] + TOUCH_S or (b >= mine[0] - TOUCH_S and power >= signal)
+                if later:
+                    theirs = self._overlapping(heard, b, e, other)
+                    if reception.decodes(power, sum(entry[3] for entry in theirs)):
+                        return "collided"
+        return "ok"
+
+    @staticmethod
+    def _overlapping(
+        heard: deque[tuple[float, float, int, float, list[bool]]],
+        begin: float,
+        end: float,
+        frame: int,
+    ) -> list[tuple[float, float, int, float, list[bool]]]:
+        """The receptions in ``heard`` other than ``frame`` that overlap [begin, end]."""
+        lo, hi = begin + TOUCH_S, end - TOUCH_S
+        return [entry for entry in heard if entry[2] != frame and entry[0] < hi and entry[1] > lo]
 
     def busy_share(self, now: float) -> float:
         """Mean over nodes of the share of [0, now] their medium was busy."""
@@ -341,6 +370,7 @@ class Csma(Mac):
         super().__init__(env, medium, transmit, channel, rng)
         n = len(medium.neighbours)
         self.difs_s, self.cw, self.cw_max = channel.difs_s, channel.cw_slots, channel.cw_max_slots
+        self._bianchi = channel.cw_counting == "bianchi"
         self._waiting = [False] * n
         self._left: list[int | None] = [None] * n
         self._count_from: list[float | None] = [None] * n
@@ -351,6 +381,8 @@ class Csma(Mac):
         # frozen k times costs one event per firing, not one per freeze.
         self._timer_due: list[float | None] = [None] * n
         self._frozen = [False] * n  # its count down was frozen by a busy medium
+        # Its frame arrived to an idle medium and waits out DIFS with no backoff (DCF).
+        self._on_arrival = [False] * n
         # Backoffs are floor(u * window) of uniform draws taken a block at a time: one
         # numpy call per backoff would cost more than the rest of a frame's MAC work.
         self._uniform = DrawBuffer(self._rng.random)
@@ -373,7 +405,15 @@ class Csma(Mac):
                 self._arm(node, start + (self._left[node] or 0) * self.slot_s, now)
             return
         if idle and now - self._idle_since[node] >= self.difs_s:
-            self._go(node)
+            if self._bianchi:
+                self._go(node)
+                return
+            # Plain DCF: the frame goes if the medium stays idle for DIFS from now on, as a
+            # backoff of no slots counted from then.
+            self._left[node] = 0
+            self._on_arrival[node] = True
+            self._count_from[node] = now + self.difs_s
+            self._arm(node, now + self.difs_s, now)
             return
         self._left[node] = self._backoff_slots(self.cw)
         if idle:
@@ -428,7 +468,7 @@ class Csma(Mac):
             self._go(node)
 
     def _go(self, node: int) -> None:
-        self._waiting[node] = False
+        self._waiting[node] = self._on_arrival[node] = False
         self._left[node] = self._count_from[node] = self._timer_due[node] = None
         self._generation[node] += 1
         self._transmit(node)
@@ -458,6 +498,11 @@ class Csma(Mac):
         self._frozen[node] = True
         if self._waiting[node]:
             self.deferrals[node] += 1
+        if self._on_arrival[node]:
+            # The medium turned busy within the DIFS after the frame arrived: the random
+            # backoff procedure follows (802.11-2016, 10.3.4.2).
+            self._on_arrival[node] = False
+            self._left[node] = self._backoff_slots(self.cw)
 
     def idle(self, nodes: Sequence[int]) -> None:
         now, left, frozen = self.env.now, self._left, self._frozen
@@ -465,11 +510,12 @@ class Csma(Mac):
             self._idle_since[node] = now
             if left[node] is not None:
                 if frozen[node]:
-                    # The busy stretch counts as one step of the count down: the slot that
-                    # ends the DIFS after it decrements (the standard's rule, as in
-                    # Bianchi's model).
-                    left[node] = max((left[node] or 0) - 1, 0)
                     frozen[node] = False
+                    if self._bianchi:
+                        # The busy stretch counts as one step of the count down, at the
+                        # end of the DIFS after it (Bianchi's model, EDCA's rule). Plain
+                        # DCF counts only the idle slots after DIFS.
+                        left[node] = max((left[node] or 0) - 1, 0)
                 self._resume(node, now)
 
     def sent(self, node: int) -> None:
@@ -477,7 +523,7 @@ class Csma(Mac):
         now = self.env.now
         self._idle_since[node] = now
         self._left[node] = self._backoff_slots(self.cw)
-        self._frozen[node] = False
+        self._frozen[node] = self._on_arrival[node] = False
         if self.medium.on_air_near[node] == 0:
             self._resume(node, now)
 
@@ -499,7 +545,7 @@ class Csma(Mac):
         window = min(self.cw << attempt, self.cw_max)
         self._waiting[node] = True
         self._left[node] = self._backoff_slots(window)
-        self._frozen[node] = False
+        self._frozen[node] = self._on_arrival[node] = False
         self._count_from[node] = None
         if self.medium.on_air_near[node] == 0:
             self._resume(node, self.env.now)
@@ -508,7 +554,7 @@ class Csma(Mac):
         self._waiting[node] = False
         self._left[node] = self._count_from[node] = self._timer_due[node] = None
         self._generation[node] += 1
-        self._frozen[node] = False
+        self._frozen[node] = self._on_arrival[node] = False
 
 
 def make_mac(

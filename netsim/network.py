@@ -27,7 +27,8 @@ The model
   when a link breaks still arrive. Shortest-path routes are recomputed on the new graph.
 - **A shared medium** (``channel.mac`` other than ``"none"``, :mod:`netsim.mac`): a
   node's frames wait in one queue and the MAC puts the head on the air; receptions that
-  overlap at a receiver collide, and a transmitting node hears nothing.
+  overlap at a receiver collide (with the disk model's capture, only those that began
+  after the one it locked on), and a transmitting node hears nothing.
 - **Jamming** (the ``jammed`` filter): after the channel has decided its losses, the
   receptions the filter names are lost too, counted as ``jammed`` (so a jammer leaves
   the channel's own draws, and hence every other reception, as they were).
@@ -258,7 +259,11 @@ class Network:
         self._mac: Mac | None = None
         if channel.mac != "none":
             # The medium reads the live neighbour lists, which links and kills update.
-            self._medium = Medium(self._neighbours, powers=self._reception is not None)
+            self._medium = Medium(
+                self._neighbours,
+                powers=self._reception is not None,
+                capture=self._reception is None and channel.capture == "first",
+            )
             self._mac = make_mac(env, self._medium, self._transmit_head, channel, rng)
             # Per node, frames waiting: (packet, hop, link_to, retransmissions so far).
             self._queues: list[deque] = [deque() for _ in range(n)]

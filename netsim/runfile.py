@@ -42,6 +42,7 @@ fields, units in the names::
     ack_bytes = 14               # its size,
     retry_limit = 7              # retransmissions before a frame is given up,
     cw_max_slots = 1024          # the largest window
+    cw_counting = "dcf"          # or "bianchi": how the backoff counts down
     reception = "logdistance"    # disk (default) or logdistance, with:
     tx_power_dbm = 20.0
     reference_loss_db = 40.0
@@ -50,6 +51,7 @@ fields, units in the names::
     sinr_threshold_db = 10.0
     fading = "rayleigh"          # none, rayleigh, nakagami:M
     sensing_range_m = 400.0      # absent: carrier sense reaches the graph neighbours
+    capture = "first"            # the disk model's overlaps: first (default) or none
 
 Every key may be left out (its default applies); an unknown key, a wrong type or a
 file that is not TOML is one :class:`RunFileError` naming the key.
@@ -96,6 +98,7 @@ FIELDS: dict[str, tuple[str, tuple[type, ...]]] = {
     "ack_bytes": ("ack_bytes", (int,)),
     "retry_limit": ("retry_limit", (int,)),
     "cw_max_slots": ("cw_max", (int,)),
+    "cw_counting": ("cw_counting", (str,)),
     "reception": ("reception", (str,)),
     "tx_power_dbm": ("tx_power", (int, float)),
     "reference_loss_db": ("reference_loss", (int, float)),
@@ -104,6 +107,7 @@ FIELDS: dict[str, tuple[str, tuple[type, ...]]] = {
     "sinr_threshold_db": ("sinr_threshold", (int, float)),
     "fading": ("fading", (str,)),
     "sensing_range_m": ("sensing_range", (int, float)),
+    "capture": ("capture", (str,)),
     "restrike": ("no_restrike", (bool,)),
     "restrike_detection_s": ("restrike_detection", (int, float)),
 }

@@ -146,11 +146,17 @@ class RunConfig:
         access (``none`` (default), ``aloha``, ``slotted-aloha``, ``csma``), its slot, DIFS
         and contention window, and CSMA's unicast ACK: SIFS, ACK size, retry limit and
         largest window (``netsim.channel``, ``netsim.mac``).
+    cw_counting : how CSMA's backoff counts down: ``dcf`` (default, plain 802.11 DCF) or
+        ``bianchi`` (the busy stretch counts a slot, and a frame that finds the medium
+        idle goes at once).
     reception, tx_power_dbm, reference_loss_db, path_loss_exponent, noise_dbm,
         sinr_threshold_db, fading : the reception model (``disk`` (default) or
         ``logdistance``, ``netsim.reception``) and its knobs.
     sensing_range_m : carrier-sense and interference range of a shared medium, metres
         (default None: the graph neighbours).
+    capture : the disk model's rule for overlapping receptions on a shared medium:
+        ``first`` (default: the receiver keeps the frame it locked on first) or ``none``
+        (all are lost).
     """
 
     scenario: str | Scenario = "paper"
@@ -187,6 +193,7 @@ class RunConfig:
     ack_bytes: int = 14
     retry_limit: int = 7
     cw_max_slots: int = 1024
+    cw_counting: str = "dcf"
     reception: str = "disk"
     tx_power_dbm: float = 20.0
     reference_loss_db: float = 40.0
@@ -195,6 +202,7 @@ class RunConfig:
     sinr_threshold_db: float = 10.0
     fading: str = "none"
     sensing_range_m: float | None = None
+    capture: str = "first"
 
     def channel(self) -> ChannelConfig:
         """The channel model this config describes (raises ChannelError on bad values)."""
@@ -216,6 +224,7 @@ class RunConfig:
             ack_bytes=self.ack_bytes,
             retry_limit=self.retry_limit,
             cw_max_slots=self.cw_max_slots,
+            cw_counting=self.cw_counting,
             reception=self.reception,
             tx_power_dbm=self.tx_power_dbm,
             reference_loss_db=self.reference_loss_db,
@@ -224,6 +233,7 @@ class RunConfig:
             sinr_threshold_db=self.sinr_threshold_db,
             fading=self.fading,
             sensing_range_m=self.sensing_range_m,
+            capture=self.capture,
         )
 
 
@@ -824,6 +834,7 @@ def run_json(result: RunResult) -> dict[str, Any]:
             "ack_bytes": config.ack_bytes,
             "retry_limit": config.retry_limit,
             "cw_max_slots": config.cw_max_slots,
+            "cw_counting": config.cw_counting,
             "reception": config.reception,
             "tx_power_dbm": config.tx_power_dbm,
             "reference_loss_db": config.reference_loss_db,
@@ -832,6 +843,7 @@ def run_json(result: RunResult) -> dict[str, Any]:
             "sinr_threshold_db": config.sinr_threshold_db,
             "fading": config.fading,
             "sensing_range_m": config.sensing_range_m,
+            "capture": config.capture,
             "static_topology": config.static_topology,
             "stale_information": config.stale_information,
             "cuts": list(config.cuts),

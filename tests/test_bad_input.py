@@ -130,6 +130,12 @@ CASES = [
     ("run --mac csma --bitrate 1e6 --difs -1", "difs_s must be a finite number of seconds"),
     ("run --mac csma --bitrate 1e6 --retry-limit 3", "dcsdm sends only broadcasts"),
     ("run --mac csma --bitrate 1e6 --sensing-range 300", "--sensing-range needs a shared medium"),
+    ("run --mac csma --bitrate 1e6 --cw-counting edca", "invalid choice: 'edca'"),
+    ("run --mac csma --bitrate 1e6 --capture last", "invalid choice: 'last'"),
+    (
+        "run --mac csma --bitrate 1e6 --reception logdistance --capture none",
+        "--capture is the disk model's rule",
+    ),
     (
         "run --mac csma --bitrate 1e6 --reception logdistance --sensing-range -5",
         "sensing_range_m must be a positive number of metres",

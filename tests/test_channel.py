@@ -80,6 +80,9 @@ def test_loss_message_is_the_documented_one_liner() -> None:
         ({"retry_limit": -1}, "retry_limit"),
         ({"cw_max_slots": 16}, "cw_max_slots must be an integer >= 32"),
         ({"ack_bytes": 0}, "ack_bytes"),
+        ({"cw_counting": "edca"}, "cw_counting must be one of dcf, bianchi"),
+        ({"capture": "last"}, "capture must be one of first, none"),
+        ({"capture": "none", "reception": "logdistance"}, "--capture is the disk model's rule"),
     ],
 )
 def test_config_validation_names_the_field(options: dict, field: str) -> None:

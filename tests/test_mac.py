@@ -22,17 +22,25 @@ from bench_mac import (
     AIRTIME_S,
     BITRATE_BPS,
     GRID_FRAME_BYTES,
+    REFERENCE_AIRTIME_S,
+    REFERENCE_HIDDEN,
     Frame,
     aloha_throughput,
     bianchi_broadcast,
     bianchi_unicast,
     csma_saturation,
     csma_unicast_saturation,
+    dcf_broadcast,
     grid_two_hop_floods,
     grid_two_hop_model,
+    hidden_capture_delivery,
     line_flood_hop_delays,
     line_hop_delay_s,
+    offered_load,
 )
+
+from netsim.mac import Medium
+from netsim.reception import ReceptionModel
 
 
 @pytest.mark.parametrize("load", [0.5, 1.0])
@@ -47,20 +55,91 @@ def test_slotted_aloha_reproduces_g_exp_minus_g(load):
     assert s == pytest.approx(load * math.exp(-load), rel=0.02)
 
 
+def test_pure_aloha_with_first_frame_capture_reproduces_g_exp_minus_g():
+    """With capture a frame is lost only to one that began less than a frame time
+    before it: the vulnerable period halves, S = G exp(-G)."""
+    s = aloha_throughput("aloha", 1.0, sources=500, frames=80_000, seed=1, capture="first")
+    assert s == pytest.approx(math.exp(-1.0), rel=0.02)
+
+
 @pytest.mark.parametrize("n", [5, 20])
-def test_saturated_csma_broadcast_follows_bianchi(n):
+def test_saturated_csma_broadcast_with_bianchi_counting_follows_bianchi(n):
     channel = ChannelConfig(bitrate_bps=BITRATE_BPS, mac="csma")
-    s = csma_saturation(n, seconds=8.0, cw=channel.cw_slots, seed=0)
+    s = csma_saturation(n, seconds=8.0, cw=channel.cw_slots, seed=0, counting="bianchi")
     expect = bianchi_broadcast(
         n, channel.cw_slots, channel.slot_length_s, AIRTIME_S, channel.difs_s
     )
     assert s == pytest.approx(expect, rel=0.03)
 
 
-def _two_senders(graph: nx.Graph, mac: str, second_at_s: float) -> Network:
+@pytest.mark.parametrize("n", [2, 5, 10, 20, 40])
+def test_saturated_csma_broadcast_with_dcf_counting_follows_its_renewal_model(n):
+    """Plain DCF (the default) against its own model (``bench_mac.dcf_broadcast``) within
+    3 %, 6 simulated seconds per point; at 40 UAVs it parts from Bianchi's (+18 %)."""
+    channel = ChannelConfig(bitrate_bps=BITRATE_BPS, mac="csma")
+    s = csma_saturation(n, seconds=6.0, cw=channel.cw_slots, seed=0)
+    args = (n, channel.cw_slots, channel.slot_length_s, AIRTIME_S, channel.difs_s)
+    assert s == pytest.approx(dcf_broadcast(*args), rel=0.03)
+    if n == 40:
+        assert s > 1.1 * bianchi_broadcast(*args)
+
+
+def _first_frame(network: Network, node: int) -> float:
+    """When ``node``'s first frame went on the air."""
+    return next(r.t_s for r in network.transmission_log() if r.sender == node)
+
+
+@pytest.mark.parametrize(("counting", "wait_s"), [("dcf", 50e-6), ("bianchi", 0.0)])
+def test_a_frame_that_finds_the_medium_idle_waits_difs_in_plain_dcf(counting, wait_s):
+    env = simpy.Environment()
+    channel = ChannelConfig(
+        latency=ConstantLatency(0.0), bitrate_bps=BITRATE_BPS, mac="csma", cw_counting=counting
+    )
+    network = Network(
+        env, nx.path_graph(2), channel, np.random.default_rng(0), print, log_transmissions=True
+    )
+    later = env.timeout(1e-3)  # the medium has been idle for longer than DIFS
+    later.callbacks.append(lambda _e: network.send(0, Transmit(Frame(0), hops=1)))
+    env.run()
+    assert _first_frame(network, 0) == pytest.approx(1e-3 + wait_s, abs=1e-12)
+
+
+def test_a_frame_whose_difs_is_cut_by_a_busy_medium_backs_off():
+    """1's frame goes on the air 20 us into 0's DIFS: 0 then draws a backoff (802.11's
+    rule), so it goes DIFS and a whole number of slots after 1's frame, not always none."""
+    slots = []
+    for seed in range(20):
+        env = simpy.Environment()
+        channel = ChannelConfig(latency=ConstantLatency(0.0), bitrate_bps=BITRATE_BPS, mac="csma")
+        network = Network(
+            env,
+            nx.complete_graph(2),
+            channel,
+            np.random.default_rng(seed),
+            print,
+            log_transmissions=True,
+        )
+        for node, at_s in ((1, 1e-3), (0, 1e-3 + 30e-6)):
+            event = env.timeout(at_s)
+            event.callbacks.append(
+                lambda _e, node=node, net=network: net.send(node, Transmit(Frame(node), hops=1))
+            )
+        env.run()
+        assert network.counters().collisions == 0
+        assert _first_frame(network, 1) == pytest.approx(1e-3 + channel.difs_s, abs=1e-12)
+        waited = _first_frame(network, 0) - (_first_frame(network, 1) + AIRTIME_S)
+        slot = (waited - channel.difs_s) / channel.slot_length_s
+        assert slot == pytest.approx(round(slot), abs=1e-6) and 0 <= round(slot) < channel.cw_slots
+        slots.append(round(slot))
+    assert len(set(slots)) > 5
+
+
+def _two_senders(graph: nx.Graph, mac: str, second_at_s: float, capture: str = "none") -> Network:
     """Nodes 0 and 2 each send one frame (at 0 and ``second_at_s``); returns the network."""
     env = simpy.Environment()
-    channel = ChannelConfig(latency=ConstantLatency(0.0), bitrate_bps=BITRATE_BPS, mac=mac)
+    channel = ChannelConfig(
+        latency=ConstantLatency(0.0), bitrate_bps=BITRATE_BPS, mac=mac, capture=capture
+    )
     heard: list[tuple[int, int]] = []
     network = Network(
         env,
@@ -88,6 +167,33 @@ def test_hidden_terminals_collide_at_the_node_between_them():
     assert all(r.receivers == () for r in records)
 
 
+def test_with_capture_the_node_between_hidden_terminals_keeps_the_first_frame():
+    net = _two_senders(nx.path_graph(3), "csma", second_at_s=AIRTIME_S / 2, capture="first")
+    first, second = sorted(net.transmission_log(), key=lambda r: r.t_s)
+    assert second.t_s - first.t_s < AIRTIME_S  # they overlap at 1
+    assert net.heard == [(1, first.sender // 2)]  # type: ignore[attr-defined]
+    assert (first.receivers, second.collided) == ((1,), (1,))
+    assert net.node_counters()[1].collisions == 1
+
+
+@pytest.mark.parametrize("load", [0.1, 0.5, 1.0, 2.0, None])
+def test_the_hidden_terminal_with_capture_follows_one_minus_g(load):
+    """A - B - C at 1 Mbit/s with the reference's 2,080 us frames: B decodes A's frame
+    unless it is locked on C's, so the delivered share is 1 - g (``hidden_capture_delivery``)
+    within 3 standard errors (ten batches of 20 simulated seconds), and within 0.01 of the
+    issue's ns-3 reference."""
+    point = offered_load(nx.path_graph(3), (0, 2), load, 20.0, seed=0)
+    channel = ChannelConfig(bitrate_bps=BITRATE_BPS, mac="csma")
+    expect = hidden_capture_delivery(load, channel, REFERENCE_AIRTIME_S)
+    assert abs(point.delivery - expect) <= 3 * point.delivery_se
+    assert point.delivery_se < 0.01
+    assert point.delivery == pytest.approx(REFERENCE_HIDDEN[load], abs=0.01)
+    if load is not None and load >= 2.0:
+        none = offered_load(nx.path_graph(3), (0, 2), load, 5.0, seed=0, capture="none")
+        # Without capture a backlogged hidden pair loses all but a frame or two.
+        assert none.delivery < 0.005
+
+
 def test_carrier_sense_keeps_neighbours_apart_and_aloha_does_not():
     triangle = nx.complete_graph(3)
     sensed = _two_senders(triangle, "csma", second_at_s=AIRTIME_S / 2)
@@ -98,6 +204,25 @@ def test_carrier_sense_keeps_neighbours_apart_and_aloha_does_not():
     # 1 hears both overlapping; 0 and 2 were transmitting while the other's frame came in.
     assert blind.heard == []  # type: ignore[attr-defined]
     assert blind.counters().collisions == 4
+    # With capture 1 keeps the first; half duplex still loses the others.
+    captured = _two_senders(triangle, "aloha", second_at_s=AIRTIME_S / 2, capture="first")
+    assert captured.heard == [(1, 0)]  # type: ignore[attr-defined]
+    assert captured.counters().collisions == 3
+
+
+def test_a_log_distance_receiver_below_0_db_decodes_one_frame_and_a_later_one_can_take_it():
+    """At a -3 dB threshold two overlapping frames can both clear it; the receiver decodes
+    one: the later takes it over when it clears the threshold too, else the first stays."""
+    channel = ChannelConfig(
+        bitrate_bps=BITRATE_BPS, mac="csma", reception="logdistance", sinr_threshold_db=-3.0
+    )
+    reception = ReceptionModel(channel, np.random.default_rng(0))
+    for later_mw, verdicts in ((0.8e-6, ("collided", "ok")), (0.4e-6, ("ok", "collided"))):
+        medium = Medium([(1,), (0, 2), (1,)], powers=True)
+        _, _, (first,) = medium.start(0, 0.0, AIRTIME_S, 0.0, 1, [1e-6])
+        _, _, (second,) = medium.start(2, AIRTIME_S / 2, AIRTIME_S, 0.0, 2, [later_mw])
+        got = (medium.verdict(1, 1, first, reception), medium.verdict(1, 2, second, reception))
+        assert got == verdicts
 
 
 def test_frames_that_only_touch_do_not_collide():
@@ -115,9 +240,36 @@ def test_a_shared_medium_needs_a_bitrate_and_no_per_link_latency():
         ChannelConfig(mac="tdma", bitrate_bps=1e6)
 
 
+def test_frames_that_arrive_together_to_an_idle_medium_all_collide_in_plain_dcf():
+    """Plain DCF lets a frame that finds the medium idle go DIFS later with no backoff, so
+    frames queued at one instant (agents on the same timers) go together and collide at
+    every receiver; with Bianchi's counting the first goes at once and the others, which
+    sense it, back off (an artefact: carrier sense cannot see a frame of the same instant)."""
+    for counting, collided in (("dcf", 5 * 4), ("bianchi", 0)):
+        env = simpy.Environment()
+        channel = ChannelConfig(
+            latency=ConstantLatency(0.0), bitrate_bps=BITRATE_BPS, mac="csma", cw_counting=counting
+        )
+        network = Network(env, nx.complete_graph(5), channel, np.random.default_rng(0), print)
+        later = env.timeout(1e-3)
+        for node in range(5):
+            later.callbacks.append(
+                lambda _e, node=node, net=network: net.send(node, Transmit(Frame(node), hops=1))
+            )
+        env.run()
+        assert network.counters().collisions == collided
+
+
 def test_dcsdm_over_csma_converges_and_counts_its_collisions():
+    """With Bianchi's counting: under plain DCF the paper's agents, whose timers fire at the
+    same instants, collide every time (the test above) and decide alone."""
     config = RunConfig(
-        mac="csma", bitrate_bps=1e6, latency="const:0.0001", fly=False, log_transmissions=True
+        mac="csma",
+        bitrate_bps=1e6,
+        latency="const:0.0001",
+        fly=False,
+        log_transmissions=True,
+        cw_counting="bianchi",
     )
     result = run(config)
     assert result.converged and result.evaluation.violations == ()
@@ -166,20 +318,23 @@ def test_a_lone_flood_along_a_line_pays_difs_and_a_mean_backoff_per_hop():
     assert slots.max() <= channel.cw_slots - 1 + 1e-6
 
 
-def test_two_hop_floods_on_a_grid_follow_the_hidden_relay_model():
-    """A node two relays reach, which cannot hear each other, decodes a copy only when
-    their backoffs keep them a frame apart: the exact model's share (0.152) and delay,
-    while a node one relay reaches always decodes."""
+@pytest.mark.parametrize(("capture", "low", "high"), [("none", 0.1, 0.25), ("first", 0.95, 1.0)])
+def test_two_hop_floods_on_a_grid_follow_the_hidden_relay_model(capture, low, high):
+    """A node two relays reach, which cannot hear each other, decodes a copy without
+    capture only when their backoffs keep them a frame apart (the exact model's share,
+    0.152), with capture whenever they begin in different slots (31/32); the delay as the
+    model says, while a node one relay reaches always decodes."""
     floods = 1000
-    measured = grid_two_hop_floods(floods, seed=3)
-    model = grid_two_hop_model(ChannelConfig(bitrate_bps=BITRATE_BPS, mac="csma"), GRID_FRAME_BYTES)
+    measured = grid_two_hop_floods(floods, seed=3, capture=capture)
+    channel = ChannelConfig(bitrate_bps=BITRATE_BPS, mac="csma", capture=capture)
+    model = grid_two_hop_model(channel, GRID_FRAME_BYTES)
     for name in ("ring1", "straight"):
         assert measured[name][0] == 1.0
         assert measured[name][1] == pytest.approx(model[name][1], rel=0.02)
     share, delay_s = measured["diagonal"]
     # 4000 pairs, correlated in twos through their shared relay: sd about 0.008.
     assert share == pytest.approx(model["diagonal"][0], abs=0.03)
-    assert 0.1 < share < 0.25  # most diagonal receptions collide: hidden terminals
+    assert low < share < high
     assert delay_s == pytest.approx(model["diagonal"][1], rel=0.03)
 
 
@@ -256,7 +411,7 @@ def test_an_unacknowledged_unicast_is_retried_with_a_growing_window_then_given_u
 
 
 def test_hidden_unicasts_collide_then_both_get_through_on_retries():
-    env, network, heard = _unicast_network(nx.path_graph(3))
+    env, network, heard = _unicast_network(nx.path_graph(3), capture="none")
     network.send(0, Transmit(Frame(0), hops=1, destination=1))
     network.send(2, Transmit(Frame(2), hops=1, destination=1))
     env.run()
@@ -301,7 +456,7 @@ def test_a_neighbour_of_the_sender_keeps_off_the_ack_nav():
 
 @pytest.mark.parametrize("n", [5, 20])
 def test_saturated_csma_unicast_follows_bianchi_with_a_retry_limit(n):
-    s, _given_up = csma_unicast_saturation(n, 4.0, seed=1)
+    s, _given_up = csma_unicast_saturation(n, 4.0, seed=1, cw_counting="bianchi")
     expect, _ = bianchi_unicast(n, ChannelConfig(bitrate_bps=BITRATE_BPS, mac="csma"), AIRTIME_S)
     assert s == pytest.approx(expect, rel=0.03)
 
@@ -431,9 +586,10 @@ def test_an_agent_hears_once_that_its_frame_left_however_often_it_was_retried():
 
 def test_the_nav_counts_one_busy_stretch_once():
     """0 -> 1 unicast on a triangle while 2 waits: data, SIFS and ACK are one busy stretch
-    at 2 (the NAV covers the gap), so 2's frozen backoff loses one slot across it, not two."""
+    at 2 (the NAV covers the gap), so with Bianchi's counting 2's frozen backoff loses one
+    slot across it, not two."""
     for seed in range(10):
-        env, network, _heard = _unicast_network(nx.complete_graph(3))
+        env, network, _heard = _unicast_network(nx.complete_graph(3), cw_counting="bianchi")
         network._mac._rng = np.random.default_rng(seed)
         idles: list[float] = []
         idle = network._mac.idle

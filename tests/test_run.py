@@ -395,6 +395,24 @@ def test_export_then_config_repeats_the_run_exactly(tmp_path, capsys):
     assert json.loads(capsys.readouterr().out)["seed"] == 5
 
 
+def test_the_radio_options_reach_the_run_file_the_json_and_the_summary(tmp_path, capsys):
+    """--cw-counting and --capture: in the JSON's config and channel, named in the summary's
+    settings, and repeated by the exported run file."""
+    options = ["--mac", "csma", "--bitrate", "1000000", "--latency", "const:0.0001"]
+    options += ["--cw-counting", "bianchi", "--capture", "none"]
+    out = tmp_path / "exp"
+    assert main(["run", *options, "--export", str(out), "--no-record", "--json"]) == 0
+    first = json.loads(capsys.readouterr().out)
+    for where in (first["config"], first["channel"]):
+        assert (where["cw_counting"], where["capture"]) == ("bianchi", "none")
+    assert 'cw_counting = "bianchi"' in (out / "run.toml").read_text()
+    assert main(["run", "--config", str(out / "run.toml"), "--no-record", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["run_digest"] == first["run_digest"]
+    assert main(["run", *options, "--no-record"]) == 0
+    (settings,) = [s for s in capsys.readouterr().out.splitlines() if s.startswith("settings: ")]
+    assert "cw counting bianchi" in settings and "capture none" in settings
+
+
 def test_an_edited_scenario_under_the_same_name_records_elsewhere(tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     edited = tmp_path / "swarmB.toml"

@@ -11,7 +11,7 @@ import argparse
 import math
 from typing import Any
 
-from netsim.channel import MACS, RECEPTIONS
+from netsim.channel import CAPTURES, CW_COUNTINGS, MACS, RECEPTIONS
 from netsim.errors import UserError
 from netsim.runner import RELAYS, RunConfig
 from protocol.base import MIN_MTU_BYTES
@@ -166,6 +166,21 @@ def add_fixed_options(p: argparse.ArgumentParser) -> None:
         "it (default %(default)s)",
     )
     p.add_argument(
+        "--cw-counting",
+        default=DEFAULTS.cw_counting,
+        choices=CW_COUNTINGS,
+        help="CSMA's backoff count down: dcf, plain 802.11 DCF (a slot per idle slot after "
+        "DIFS; a frame that finds the medium idle goes DIFS later); bianchi, the busy "
+        "stretch counts a slot and such a frame goes at once (default %(default)s)",
+    )
+    p.add_argument(
+        "--capture",
+        default=DEFAULTS.capture,
+        choices=CAPTURES,
+        help="the disk model on a shared medium: first, a receiver keeps the frame it "
+        "locked on first; none, overlapping receptions are all lost (default %(default)s)",
+    )
+    p.add_argument(
         "--reception",
         default=DEFAULTS.reception,
         choices=RECEPTIONS,
@@ -246,6 +261,7 @@ def fixed_options(args: argparse.Namespace) -> dict[str, Any]:
         "ack_bytes": args.ack_bytes,
         "retry_limit": args.retry_limit,
         "cw_max_slots": args.cw_max,
+        "cw_counting": args.cw_counting,
         "reception": args.reception,
         "tx_power_dbm": args.tx_power,
         "reference_loss_db": args.reference_loss,
@@ -254,6 +270,7 @@ def fixed_options(args: argparse.Namespace) -> dict[str, Any]:
         "sinr_threshold_db": args.sinr_threshold,
         "fading": args.fading,
         "sensing_range_m": args.sensing_range,
+        "capture": args.capture,
         "restrike": not args.no_restrike,
         "restrike_detection_s": args.restrike_detection,
     }
