@@ -4,23 +4,33 @@ Prints, in one run:
 
 1. **ALOHA**: offered load G (frames per frame time, Poisson, from many sources) against
    the throughput S at a sink that hears them all (a star): pure ALOHA against
-   ``S = G exp(-2G)``, slotted against ``S = G exp(-G)`` (slot = one frame's airtime).
+   ``S = G exp(-2G)``, slotted against ``S = G exp(-G)`` (slot = one frame's airtime),
+   both without capture as the textbook has them; pure ALOHA with first-frame capture
+   against ``S = G exp(-G)`` (a frame is lost only to one that began before it).
    Sources are many (500) so that the finite population does not bias S.
 2. **CSMA**: saturated broadcast on a complete graph of n UAVs (every UAV always has a
-   frame) against Bianchi's model (IEEE JSAC 2000) with a fixed window (m = 0: broadcasts
-   are not acknowledged, so the window never doubles): tau = 2 / (W + 1), and both a
-   success and a collision occupy the channel for airtime + DIFS. Saturated unicast
-   (acknowledged, binary exponential backoff, retry limit) against Bianchi's model in its
-   finite-retry form. A lone flood along a
+   frame), plain DCF (the default) against its renewal model (:func:`dcf_broadcast`) and
+   Bianchi's counting against Bianchi's model (IEEE JSAC 2000) with a fixed window
+   (m = 0: broadcasts are not acknowledged, so the window never doubles): tau =
+   2 / (W + 1), and both a success and a collision occupy the channel for airtime + DIFS.
+   Saturated unicast (acknowledged, binary exponential backoff, retry limit), Bianchi's
+   counting, against Bianchi's model in its finite-retry form. A lone flood along a
    line: each hop costs airtime + DIFS + a mean backoff of (W - 1) / 2 slots. Two-hop
    floods on a grid: the delivered share and the delay of the nodes one relay reaches
-   and of those two hidden relays reach, against their exact model.
-3. **Cost**: the network layer under ``--mac csma`` floods against bare SimPy
+   and of those two hidden relays reach, against their exact model, with and without
+   capture.
+3. **The 802.11b reference** of issue 27 (ns-3 3.44, DSSS 1 Mbit/s, plain DCF, 2,080 us
+   frames, no ACK, Poisson arrivals): one collision domain of 2-40 stations at G = 0.1-4
+   and saturated (delivery, S, access delay; the saturated model and the reference's
+   quoted points beside), and the hidden terminal A - B - C against 1 - g
+   (:func:`hidden_capture_delivery`) and the reference's seven points.
+4. **Cost**: the network layer under ``--mac csma`` floods against bare SimPy
    (``bench_network.py``), frames per second over frames per second, and one-hop
    broadcasts, which make the same frames on both sides; and ``paper`` decided
    under CSMA against the same run without a MAC, wall time (goals: >= 0.25x and <= 3x).
 
-Run: ``python bench/bench_mac.py [--frames 100000] [--seconds 20]``.
+Run: ``python bench/bench_mac.py [--frames 50000] [--seconds 10] [--reference-seconds 8]``
+(about five minutes on one core).
 """
 
 from __future__ import annotations
@@ -648,41 +658,102 @@ def count_events(work: Callable[[], object]) -> int:
     return calls[0]
 
 
+def print_reference_tables(seconds: float) -> None:
+    """Section 3 of :func:`main`: the 802.11b reference's single collision domain and
+    hidden terminal, ``seconds`` simulated per point."""
+    channel = ChannelConfig(bitrate_bps=BITRATE_BPS, mac="csma")
+    slot_s, difs_s, cw = channel.slot_length_s, channel.difs_s, channel.cw_slots
+    print(
+        f"3. the 802.11b reference: {REFERENCE_AIRTIME_S * 1e6:.0f} us frames at 1 Mbit/s, "
+        f"plain DCF, first-frame capture, {seconds:g} s per point; G in frames per frame "
+        "time, delivery = decoded / offered (saturated: / sent), access delay from the head "
+        "of the queue to the air; ref = issue 27's ns-3 3.44 reference, where it quotes one"
+    )
+    print("   one collision domain (a complete graph), model S = min(G, S_sat of dcf_broadcast)")
+    print(
+        f"   {'n':>3} {'G':>5} {'delivery':>9} {'S':>7} {'model S':>8} {'delay ms':>9} "
+        f"{'ref delivery':>13} {'ref S':>6}"
+    )
+    for n in STATIONS:
+        saturated = dcf_broadcast(n, cw, slot_s, REFERENCE_AIRTIME_S, difs_s)
+        for load in LOADS:
+            point = offered_load(nx.complete_graph(n), range(n), load, seconds, seed=0)
+            model = saturated if load is None else min(load, saturated)
+            ref = REFERENCE_SINGLE.get((n, load))
+            quoted = f"{ref[0]:>13.4f} {ref[1]:>6.3f}" if ref else f"{'':>13} {'':>6}"
+            print(
+                f"   {n:>3} {'sat' if load is None else load:>5} {point.delivery:>9.4f} "
+                f"{point.s:>7.4f} {model:>8.4f} {1e3 * point.access_delay_s:>9.3f} {quoted}"
+            )
+    print(
+        "   hidden terminal A - B - C (A, C hidden, each G / 2): B's delivery with capture "
+        "against 1 - g (hidden_capture_delivery), and without"
+    )
+    print(
+        f"   {'G':>5} {'capture':>8} {'+- se':>7} {'1 - g':>7} {'ref':>6} {'no capture':>11} "
+        f"{'delay ms':>9}"
+    )
+    for load in LOADS:
+        point = offered_load(nx.path_graph(3), (0, 2), load, seconds, seed=0)
+        none = offered_load(nx.path_graph(3), (0, 2), load, seconds, seed=0, capture="none")
+        model = hidden_capture_delivery(load, channel, REFERENCE_AIRTIME_S)
+        print(
+            f"   {'sat' if load is None else load:>5} {point.delivery:>8.4f} "
+            f"{point.delivery_se:>7.4f} {model:>7.4f} {REFERENCE_HIDDEN[load]:>6.3f} "
+            f"{none.delivery:>11.4f} {1e3 * point.access_delay_s:>9.3f}"
+        )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--frames", type=int, default=100_000)
-    parser.add_argument("--seconds", type=float, default=20.0)
+    parser.add_argument("--frames", type=int, default=50_000)
+    parser.add_argument("--seconds", type=float, default=10.0)
+    parser.add_argument("--reference-seconds", type=float, default=8.0)
     parser.add_argument("--repeat", type=int, default=3)
     args = parser.parse_args()
 
     print("1. ALOHA at a hub of 500 sources, Poisson offered load G")
-    print(f"   {'mac':<14} {'G':>5} {'S':>7} {'model':>7} {'error':>7}")
-    for mac, model in (
-        ("aloha", lambda g: g * math.exp(-2 * g)),
-        ("slotted-aloha", lambda g: g * math.exp(-g)),
+    print(f"   {'mac':<14} {'capture':<8} {'G':>5} {'S':>7} {'model':>7} {'error':>7}")
+    for mac, capture, loads, model in (
+        ("aloha", "none", (0.1, 0.25, 0.5, 1.0, 2.0), lambda g: g * math.exp(-2 * g)),
+        ("slotted-aloha", "none", (0.1, 0.25, 0.5, 1.0, 2.0), lambda g: g * math.exp(-g)),
+        ("aloha", "first", (0.5, 1.0), lambda g: g * math.exp(-g)),
     ):
-        for load in (0.1, 0.25, 0.5, 1.0, 2.0):
-            s = aloha_throughput(mac, load, 500, args.frames, seed=1)
+        for load in loads:
+            s = aloha_throughput(mac, load, 500, args.frames, seed=1, capture=capture)
             expect = model(load)
-            print(f"   {mac:<14} {load:>5.2f} {s:>7.4f} {expect:>7.4f} {s / expect - 1:>+7.1%}")
+            print(
+                f"   {mac:<14} {capture:<8} {load:>5.2f} {s:>7.4f} {expect:>7.4f} "
+                f"{s / expect - 1:>+7.1%}"
+            )
 
     channel = ChannelConfig(bitrate_bps=BITRATE_BPS, mac="csma")
-    print(f"2. CSMA, saturated broadcast, W = {channel.cw_slots}, {args.seconds:g} s per point")
-    print(f"   {'n':>4} {'S':>7} {'Bianchi':>8} {'error':>7}")
-    for n in (2, 5, 10, 20, 50):
-        s = csma_saturation(n, args.seconds, channel.cw_slots, seed=0)
-        expect = bianchi_broadcast(
-            n, channel.cw_slots, channel.slot_length_s, AIRTIME_S, channel.difs_s
+    print(
+        f"2. CSMA, saturated broadcast, W = {channel.cw_slots}, {args.seconds:g} s per point: "
+        "plain DCF against its renewal model (dcf_broadcast), Bianchi's counting against his"
+    )
+    print(
+        f"   {'n':>4} {'dcf S':>7} {'model':>7} {'error':>7} {'bianchi S':>10} "
+        f"{'Bianchi':>8} {'error':>7}"
+    )
+    for n in (2, 5, 10, 20, 40):
+        args_model = (n, channel.cw_slots, channel.slot_length_s, AIRTIME_S, channel.difs_s)
+        dcf = csma_saturation(n, args.seconds, channel.cw_slots, seed=0)
+        bianchi = csma_saturation(n, args.seconds, channel.cw_slots, seed=0, counting="bianchi")
+        expect_dcf, expect = dcf_broadcast(*args_model), bianchi_broadcast(*args_model)
+        print(
+            f"   {n:>4} {dcf:>7.4f} {expect_dcf:>7.4f} {dcf / expect_dcf - 1:>+7.1%} "
+            f"{bianchi:>10.4f} {expect:>8.4f} {bianchi / expect - 1:>+7.1%}"
         )
-        print(f"   {n:>4} {s:>7.4f} {expect:>8.4f} {s / expect - 1:>+7.1%}")
 
     print(
         f"   unicast (ACK, retry limit {channel.retry_limit}, window {channel.cw_slots}.."
-        f"{channel.cw_max_slots}), saturated, against Bianchi with that retry limit"
+        f"{channel.cw_max_slots}), saturated, Bianchi's counting against his model with that "
+        "retry limit"
     )
     print(f"   {'n':>4} {'S':>7} {'Bianchi':>8} {'error':>7} {'given up':>9} {'model':>9}")
     for n in (2, 5, 10, 20, 50):
-        s, given_up = csma_unicast_saturation(n, args.seconds, seed=0)
+        s, given_up = csma_unicast_saturation(n, args.seconds, seed=0, cw_counting="bianchi")
         expect, expect_given_up = bianchi_unicast(n, channel, AIRTIME_S)
         print(
             f"   {n:>4} {s:>7.4f} {expect:>8.4f} {s / expect - 1:>+7.1%} {given_up:>9.2e} "
@@ -696,19 +767,23 @@ def main() -> None:
     )
 
     floods = 2000
-    grid = grid_two_hop_floods(floods, seed=0)
-    model = grid_two_hop_model(channel, GRID_FRAME_BYTES)
     print(
         f"   two-hop floods from the centre of a 5x5 grid ({floods} floods, "
         f"{GRID_FRAME_BYTES}-byte frames): delivered share and mean delay, against the model"
     )
-    for name, (share, delay_s) in grid.items():
-        share_m, delay_m = model[name]
-        print(
-            f"   {name:<9} {share:>6.3f} ({share_m:.3f})  {1e6 * delay_s:>7.1f} us "
-            f"({1e6 * delay_m:.1f} us)"
+    for capture in ("none", "first"):
+        grid = grid_two_hop_floods(floods, seed=0, capture=capture)
+        model = grid_two_hop_model(
+            ChannelConfig(bitrate_bps=BITRATE_BPS, mac="csma", capture=capture), GRID_FRAME_BYTES
         )
-    print("3. cost of the shared medium")
+        for name, (share, delay_s) in grid.items():
+            share_m, delay_m = model[name]
+            print(
+                f"   capture {capture:<5} {name:<9} {share:>6.3f} ({share_m:.3f})  "
+                f"{1e6 * delay_s:>7.1f} us ({1e6 * delay_m:.1f} us)"
+            )
+    print_reference_tables(args.reference_seconds)
+    print("4. cost of the shared medium")
     graph = connected_graph(60, 6.0, seed=1)
     csma = ChannelConfig(latency=ConstantLatency(1e-4), bitrate_bps=BITRATE_BPS, mac="csma")
     ours = bare = skeleton = math.inf
@@ -750,8 +825,16 @@ def main() -> None:
         f"{1e6 * skeleton:.1f} us: csma keeps {skeleton / ours:.2f}x its rate (goal >= 0.25x)"
     )
     walls = {}
+    # Bianchi's counting: under plain DCF the paper's agents, on the same timers, collide
+    # every time and do not decide (netsim.mac), and a run that decides is what is timed.
     for mac in ("none", "csma"):
-        config = RunConfig(mac=mac, bitrate_bps=BITRATE_BPS, latency="const:0.0001", fly=False)
+        config = RunConfig(
+            mac=mac,
+            bitrate_bps=BITRATE_BPS,
+            latency="const:0.0001",
+            fly=False,
+            cw_counting="bianchi",
+        )
         best = math.inf
         for _ in range(args.repeat):
             start = time.perf_counter()
@@ -759,7 +842,8 @@ def main() -> None:
             best = min(best, time.perf_counter() - start)
         walls[mac] = best
         print(
-            f"   paper, --mac {mac}: {result.end_reason} at {result.sim.decision_time_s:.3f} s, "
+            f"   paper, --mac {mac} --cw-counting bianchi: {result.end_reason} at "
+            f"{result.sim.decision_time_s:.3f} s, "
             f"{result.sim.counters.transmissions} frames, "
             f"{result.sim.counters.collisions} collisions, {best:.2f} s wall"
         )

@@ -15,10 +15,26 @@ A reception fails -- a *collision*, counted apart from the channel's losses -- w
 - the receiver itself transmits during it (a radio is half duplex).
 
 A reception the channel loses (``loss``) still occupies the receiver and can make others
-collide: the energy arrives whether or not the frame can be decoded. With the disk model
-(``reception = "disk"``) there is no capture: overlapping receptions are all lost; with
-the log-distance model (:mod:`netsim.reception`) a frame is decoded when its SINR over the
-overlapping ones clears the threshold, so a near sender can capture the receiver.
+collide: the energy arrives whether or not the frame can be decoded. A receiver decodes
+one frame at a time (preamble capture):
+
+- the disk model (``reception = "disk"``), ``capture = "first"`` (the default): the
+  receiver locks on the first frame that reaches it while it hears nothing else and keeps
+  it to the end; a frame that begins while another is on the air there is lost, and
+  frames that begin at the same instant are all lost. 802.11 receivers synchronise on the
+  first preamble they detect and, at equal powers, go on decoding it: the hidden terminal
+  A - B - C then delivers 1 - g of A's frames, g the share of time C is on the air, as an
+  ns-3 802.11b reference does (``bench/bench_mac.py`` quotes it). ``capture = "none"``: overlapping receptions are all lost
+  (the textbook ALOHA and hidden-terminal models, and this module's rule before).
+- the log-distance model (:mod:`netsim.reception`): a frame is decoded when its SINR over
+  every reception that overlaps it clears the threshold, so a locked frame survives a
+  later one as long as it stays that far above it, and a near sender can capture the
+  receiver from a far one. A later frame that clears the threshold over the locked one
+  and the others takes the receiver over, and the locked one is lost; with a threshold
+  of 0 dB or more that is the SINR rule itself (two overlapping frames cannot both clear
+  it), below 0 dB it decides which of two frames that both clear it is decoded (the later,
+  or of two that begin together the stronger; equal ones are both lost). With equal
+  powers every frame sees 0 dB, so "first frame wins" is not this model's to express.
 
 When a frame goes on the air (:class:`Mac` subclasses)
 ------------------------------------------------------
@@ -31,16 +47,32 @@ queue goes on the air, and the next one waits until it has left.
   interference (the graph neighbours, or those within ``sensing_range_m``) and is
   instantaneous (propagation over a swarm's kilometres is microseconds), but takes one
   slot to see a transmission: UAVs whose count downs end in the same slot all transmit,
-  and collide. A frame that finds the medium idle, and idle for
-  at least DIFS, goes at once; any other draws a backoff of ``U{0 .. cw_slots - 1}`` slots,
-  which counts down only while the medium has been idle for DIFS and freezes while it is
-  busy; the slot that ends the DIFS after a busy stretch counts down one (the standard's
-  rule, and the step of Bianchi's model, against which it is validated). After its own
-  transmission a UAV draws a fresh backoff for its next frame (post-backoff). At t = 0
-  every medium counts as having just fallen idle, so UAVs that all send their first frame
-  at t = 0 draw backoffs rather than all colliding in the first slot (as the start-up
-  jitter of real radios would have them). Broadcasts are not acknowledged, so their
-  window never grows and nothing is retried.
+  and collide. A frame that finds the medium busy, or idle for less than DIFS, draws a
+  backoff of ``U{0 .. cw_slots - 1}`` slots, which counts down only after the medium has
+  been idle for DIFS and freezes while it is busy. After its own transmission a UAV draws
+  a fresh backoff for its next frame (post-backoff). At t = 0 every medium counts as
+  having just fallen idle, so UAVs that all send their first frame at t = 0 draw backoffs
+  rather than all colliding in the first slot (as the start-up jitter of real radios
+  would have them). Broadcasts are not acknowledged, so their window never grows and
+  nothing is retried. ``cw_counting`` chooses between two rules of the standards:
+
+  * ``"dcf"`` (the default), plain DCF (802.11-2016, 10.3.4.3; ns-3's
+    ``ChannelAccessManager::UpdateBackoff``: "For DCA we only decrement at the end of
+    each clear slot after DIFS"): a count down frozen with c slots left goes c idle slots
+    after the DIFS that follows the busy stretch. A frame that finds the medium idle
+    (for at least DIFS) and no backoff pending goes DIFS after it arrived, if the medium
+    stays idle so long (10.3.4.2); if it turns busy meanwhile, the frame draws a backoff,
+    as the standard says (ns-3 keeps a backoff of none). Frames queued at
+    the same instant to an idle medium therefore all go DIFS later and collide: agents
+    whose timers fire together need a send jitter of their own (as MANET protocols
+    jitter their broadcasts, RFC 5148). Validated against its own renewal model
+    (``bench/bench_mac.py``, ``dcf_broadcast``) and an ns-3 reference.
+  * ``"bianchi"``: the busy stretch counts as one slot: the slot that ends the DIFS
+    after it decrements the count (the step of Bianchi's model, and EDCA's rule for QoS
+    stations), and a frame that finds the medium idle for DIFS goes at once. This was
+    the only rule before; validated against Bianchi's model. Frames queued at one
+    instant go one at a time there only because carrier sense sees, in event order, a
+    frame that began at the same instant.
 
   A link-layer unicast (a hop of ``routing="shortest"``) is acknowledged, as in DCF. Its
   receiver, once it has decoded the frame, sends an ACK of ``ack_bytes`` after SIFS,
@@ -59,7 +91,7 @@ queue goes on the air, and the next one waits until it has left.
   Bianchi's model, which has all stations count again together (``bench/bench_mac.py``),
   that head start gives 0.9-2.7 % more throughput for 5-50 saturated senders (the
   colliders sit out part of the next contention) and a share of frames given up
-  within 20 % of the model's.
+  within 20 % of the model's (with ``cw_counting = "bianchi"``, the model's rule).
 
 Every draw (the backoffs) comes from the run's generator, in event order: uniform
 draws taken a block at a time (``netsim.channel.DrawBuffer``), a backoff from a window
@@ -356,7 +388,8 @@ class Csma(Mac):
     Per node: ``left`` backoff slots pending (None: none), counted down from
     ``count_from`` (None: frozen, or in no count down), and whether a frame waits. A
     backoff runs whether a frame waits or not (the post-backoff after a transmission), so
-    a frame that arrives after it has run out goes at once on a medium idle for DIFS.
+    a frame that arrives after it has run out goes on a medium idle for DIFS: DIFS later
+    (plain DCF, a backoff of no slots counted from then), or at once (Bianchi's counting).
     """
 
     def __init__(

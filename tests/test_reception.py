@@ -80,12 +80,17 @@ def test_nakagami_fading_follows_the_upper_regularised_gamma():
     assert got == pytest.approx(expected, abs=0.01)
 
 
-def _near_and_far(reception: str) -> tuple[Network, list[tuple[int, int]]]:
-    """Hub 0; UAV 1 at 10 m and UAV 2 at 200 m send overlapping frames (pure ALOHA)."""
+def _near_and_far(reception: str, capture: str = "first") -> tuple[Network, list[tuple[int, int]]]:
+    """Hub 0; UAV 1 at 10 m and UAV 2 at 200 m send overlapping frames (pure ALOHA), 2's
+    first."""
     env = simpy.Environment()
     where = np.array([[0.0, 0.0, 50.0], [10.0, 0.0, 50.0], [-200.0, 0.0, 50.0]])
     channel = ChannelConfig(
-        latency=ConstantLatency(0.0), bitrate_bps=1e6, mac="aloha", reception=reception
+        latency=ConstantLatency(0.0),
+        bitrate_bps=1e6,
+        mac="aloha",
+        reception=reception,
+        capture=capture,
     )
     heard: list[tuple[int, int]] = []
     network = Network(
@@ -104,10 +109,14 @@ def _near_and_far(reception: str) -> tuple[Network, list[tuple[int, int]]]:
 
 
 def test_a_near_sender_captures_the_receiver_a_disk_cannot():
+    """By SINR the later, near frame takes the receiver; the disk model keeps the first
+    (first-frame capture) or loses both (no capture)."""
     captured, heard = _near_and_far("logdistance")
     assert heard == [(0, 1)]  # 1's frame, 23 dB above 2's, is decoded; 2's is not
     assert captured.counters().collisions == 1
     disk, heard = _near_and_far("disk")
+    assert heard == [(0, 2)] and disk.counters().collisions == 1
+    disk, heard = _near_and_far("disk", capture="none")
     assert heard == [] and disk.counters().collisions == 2
 
 
