@@ -30,7 +30,8 @@ Columns of ``medium.csv`` (one row per run)
 of each measure with its 95 % Student-t interval. ``medium.png``/``.svg``: the measures
 against the swarm's size, a line per protocol and range.
 
-Run: ``python -m analysis.medium [--out DIR] [--seeds 5] [--workers 2]`` (about 45
+Run: ``python -m analysis.medium [--out DIR] [--seeds 5] [--workers 2] [--cw-counting
+dcf|bianchi]`` (the README's table is ``--cw-counting bianchi``, about 45
 minutes on two cores at 5 seeds; the 200-UAV runs take 1-7 minutes each).
 """
 
@@ -50,6 +51,7 @@ import numpy as np
 
 from analysis.mobility import summarise, write_csv
 from analysis.sweep import flatten, journaled_tasks, open_executor
+from netsim.channel import CW_COUNTINGS
 from netsim.runner import RunConfig, run
 
 SIZES = (20, 50, 100, 200)
@@ -95,15 +97,17 @@ def tx_power_for_range_dbm(range_m: float, config: RunConfig | None = None) -> f
 
 @dataclasses.dataclass(frozen=True)
 class MediumTask:
-    """One run of the study: a protocol, a swarm size, a radio range and a seed."""
+    """One run of the study: a protocol, a swarm size, a radio range, a seed, and how CSMA
+    counts its backoff (``RunConfig.cw_counting``)."""
 
     protocol: str
     n_uavs: int
     range_m: float
     seed: int
+    cw_counting: str = "dcf"
 
     def key(self) -> str:
-        return json.dumps([self.protocol, self.n_uavs, self.range_m, self.seed])
+        return json.dumps([self.protocol, self.n_uavs, self.range_m, self.seed, self.cw_counting])
 
     def config(self) -> RunConfig:
         """The run's configuration (module docstring)."""
@@ -116,6 +120,7 @@ class MediumTask:
             latency=LATENCY,
             bitrate_bps=BITRATE_BPS,
             mac="csma",
+            cw_counting=self.cw_counting,
             reception="logdistance",
             fading="rayleigh",
             tx_power_dbm=tx_power_for_range_dbm(self.range_m),
@@ -155,10 +160,10 @@ def run_task(task: MediumTask) -> dict[str, Any]:
     }
 
 
-def tasks(seeds: int) -> list[MediumTask]:
+def tasks(seeds: int, cw_counting: str = "dcf") -> list[MediumTask]:
     """The grid, small runs first (so the first rows come quickly)."""
     return [
-        MediumTask(protocol, n, r, seed)
+        MediumTask(protocol, n, r, seed, cw_counting)
         for n in SIZES
         for r in RANGES_M
         for protocol in PROTOCOLS
@@ -166,10 +171,17 @@ def tasks(seeds: int) -> list[MediumTask]:
     ]
 
 
-def run_study(out: Path, seeds: int, executor: Any, progress: bool) -> list[dict[str, Any]]:
+def run_study(
+    out: Path, seeds: int, executor: Any, progress: bool, cw_counting: str = "dcf"
+) -> list[dict[str, Any]]:
     """Every run of the grid, journaled in ``OUT/medium.jsonl``; rows in grid order."""
     return journaled_tasks(
-        run_task, tasks(seeds), executor, out / "medium.jsonl", what="medium", progress=progress
+        run_task,
+        tasks(seeds, cw_counting),
+        executor,
+        out / "medium.jsonl",
+        what="medium",
+        progress=progress,
     )
 
 
@@ -245,13 +257,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--out", default="runs/medium", help="output directory")
     parser.add_argument("--seeds", type=int, default=5, help="seeds per cell (default 5)")
     parser.add_argument("--workers", type=int, default=None, help="worker processes")
+    parser.add_argument(
+        "--cw-counting",
+        choices=CW_COUNTINGS,
+        default="dcf",
+        help="CSMA's backoff counting (netsim run --cw-counting; default %(default)s)",
+    )
     args = parser.parse_args(argv)
     if args.seeds < 1:
         parser.error("--seeds must be at least 1")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     with open_executor(args.workers) as executor:
-        rows = run_study(out, args.seeds, executor, sys.stderr.isatty())
+        rows = run_study(out, args.seeds, executor, sys.stderr.isatty(), args.cw_counting)
     write_csv(out / "medium.csv", rows)
     summary = summarise(rows, ("protocol", "n_uavs", "range_m"), MEASURES)
     write_csv(out / "medium_summary.csv", summary)

@@ -24,8 +24,9 @@ one frame at a time (preamble capture):
   frames that begin at the same instant are all lost. 802.11 receivers synchronise on the
   first preamble they detect and, at equal powers, go on decoding it: the hidden terminal
   A - B - C then delivers 1 - g of A's frames, g the share of time C is on the air, as an
-  ns-3 802.11b reference does (``bench/bench_mac.py`` quotes it). ``capture = "none"``: overlapping receptions are all lost
-  (the textbook ALOHA and hidden-terminal models, and this module's rule before).
+  ns-3 802.11b reference does (``bench/bench_mac.py`` quotes it). ``capture = "none"``:
+  overlapping receptions are all lost (the textbook ALOHA and hidden-terminal models, and
+  this module's rule before).
 - the log-distance model (:mod:`netsim.reception`): a frame is decoded when its SINR over
   every reception that overlaps it clears the threshold, so a locked frame survives a
   later one as long as it stays that far above it, and a near sender can capture the

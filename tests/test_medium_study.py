@@ -59,6 +59,8 @@ def test_the_world_where_a_straggler_lost_its_only_lineage_converges():
     needs a lineage any more: what stays checked is that the world decides, and fast."""
     from netsim.runner import run
 
-    result = run(medium.MediumTask("dcsdm", 100, 50.0, 0).config())
+    # Bianchi's counting, the study's rule then: under plain DCF, without a send jitter of
+    # its own, DCSDM's agents collide in lockstep and decide alone (netsim.mac).
+    result = run(medium.MediumTask("dcsdm", 100, 50.0, 0, "bianchi").config())
     assert result.converged, result.end_reason
     assert result.sim.decision_time_s < 10.0
