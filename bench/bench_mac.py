@@ -30,7 +30,7 @@ Prints, in one run:
    under CSMA against the same run without a MAC, wall time (goals: >= 0.25x and <= 3x).
 
 Run: ``python bench/bench_mac.py [--frames 50000] [--seconds 10] [--reference-seconds 8]``
-(about five minutes on one core).
+(six and a half minutes on a loaded two-core machine).
 """
 
 from __future__ import annotations
@@ -669,7 +669,10 @@ def print_reference_tables(seconds: float) -> None:
         "time, delivery = decoded / offered (saturated: / sent), access delay from the head "
         "of the queue to the air; ref = issue 27's ns-3 3.44 reference, where it quotes one"
     )
-    print("   one collision domain (a complete graph), model S = min(G, S_sat of dcf_broadcast)")
+    print(
+        "   one collision domain (a complete graph); model S: dcf_broadcast, saturated (at a "
+        "finite G above it the queues grow and S falls to it as the run goes on)"
+    )
     print(
         f"   {'n':>3} {'G':>5} {'delivery':>9} {'S':>7} {'model S':>8} {'delay ms':>9} "
         f"{'ref delivery':>13} {'ref S':>6}"
@@ -678,12 +681,12 @@ def print_reference_tables(seconds: float) -> None:
         saturated = dcf_broadcast(n, cw, slot_s, REFERENCE_AIRTIME_S, difs_s)
         for load in LOADS:
             point = offered_load(nx.complete_graph(n), range(n), load, seconds, seed=0)
-            model = saturated if load is None else min(load, saturated)
+            model = f"{saturated:>8.4f}" if load is None else f"{'':>8}"
             ref = REFERENCE_SINGLE.get((n, load))
             quoted = f"{ref[0]:>13.4f} {ref[1]:>6.3f}" if ref else f"{'':>13} {'':>6}"
             print(
                 f"   {n:>3} {'sat' if load is None else load:>5} {point.delivery:>9.4f} "
-                f"{point.s:>7.4f} {model:>8.4f} {1e3 * point.access_delay_s:>9.3f} {quoted}"
+                f"{point.s:>7.4f} {model} {1e3 * point.access_delay_s:>9.3f} {quoted}"
             )
     print(
         "   hidden terminal A - B - C (A, C hidden, each G / 2): B's delivery with capture "
