@@ -30,7 +30,7 @@ Prints, in one run:
    under CSMA against the same run without a MAC, wall time (goals: >= 0.25x and <= 3x).
 
 Run: ``python bench/bench_mac.py [--frames 50000] [--seconds 10] [--reference-seconds 8]``
-(six and a half minutes on a loaded two-core machine).
+(5-6.5 minutes on a loaded two-core machine).
 """
 
 from __future__ import annotations
