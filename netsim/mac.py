@@ -15,10 +15,27 @@ A reception fails -- a *collision*, counted apart from the channel's losses -- w
 - the receiver itself transmits during it (a radio is half duplex).
 
 A reception the channel loses (``loss``) still occupies the receiver and can make others
-collide: the energy arrives whether or not the frame can be decoded. With the disk model
-(``reception = "disk"``) there is no capture: overlapping receptions are all lost; with
-the log-distance model (:mod:`netsim.reception`) a frame is decoded when its SINR over the
-overlapping ones clears the threshold, so a near sender can capture the receiver.
+collide: the energy arrives whether or not the frame can be decoded. A receiver decodes
+one frame at a time (preamble capture):
+
+- the disk model (``reception = "disk"``), ``capture = "first"`` (the default): the
+  receiver locks on the first frame that reaches it while it hears nothing else and keeps
+  it to the end; a frame that begins while another is on the air there is lost, and
+  frames that begin at the same instant are all lost. 802.11 receivers synchronise on the
+  first preamble they detect and, at equal powers, go on decoding it: the hidden terminal
+  A - B - C then delivers 1 - g of A's frames, g the share of time C is on the air, as an
+  ns-3 802.11b reference does (``bench/bench_mac.py`` quotes it). ``capture = "none"``:
+  overlapping receptions are all lost (the textbook ALOHA and hidden-terminal models, and
+  this module's rule before).
+- the log-distance model (:mod:`netsim.reception`): a frame is decoded when its SINR over
+  every reception that overlaps it clears the threshold, so a locked frame survives a
+  later one as long as it stays that far above it, and a near sender can capture the
+  receiver from a far one. A later frame that clears the threshold over the locked one
+  and the others takes the receiver over, and the locked one is lost; with a threshold
+  of 0 dB or more that is the SINR rule itself (two overlapping frames cannot both clear
+  it), below 0 dB it decides which of two frames that both clear it is decoded (the later,
+  or of two that begin together the stronger; equal ones are both lost). With equal
+  powers every frame sees 0 dB, so "first frame wins" is not this model's to express.
 
 When a frame goes on the air (:class:`Mac` subclasses)
 ------------------------------------------------------
@@ -31,16 +48,32 @@ queue goes on the air, and the next one waits until it has left.
   interference (the graph neighbours, or those within ``sensing_range_m``) and is
   instantaneous (propagation over a swarm's kilometres is microseconds), but takes one
   slot to see a transmission: UAVs whose count downs end in the same slot all transmit,
-  and collide. A frame that finds the medium idle, and idle for
-  at least DIFS, goes at once; any other draws a backoff of ``U{0 .. cw_slots - 1}`` slots,
-  which counts down only while the medium has been idle for DIFS and freezes while it is
-  busy; the slot that ends the DIFS after a busy stretch counts down one (the standard's
-  rule, and the step of Bianchi's model, against which it is validated). After its own
-  transmission a UAV draws a fresh backoff for its next frame (post-backoff). At t = 0
-  every medium counts as having just fallen idle, so UAVs that all send their first frame
-  at t = 0 draw backoffs rather than all colliding in the first slot (as the start-up
-  jitter of real radios would have them). Broadcasts are not acknowledged, so their
-  window never grows and nothing is retried.
+  and collide. A frame that finds the medium busy, or idle for less than DIFS, draws a
+  backoff of ``U{0 .. cw_slots - 1}`` slots, which counts down only after the medium has
+  been idle for DIFS and freezes while it is busy. After its own transmission a UAV draws
+  a fresh backoff for its next frame (post-backoff). At t = 0 every medium counts as
+  having just fallen idle, so UAVs that all send their first frame at t = 0 draw backoffs
+  rather than all colliding in the first slot (as the start-up jitter of real radios
+  would have them). Broadcasts are not acknowledged, so their window never grows and
+  nothing is retried. ``cw_counting`` chooses between two rules of the standards:
+
+  * ``"dcf"`` (the default), plain DCF (802.11-2016, 10.3.4.3; ns-3's
+    ``ChannelAccessManager::UpdateBackoff``: "For DCA we only decrement at the end of
+    each clear slot after DIFS"): a count down frozen with c slots left goes c idle slots
+    after the DIFS that follows the busy stretch. A frame that finds the medium idle
+    (for at least DIFS) and no backoff pending goes DIFS after it arrived, if the medium
+    stays idle so long (10.3.4.2); if it turns busy meanwhile, the frame draws a backoff,
+    as the standard says (ns-3 keeps a backoff of none). Frames queued at
+    the same instant to an idle medium therefore all go DIFS later and collide: agents
+    whose timers fire together need a send jitter of their own (as MANET protocols
+    jitter their broadcasts, RFC 5148). Validated against its own renewal model
+    (``bench/bench_mac.py``, ``dcf_broadcast``) and an ns-3 reference.
+  * ``"bianchi"``: the busy stretch counts as one slot: the slot that ends the DIFS
+    after it decrements the count (the step of Bianchi's model, and EDCA's rule for QoS
+    stations), and a frame that finds the medium idle for DIFS goes at once. This was
+    the only rule before; validated against Bianchi's model. Frames queued at one
+    instant go one at a time there only because carrier sense sees, in event order, a
+    frame that began at the same instant.
 
   A link-layer unicast (a hop of ``routing="shortest"``) is acknowledged, as in DCF. Its
   receiver, once it has decoded the frame, sends an ACK of ``ack_bytes`` after SIFS,
@@ -59,7 +92,7 @@ queue goes on the air, and the next one waits until it has left.
   Bianchi's model, which has all stations count again together (``bench/bench_mac.py``),
   that head start gives 0.9-2.7 % more throughput for 5-50 saturated senders (the
   colliders sit out part of the next contention) and a share of frames given up
-  within 20 % of the model's.
+  within 20 % of the model's (with ``cw_counting = "bianchi"``, the model's rule).
 
 Every draw (the backoffs) comes from the run's generator, in event order: uniform
 draws taken a block at a time (``netsim.channel.DrawBuffer``), a backoff from a window
@@ -103,11 +136,16 @@ class Medium:
     powers : whether receptions are judged on their powers (a reception model's SINR),
         which needs every reception that overlapped one until it ends; without, the marks
         made when a transmission begins are all the judging there is.
+    capture : the disk model's first-frame capture (``ChannelConfig.capture``): a
+        reception survives the ones that begin after it; without, overlaps lose both.
     """
 
-    def __init__(self, neighbours: list[tuple[int, ...]], powers: bool = False) -> None:
+    def __init__(
+        self, neighbours: list[tuple[int, ...]], powers: bool = False, capture: bool = False
+    ) -> None:
         n = len(neighbours)
         self._powers = powers
+        self._capture = capture
         # The network's own list, not a copy: kills and moving links update it in place.
         self.neighbours = neighbours
         # Per receiver, what reached it (begin, end, frame, power, reception) and what it
@@ -170,7 +208,7 @@ class Medium:
         busy = []
         receptions = []
         on_air_near, all_heard, sending_until = self.on_air_near, self._heard, self._sending_until
-        busy_from = self._busy_from
+        busy_from, capture = self._busy_from, self._capture
         powers = repeat(1.0) if powers_mw is None else powers_mw
         for r, power in zip(reached, powers, strict=False):
             heard = all_heard[r]
@@ -181,7 +219,12 @@ class Medium:
             ok = sending_until[r] <= lo
             for b, e, _, _, other in heard:
                 if b < hi and e > lo:
-                    other[0] = ok = False
+                    # With capture the receiver keeps the frame whose preamble it locked on
+                    # first: only the one that began later is lost (both, if together).
+                    if not capture or b > begin - TOUCH_S:
+                        other[0] = False
+                    if not capture or b < begin + TOUCH_S:
+                        ok = False
             clean = [ok]
             heard.append((begin, end, frame, power, clean))
             receptions.append(clean)
@@ -229,27 +272,46 @@ class Medium:
         once it has: "ok", "collided" (another transmission reached it meanwhile, or it
         transmitted) or, with a reception model, "faded" (too weak over noise alone).
 
-        With the disk model any overlap collides; with a reception model the frame is
-        decoded if its SINR over the overlapping ones clears the threshold (capture), and
-        a transmission of the receiver's own always collides. Intervals that only touch
-        (back to back in slots) do not overlap: times closer than :data:`TOUCH_S` count
-        as equal."""
+        With the disk model the marks of :meth:`start` decide (any overlap, or with
+        capture one that began first or together); with a reception model the frame is
+        decoded if its SINR over the overlapping ones clears the threshold (capture),
+        unless a frame that began later clears it too and takes the receiver over (only
+        possible below 0 dB); a transmission of the receiver's own always collides.
+        Intervals that only touch (back to back in slots) do not overlap: times closer
+        than :data:`TOUCH_S` count as equal."""
         if reception is None:
             return "ok" if clean[0] else "collided"
-        signal, interference, overlapped = 0.0, 0.0, False
         heard = self._heard[receiver]
         mine = next(entry for entry in heard if entry[2] == frame)
         lo, hi = mine[0] + TOUCH_S, mine[1] - TOUCH_S
         if any(b < hi and e > lo for b, e in self._own[receiver]):
             return "collided"
         signal = mine[3]
-        for b, e, other, power, _ in heard:
-            if other != frame and b < hi and e > lo:
-                overlapped = True
-                interference += power
-        if reception.decodes(signal, interference):
-            return "ok"
-        return "collided" if overlapped and reception.decodes(signal) else "faded"
+        rivals = self._overlapping(heard, mine[0], mine[1], frame)
+        if not reception.decodes(signal, sum(entry[3] for entry in rivals)):
+            return "collided" if rivals and reception.decodes(signal) else "faded"
+        if reception.threshold < 1.0:
+            # Below 0 dB two overlapping frames can both clear the threshold, but a
+            # receiver decodes one: a frame that begins later (or together, and no weaker)
+            # and clears it too captures the receiver from this one.
+            for b, e, other, power, _ in rivals:
+                later = b > mine[0] + TOUCH_S or (b >= mine[0] - TOUCH_S and power >= signal)
+                if later:
+                    theirs = self._overlapping(heard, b, e, other)
+                    if reception.decodes(power, sum(entry[3] for entry in theirs)):
+                        return "collided"
+        return "ok"
+
+    @staticmethod
+    def _overlapping(
+        heard: deque[tuple[float, float, int, float, list[bool]]],
+        begin: float,
+        end: float,
+        frame: int,
+    ) -> list[tuple[float, float, int, float, list[bool]]]:
+        """The receptions in ``heard`` other than ``frame`` that overlap [begin, end]."""
+        lo, hi = begin + TOUCH_S, end - TOUCH_S
+        return [entry for entry in heard if entry[2] != frame and entry[0] < hi and entry[1] > lo]
 
     def busy_share(self, now: float) -> float:
         """Mean over nodes of the share of [0, now] their medium was busy."""
@@ -327,7 +389,8 @@ class Csma(Mac):
     Per node: ``left`` backoff slots pending (None: none), counted down from
     ``count_from`` (None: frozen, or in no count down), and whether a frame waits. A
     backoff runs whether a frame waits or not (the post-backoff after a transmission), so
-    a frame that arrives after it has run out goes at once on a medium idle for DIFS.
+    a frame that arrives after it has run out goes on a medium idle for DIFS: DIFS later
+    (plain DCF, a backoff of no slots counted from then), or at once (Bianchi's counting).
     """
 
     def __init__(
@@ -341,6 +404,7 @@ class Csma(Mac):
         super().__init__(env, medium, transmit, channel, rng)
         n = len(medium.neighbours)
         self.difs_s, self.cw, self.cw_max = channel.difs_s, channel.cw_slots, channel.cw_max_slots
+        self._bianchi = channel.cw_counting == "bianchi"
         self._waiting = [False] * n
         self._left: list[int | None] = [None] * n
         self._count_from: list[float | None] = [None] * n
@@ -351,6 +415,8 @@ class Csma(Mac):
         # frozen k times costs one event per firing, not one per freeze.
         self._timer_due: list[float | None] = [None] * n
         self._frozen = [False] * n  # its count down was frozen by a busy medium
+        # Its frame arrived to an idle medium and waits out DIFS with no backoff (DCF).
+        self._on_arrival = [False] * n
         # Backoffs are floor(u * window) of uniform draws taken a block at a time: one
         # numpy call per backoff would cost more than the rest of a frame's MAC work.
         self._uniform = DrawBuffer(self._rng.random)
@@ -373,7 +439,15 @@ class Csma(Mac):
                 self._arm(node, start + (self._left[node] or 0) * self.slot_s, now)
             return
         if idle and now - self._idle_since[node] >= self.difs_s:
-            self._go(node)
+            if self._bianchi:
+                self._go(node)
+                return
+            # Plain DCF: the frame goes if the medium stays idle for DIFS from now on, as a
+            # backoff of no slots counted from then.
+            self._left[node] = 0
+            self._on_arrival[node] = True
+            self._count_from[node] = now + self.difs_s
+            self._arm(node, now + self.difs_s, now)
             return
         self._left[node] = self._backoff_slots(self.cw)
         if idle:
@@ -428,7 +502,7 @@ class Csma(Mac):
             self._go(node)
 
     def _go(self, node: int) -> None:
-        self._waiting[node] = False
+        self._waiting[node] = self._on_arrival[node] = False
         self._left[node] = self._count_from[node] = self._timer_due[node] = None
         self._generation[node] += 1
         self._transmit(node)
@@ -458,6 +532,11 @@ class Csma(Mac):
         self._frozen[node] = True
         if self._waiting[node]:
             self.deferrals[node] += 1
+        if self._on_arrival[node]:
+            # The medium turned busy within the DIFS after the frame arrived: the random
+            # backoff procedure follows (802.11-2016, 10.3.4.2).
+            self._on_arrival[node] = False
+            self._left[node] = self._backoff_slots(self.cw)
 
     def idle(self, nodes: Sequence[int]) -> None:
         now, left, frozen = self.env.now, self._left, self._frozen
@@ -465,11 +544,12 @@ class Csma(Mac):
             self._idle_since[node] = now
             if left[node] is not None:
                 if frozen[node]:
-                    # The busy stretch counts as one step of the count down: the slot that
-                    # ends the DIFS after it decrements (the standard's rule, as in
-                    # Bianchi's model).
-                    left[node] = max((left[node] or 0) - 1, 0)
                     frozen[node] = False
+                    if self._bianchi:
+                        # The busy stretch counts as one step of the count down, at the
+                        # end of the DIFS after it (Bianchi's model, EDCA's rule). Plain
+                        # DCF counts only the idle slots after DIFS.
+                        left[node] = max((left[node] or 0) - 1, 0)
                 self._resume(node, now)
 
     def sent(self, node: int) -> None:
@@ -477,7 +557,7 @@ class Csma(Mac):
         now = self.env.now
         self._idle_since[node] = now
         self._left[node] = self._backoff_slots(self.cw)
-        self._frozen[node] = False
+        self._frozen[node] = self._on_arrival[node] = False
         if self.medium.on_air_near[node] == 0:
             self._resume(node, now)
 
@@ -499,7 +579,7 @@ class Csma(Mac):
         window = min(self.cw << attempt, self.cw_max)
         self._waiting[node] = True
         self._left[node] = self._backoff_slots(window)
-        self._frozen[node] = False
+        self._frozen[node] = self._on_arrival[node] = False
         self._count_from[node] = None
         if self.medium.on_air_near[node] == 0:
             self._resume(node, self.env.now)
@@ -508,7 +588,7 @@ class Csma(Mac):
         self._waiting[node] = False
         self._left[node] = self._count_from[node] = self._timer_due[node] = None
         self._generation[node] += 1
-        self._frozen[node] = False
+        self._frozen[node] = self._on_arrival[node] = False
 
 
 def make_mac(
