@@ -828,15 +828,14 @@ def main() -> None:
         f"{1e6 * skeleton:.1f} us: csma keeps {skeleton / ours:.2f}x its rate (goal >= 0.25x)"
     )
     walls = {}
-    # Bianchi's counting: under plain DCF the paper's agents, on the same timers, collide
-    # every time and do not decide (netsim.mac), and a run that decides is what is timed.
+    # The default paced transport: without its jitter, under plain DCF, the paper's agents
+    # (on the same timers) collide every time and do not decide (netsim.mac).
     for mac in ("none", "csma"):
         config = RunConfig(
             mac=mac,
             bitrate_bps=BITRATE_BPS,
             latency="const:0.0001",
             fly=False,
-            cw_counting="bianchi",
         )
         best = math.inf
         for _ in range(args.repeat):
@@ -845,7 +844,7 @@ def main() -> None:
             best = min(best, time.perf_counter() - start)
         walls[mac] = best
         print(
-            f"   paper, --mac {mac} --cw-counting bianchi: {result.end_reason} at "
+            f"   paper, --mac {mac}: {result.end_reason} at "
             f"{result.sim.decision_time_s:.3f} s, "
             f"{result.sim.counters.transmissions} frames, "
             f"{result.sim.counters.collisions} collisions, {best:.2f} s wall"

@@ -261,15 +261,14 @@ def test_frames_that_arrive_together_to_an_idle_medium_all_collide_in_plain_dcf(
 
 
 def test_dcsdm_over_csma_converges_and_counts_its_collisions():
-    """With Bianchi's counting: under plain DCF the paper's agents, whose timers fire at the
-    same instants, collide every time (the test above) and decide alone."""
+    """Under plain DCF, agents whose timers fire at the same instants collide every time
+    (the test above); the paced transport's jitter (``protocol.pacing``) spreads them."""
     config = RunConfig(
         mac="csma",
         bitrate_bps=1e6,
         latency="const:0.0001",
         fly=False,
         log_transmissions=True,
-        cw_counting="bianchi",
     )
     result = run(config)
     assert result.converged and result.evaluation.violations == ()

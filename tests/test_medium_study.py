@@ -22,8 +22,10 @@ def test_a_row_counts_the_medium_and_density_follows_the_range():
     far = medium.run_task(medium.MediumTask("dcsdm", 20, 200.0, 0))
     assert set(medium.MEASURES) <= set(near)
     assert near["mean_degree"] < far["mean_degree"] == pytest.approx(19.0)  # all hear all
+    # Hidden terminals at 50 m: some receptions overlap. At 200 m all hear all: carrier
+    # sense sees every frame, and the jittered agents (protocol.pacing) rarely collide.
+    assert near["collisions"] > far["collisions"] >= 0
     for row in (near, far):
-        assert row["collisions"] > 0  # one shared channel: some receptions overlap
         heard = row["receptions"] + row["collisions"] + row["faded"]
         assert row["collision_share"] == pytest.approx(row["collisions"] / heard)
         assert 0.0 < row["busy_share"] < 1.0
