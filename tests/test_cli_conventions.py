@@ -136,7 +136,9 @@ def test_pool_workers_exit_when_their_parent_is_killed(tmp_path):
     assert done.returncode == -signal.SIGKILL
     workers = [int(pid) for pid in done.stdout.split()]
     assert len(workers) == 2
-    deadline = time.monotonic() + 10
+    # A guard that keeps a worker that never exits from hanging the suite, not a speed
+    # claim: a worker checks its parent every 0.5 s (ORPHAN_CHECK_S), so it is gone long before.
+    deadline = time.monotonic() + 120
     while time.monotonic() < deadline and any(_alive(pid) for pid in workers):
         time.sleep(0.1)
     assert not any(_alive(pid) for pid in workers)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 import pytest
@@ -131,13 +130,17 @@ def test_rows_for_the_csv(engagement):
         assert type(r["gain"]) is float
 
 
-def test_random_200_by_20_is_fast():
+def test_random_200_by_20_is_the_single_pair_plans_at_scale():
+    # Its speed (the reason it is planned as whole arrays) is benchmarked, not tested.
     scenario = random_scenario(2, 200, 20)
-    compute_engagement(scenario)  # warm-up
-    start = time.perf_counter()
     eng = compute_engagement(scenario)
-    assert time.perf_counter() - start < 0.5
     assert eng.gain.shape == (200, 20)
+    for i in range(0, 200, 37):
+        for j, target in enumerate(scenario.targets):
+            plan = plan_arc_tangent(scenario.uavs[i], target.position_m, scenario.limits, 2.0)
+            assert plan.feasible == eng.feasible[i, j]
+            if plan.feasible:
+                assert plan.path_length_m == pytest.approx(eng.path_length_m[i, j])
 
 
 def test_bad_required_count_names_the_target():

@@ -120,10 +120,10 @@ def test_optimum_is_deterministic():
 
 @pytest.mark.parametrize(("n_u", "n_t", "max_required"), [(50, 15, 4), (50, 15, 8), (200, 20, 4)])
 @pytest.mark.parametrize("seed", range(3))
-def test_large_random_instances_solve_fast_and_valid(n_u, n_t, max_required, seed):
+def test_large_random_instances_are_valid_and_cannot_drop_a_target(n_u, n_t, max_required, seed):
+    # How fast HiGHS solves them is a benchmark (README, "Exact optimum"), not a test.
     problem = random_problem(np.random.default_rng(seed), n_u, n_t, max_required)
     opt = optimal_assignment(problem)
-    assert opt.wall_s < 1.0
     assert violations(problem, opt.assignment, priority=False) == []
     # Dropping any struck target frees its UAVs and must not raise G (else not optimal).
     for j in {j for j in opt.assignment if j is not None}:

@@ -774,11 +774,12 @@ def test_drawn_uav_names_are_dark_and_only_for_strikers_and_the_dead(recorded, n
     assert {f"U{rec.ids[k]} killed" for k in killed} <= set(rows[-1])
 
 
-def test_recording_is_fast_enough_to_batch(recorded):
-    # One send_columns per entity: a 20-UAV run with its flight records in well under
-    # a second (one rr.log per sample would take several).
-    assert recorded["paper"].stats.wall_s < 2.0
-    assert sum(recorded["paper"].stats.rows.values()) > 5000
+def test_recording_is_written_in_batches(recorded):
+    # One send_columns per entity, not one rr.log per sample (which took several seconds
+    # for a 20-UAV flight): its thousands of rows come in a few chunks per entity.
+    rec = recorded["paper"]
+    assert sum(rec.stats.rows.values()) > 5000
+    assert max(len(batches) for batches in rec.chunks.values()) <= 4
 
 
 def recorded_rows(path: Path, entity: str, component: str) -> list[tuple[float, list]]:
