@@ -10,8 +10,12 @@ relaying by every UAV or by a backbone (half each), a shared medium (ALOHA, slot
 ALOHA or CSMA) on some of the runs with a bitrate, reception against distance
 (log-distance path loss, Rayleigh or Nakagami fading) on a quarter (on half of those
 with a shared medium, carrier sense and interference out to 400 m), and one run in four
-flown as a mission with one more UAV shot down in flight (restrike waves). Each run has
-a wall-clock bound. A run is a failure when it
+flown as a mission with one more UAV shot down in flight (restrike waves). Each run is
+bounded by simulated time (``until_s``, 120 s): one that reaches it ends ``time_bound``,
+an honest ending that is counted like the others. Here each run also has a wall-clock
+bound (``--wall``), which catches a livelock that never lets simulated time reach its
+bound; the slice in the tests has none, so a busy machine cannot fail it. A run is a
+failure when it
 
 * **hangs** (exceeds the wall bound) or **crashes** (raises anything);
 * says **converged** while its decision breaks a structural constraint, or while a
@@ -25,8 +29,9 @@ Anything else (disagreement under a partition, a time bound under total loss) is
 honest ending and is only counted. Every failure is kept as a one-line ``netsim
 run`` reproducer in ``--failures`` (default ``bench/soak_failures.txt``).
 
-Run: ``python bench/soak.py [--runs 2000] [--workers 2] [--seed 0] [--wall 60]``.
-A short slice of the same generator runs in CI (``tests/test_soak.py``).
+Run: ``python bench/soak.py [--runs 2000] [--workers 2] [--seed 0] [--wall 120]``.
+A short slice of the same generator runs in CI (``tests/test_soak.py``), bounded by
+simulated time alone.
 """
 
 from __future__ import annotations
@@ -53,13 +58,20 @@ FAMILIES = ("random", "scarce", "constrained")
 
 @dataclass(frozen=True)
 class Outcome:
-    """One soak run: its config, how it ended, and what is wrong with it (empty: fine)."""
+    """One soak run: its config, how it ended, and what is wrong with it (empty: fine).
+
+    ``end_s`` is the simulated time the decision stopped (``config.until_s`` when it
+    reached its bound) and ``events`` the SimPy events it took; both are 0 for a run that
+    hung or crashed. ``wall_s`` is the only field that depends on the machine.
+    """
 
     config: RunConfig
     end_reason: str
     failure: str
     detail: str
     wall_s: float
+    end_s: float = 0.0
+    events: int = 0
 
 
 def draw_config(rng: np.random.Generator) -> RunConfig:
@@ -170,11 +182,24 @@ def _alarm(signum, frame):  # pragma: no cover - only on a hang
     raise _WallBound
 
 
-def soak_one(config: RunConfig, wall_s: float) -> Outcome:
-    """Run ``config`` within ``wall_s`` seconds and classify it (module docstring)."""
+def soak_one(config: RunConfig, wall_s: float | None = None) -> Outcome:
+    """Run ``config`` and classify it (module docstring).
+
+    Parameters
+    ----------
+    config : the run; its ``until_s`` bounds it in simulated time.
+    wall_s : a wall-clock bound as well, seconds (a run over it is a ``hang``); None (the
+        tests) for none, so that how busy the machine is cannot change the outcome.
+
+    Returns
+    -------
+    The :class:`Outcome`; ``failure`` is empty for an honest ending, ``time_bound``
+    included.
+    """
     start = time.perf_counter()
-    signal.signal(signal.SIGALRM, _alarm)
-    signal.setitimer(signal.ITIMER_REAL, wall_s)
+    if wall_s is not None:
+        signal.signal(signal.SIGALRM, _alarm)
+        signal.setitimer(signal.ITIMER_REAL, wall_s)
     try:
         result = run(config)
     except _WallBound:
@@ -183,24 +208,31 @@ def soak_one(config: RunConfig, wall_s: float) -> Outcome:
         detail = f"{type(err).__name__}: {err}"
         return Outcome(config, "-", "crash", detail, time.perf_counter() - start)
     finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
+        if wall_s is not None:
+            signal.setitimer(signal.ITIMER_REAL, 0)
     wall = time.perf_counter() - start
     problem, sim = result.problem, result.sim
+
+    def outcome(failure: str = "", detail: str = "") -> Outcome:
+        return Outcome(
+            config, result.end_reason, failure, detail, wall, sim.end_s, sim.simpy_events
+        )
+
     commit = commit_times_s(sim)
     kill_at = dict(config.kills)
     for k, j in enumerate(result.assignment):
         uid = problem.uav_ids[k]
         if j is not None and not sim.alive[k] and (commit[k] is None or commit[k] > kill_at[uid]):
-            return Outcome(config, result.end_reason, "dead-uav", f"UAV {uid}", wall)
+            return outcome("dead-uav", f"UAV {uid}")
     if result.converged:
         broken = violations(problem, result.assignment, priority=False)
         if broken:
-            return Outcome(config, result.end_reason, "converged-but-invalid", broken[0], wall)
+            return outcome("converged-but-invalid", broken[0])
     if result.flight is not None:
         broken_mission = mission_problem(result)
         if broken_mission:
-            return Outcome(config, result.end_reason, "broken-mission", broken_mission, wall)
-    return Outcome(config, result.end_reason, "", "", wall)
+            return outcome("broken-mission", broken_mission)
+    return outcome()
 
 
 def mission_problem(result) -> str:
@@ -219,7 +251,7 @@ def mission_problem(result) -> str:
     return ""
 
 
-def _soak_task(args: tuple[RunConfig, float]) -> Outcome:
+def _soak_task(args: tuple[RunConfig, float | None]) -> Outcome:
     return soak_one(*args)
 
 
@@ -261,6 +293,9 @@ def main() -> int:
         print(f"{protocol:<14} {reason:<18} {n}")
     walls = np.array([o.wall_s for o in outcomes])
     print(f"wall per run: median {np.median(walls):.2f} s, max {walls.max():.1f} s")
+    events = max(o.events for o in outcomes)
+    bounded = sum(o.end_reason == "time_bound" for o in outcomes)
+    print(f"most SimPy events in a run: {events}; runs at the simulated bound: {bounded}")
     missions = [o for o in outcomes if o.config.fly]
     print(f"missions flown: {len(missions)}")
     for kind in ("hang", "crash", "converged-but-invalid", "dead-uav", "broken-mission"):
