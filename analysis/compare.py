@@ -914,15 +914,15 @@ class _Panel:
 
     Attributes
     ----------
-    column : the CSV column (it leads the panel title, after the world).
-    meaning : what the column is, for the title.
+    column : the CSV column (in the gids of the panel's points).
+    title : what the column is, in words, for the panel title (after the world).
     label : y-axis label, with the unit.
     methods : the methods that have the column.
     reference : the optimum's value, drawn as a dashed line (None: no line).
     """
 
     column: str
-    meaning: str
+    title: str
     label: str
     methods: tuple[str, ...]
     reference: float | None = None
@@ -932,17 +932,35 @@ _DECIDERS = tuple(m for m in METHODS if m != "optimum")
 _PANELS = (
     _Panel("ratio", "G / G*", "G / G* (1 = optimum)", _DECIDERS, 1.0),
     _Panel(
-        "excess_cost", "(G* - G) / c sum L*", "excess cost (optimum's path = 1)", _DECIDERS, 0.0
+        "excess_cost",
+        "excess cost, (G* - G) / c sum L*",
+        "excess cost (optimum's path = 1)",
+        _DECIDERS,
+        0.0,
     ),
     _Panel(
-        "decision_time_s", "the last decision change", "decision time (s, simulated)", DISTRIBUTED
+        "decision_time_s",
+        "decision time (the last decision change)",
+        "decision time (s, simulated)",
+        DISTRIBUTED,
     ),
     _Panel(
-        "transmissions", "frames on the air", "transmissions (frames, relays included)", DISTRIBUTED
+        "transmissions",
+        "transmissions (frames on the air)",
+        "frames, relays included",
+        DISTRIBUTED,
     ),
 )
 """The panels of :func:`compare_figure`: the optimum is the dashed reference line of the
 scores, and only the simulated methods have a decision time and messages."""
+
+FIGURES = {
+    "compare": ("ratio", "excess_cost"),
+    "compare-cost": ("decision_time_s", "transmissions"),
+}
+"""The comparison's figures (file stem -> the columns of its panels): the scores, and
+what the simulated methods' decisions cost. Two panels per row keep each figure within a
+page width of 1,600 px, with every box wide enough to read."""
 
 _GROUP_WIDTH = 0.8
 _GOLDEN = (math.sqrt(5) - 1) / 2
@@ -1016,8 +1034,9 @@ def _distributions(
         ax.axhline(panel.reference, color="black", linestyle="--", linewidth=1)
     ax.set_xticks(range(len(sizes)), sizes)
     ax.set_xlim(-0.5, len(sizes) - 0.5)
-    ax.set_title(f"{world}: {panel.column}\n{panel.meaning}", fontsize=10)
-    ax.set_ylabel(panel.label, fontsize=10)
+    ax.set_title(f"{world}: {panel.title}", fontsize=10)
+    ax.set_ylabel(panel.label, fontsize=9)
+    ax.tick_params(labelsize=8)
     ax.grid(alpha=0.3, axis="y", which="both")
 
 
@@ -1039,7 +1058,9 @@ def _failures(rows: Sequence[dict[str, Any]], cells: Sequence[tuple[str, str]]) 
     return "; ".join(parts)
 
 
-def compare_figure(rows: Sequence[dict[str, Any]]) -> Figure:
+def compare_figure(
+    rows: Sequence[dict[str, Any]], columns: Sequence[str] = FIGURES["compare"]
+) -> Figure | None:
     """Each method's results over the trials of each size, one panel row per world.
 
     Trials are independent random worlds, so they are drawn as a distribution per
@@ -1049,38 +1070,53 @@ def compare_figure(rows: Sequence[dict[str, Any]]) -> Figure:
     Parameters
     ----------
     rows : rows of :func:`run_compare` (the columns of ``compare.csv``).
+    columns : the columns to draw, a panel each (an entry of :data:`FIGURES`).
 
     Returns
     -------
-    A figure with one row of panels per world (in row order) and one column per entry
-    of ``_PANELS`` that some row has (the scores always), the sizes on x in row order:
-    ``ratio`` (G / G*) and ``excess_cost`` (every method but the optimum, which is the
-    dashed line at 1 and at 0), then ``decision_time_s`` and ``transmissions`` (the
-    distributed methods; a log axis when every value is positive), each column as wide
-    as the methods it shows. Per size and method: a box (quartiles, median in black,
-    white diamond = mean, whiskers to the furthest trial within 1.5 interquartile
-    ranges) over every trial with a value, converged or not (as the summary's means),
-    and one point per trial (gid ``WORLD/COLUMN/SIZE/METHOD``), crossed (gid
-    ``.../not-converged``) where the run did not converge; the legend names those
-    trials by their CSV ``trial`` number.
+    A figure at most ``analysis.plots.MAX_WIDTH_PX`` wide, with one row of panels per
+    world (in row order) and one column per entry of ``_PANELS`` in ``columns`` that
+    some row has (the scores always), the sizes on x in row order: ``ratio`` (G / G*)
+    and ``excess_cost`` (every method but the optimum, which is the dashed line at 1 and
+    at 0), ``decision_time_s`` and ``transmissions`` (the distributed methods; a log
+    axis when every value is positive), each column as wide as the methods it shows.
+    Per size and method: a box (quartiles, median in black, white diamond = mean,
+    whiskers to the furthest trial within 1.5 interquartile ranges) over every trial
+    with a value, converged or not (as the summary's means), and one point per trial
+    (gid ``WORLD/COLUMN/SIZE/METHOD``), crossed (gid ``.../not-converged``) where the
+    run did not converge; the legend names those trials by their CSV ``trial`` number.
+    None when no panel has anything to show (the costs of the optimum alone).
     """
+    import textwrap
+
     from matplotlib.figure import Figure
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
+    from analysis.plots import MAX_WIDTH_IN
+
     worlds = list(dict.fromkeys(r["world"] for r in rows))
     sizes = list(dict.fromkeys(r["size"] for r in rows))
-    present = [m for m in _COLOUR if any(r["method"] == m for r in rows)]
     # The score panels always stand: they hold the optimum, even alone.
     panels = [
         p
         for p in _PANELS
-        if p.reference is not None
-        or any(r["method"] in p.methods and r[p.column] is not None for r in rows)
+        if p.column in columns
+        and (
+            p.reference is not None
+            or any(r["method"] in p.methods and r[p.column] is not None for r in rows)
+        )
+    ]
+    if not panels:
+        return None
+    present = [
+        m
+        for m in _COLOUR
+        if any(r["method"] == m for r in rows) and any(m in p.methods for p in panels)
     ]
     widths = [max(1, sum(m in p.methods for m in present)) for p in panels]
     figure = Figure(
-        figsize=(2.0 + 0.55 * len(sizes) * sum(widths), 1.8 + 3.4 * len(worlds)),
+        figsize=(min(MAX_WIDTH_IN, 2.0 + 0.55 * len(sizes) * sum(widths)), 1.9 + 2.9 * len(worlds)),
         layout="constrained",
     )
     axes = figure.subplots(
@@ -1090,17 +1126,18 @@ def compare_figure(rows: Sequence[dict[str, Any]]) -> Figure:
         for ax, panel in zip(row_axes, panels, strict=True):
             _distributions(ax, rows, world, panel, sizes)
     for ax in axes[-1]:
-        ax.set_xlabel("size (UAVs x targets)", fontsize=10)
-    handles = [Patch(facecolor=_COLOUR[m], alpha=0.6, label=m) for m in present] + [
-        Line2D([], [], color="black", linestyle="--", label="optimum (G/G* 1, excess 0)"),
-        Line2D([], [], color="k", marker="D", markerfacecolor="w", ls="", label="mean"),
-    ]
+        ax.set_xlabel("size (UAVs x targets)", fontsize=9)
+    handles = [Patch(facecolor=_COLOUR[m], alpha=0.6, label=m) for m in present]
+    if any(p.reference is not None for p in panels):
+        line = Line2D([], [], color="black", linestyle="--", label="optimum (G/G* 1, excess 0)")
+        handles.append(line)
+    handles.append(Line2D([], [], color="k", marker="D", markerfacecolor="w", ls="", label="mean"))
     cells = list(dict.fromkeys((r["world"], r["size"]) for r in rows))
     failures = _failures(rows, cells)
     if failures:
-        label = f"run did not converge ({failures})"
+        label = textwrap.fill(f"run did not converge ({failures})", 110)
         handles.append(Line2D([], [], color="black", marker="x", linestyle="", label=label))
-    figure.legend(handles=handles, loc="outside lower center", ncols=5, fontsize=9)
+    figure.legend(handles=handles, loc="outside lower center", ncols=4, fontsize=8)
     trials = sorted(
         {len({r["trial"] for r in rows if (r["world"], r["size"]) == c}) for c in cells}
     )
@@ -1108,7 +1145,7 @@ def compare_figure(rows: Sequence[dict[str, Any]]) -> Figure:
     figure.suptitle(
         f"compare.csv: {count} trials per world and size, one point each\n"
         "box: quartiles and median (black), whiskers: furthest trial within 1.5 IQR",
-        fontsize=12,
+        fontsize=10,
     )
     return figure
 

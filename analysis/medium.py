@@ -30,8 +30,8 @@ Columns of ``medium.csv`` (one row per run)
 of each measure with its 95 % Student-t interval. ``medium.png``/``.svg``: the measures
 against the swarm's size, a line per protocol and range.
 
-Run: ``python -m analysis.medium [--out DIR] [--seeds 5] [--workers 2]`` (about 45
-minutes on two cores at 5 seeds; the 200-UAV runs take 1-7 minutes each).
+Run: ``python -m analysis.medium [--out DIR] [--seeds 5] [--workers 2] [--sizes 20,50,100,200]``
+(about 45 minutes on two cores at 5 seeds; the 200-UAV runs take 1-7 minutes each).
 """
 
 from __future__ import annotations
@@ -155,45 +155,78 @@ def run_task(task: MediumTask) -> dict[str, Any]:
     }
 
 
-def tasks(seeds: int) -> list[MediumTask]:
-    """The grid, small runs first (so the first rows come quickly)."""
+def tasks(seeds: int, sizes: Sequence[int] | None = None) -> list[MediumTask]:
+    """The grid over ``sizes`` (default :data:`SIZES`), small runs first (so the first
+    rows come quickly)."""
     return [
         MediumTask(protocol, n, r, seed)
-        for n in SIZES
+        for n in (SIZES if sizes is None else sizes)
         for r in RANGES_M
         for protocol in PROTOCOLS
         for seed in range(seeds)
     ]
 
 
-def run_study(out: Path, seeds: int, executor: Any, progress: bool) -> list[dict[str, Any]]:
+def run_study(
+    out: Path, seeds: int, executor: Any, progress: bool, sizes: Sequence[int] | None = None
+) -> list[dict[str, Any]]:
     """Every run of the grid, journaled in ``OUT/medium.jsonl``; rows in grid order."""
+    grid = tasks(seeds, sizes)
     return journaled_tasks(
-        run_task, tasks(seeds), executor, out / "medium.jsonl", what="medium", progress=progress
+        run_task, grid, executor, out / "medium.jsonl", what="medium", progress=progress
     )
 
 
 _PANELS = (
     ("converged_share", "share of runs converged", False),
-    ("decision_time_s", "decision time (s)", True),
-    ("transmissions", "frames sent", True),
-    ("bytes", "bytes sent", True),
-    ("collision_share", "collided / heard receptions", False),
-    ("busy_share", "medium busy share", False),
+    ("decision_time_s", "decision time (s, simulated)", True),
+    ("transmissions", "frames sent per run", True),
+    ("bytes", "bytes sent per run (B)", True),
+    ("collision_share", "share of heard receptions collided", False),
+    ("busy_share", "share of time the medium is busy", False),
 )
 _COLOURS = {"dcsdm": "tab:red", "cbaa": "tab:blue"}
 _DASHES = ("-", "--", ":")
+FIGURE_WIDTH_IN = 9.9
+"""1,485 px at 150 dpi: readable at a page width of 1,600 px."""
+
+
+def log_floor(values: np.ndarray) -> float:
+    """Where a log panel's clipped intervals end: half its smallest positive value.
+
+    Parameters
+    ----------
+    values : the panel's means and interval ends (any sign, NaN allowed).
+
+    Returns
+    -------
+    Half the smallest positive finite value (1 if there is none).
+    """
+    positive = values[np.isfinite(values) & (values > 0)]
+    return 0.5 * float(positive.min()) if positive.size else 1.0
 
 
 def medium_figure(summary: Sequence[dict[str, Any]]) -> Any:
     """A panel per measure against the swarm's size: a colour per protocol, a dash per
-    radio range, 95 % intervals as error bars."""
+    radio range, 95 % intervals as error bars.
+
+    The intervals are the summary's Student-t intervals of the mean. On a log axis an
+    interval whose lower end is at or below zero (few seeds, one slow run: 200 UAVs at
+    50 m once took 13.8 +- 20 s) is clipped at :func:`log_floor` and its end marked with a
+    downward triangle (gid ``clipped``), rather than drawn to a value the axis cannot hold.
+    Returns the figure.
+    """
     from matplotlib.figure import Figure
 
-    figure = Figure(figsize=(3.3 * 3, 2.8 * 2 + 0.4), layout="constrained")
+    from analysis.plots import label_log_axis
+
+    sizes = sorted({int(s["n_uavs"]) for s in summary})
+    figure = Figure(figsize=(FIGURE_WIDTH_IN, 2.8 * 2 + 0.5), layout="constrained")
     axes = figure.subplots(2, 3).ravel()
     ranges = sorted({s["range_m"] for s in summary})
     for ax, (measure, label, log) in zip(axes, _PANELS, strict=True):
+        lows = [s.get(f"{measure}_low", s[measure]) for s in summary]
+        floor = log_floor(np.array([*lows, *(s[measure] for s in summary)], dtype=float))
         for protocol, colour in _COLOURS.items():
             for range_m, dash in zip(ranges, _DASHES, strict=False):
                 cell = sorted(
@@ -204,20 +237,20 @@ def medium_figure(summary: Sequence[dict[str, Any]]) -> Any:
                     continue
                 x = np.array([s["n_uavs"] for s in cell], dtype=float)
                 y = np.array([s[measure] for s in cell], dtype=float)
+                err = None
                 if f"{measure}_low" in cell[0]:
-                    err = np.array(
-                        [
-                            [s[measure] - s[f"{measure}_low"] for s in cell],
-                            [s[f"{measure}_high"] - s[measure] for s in cell],
-                        ],
-                        dtype=float,
-                    )
-                else:
-                    err = None
+                    low = np.array([s[f"{measure}_low"] for s in cell], dtype=float)
+                    high = np.array([s[f"{measure}_high"] for s in cell], dtype=float)
+                    clipped = log & (low <= 0)
+                    low = np.where(clipped, floor, low)
+                    err = np.nan_to_num(np.array([y - low, high - y]))
+                    if clipped.any():
+                        ax.plot(x[clipped], low[clipped], ls="", marker="v", ms=5, color=colour)
+                        ax.lines[-1].set_gid("clipped")
                 ax.errorbar(
                     x,
                     y,
-                    yerr=None if err is None else np.nan_to_num(err),
+                    yerr=err,
                     color=colour,
                     ls=dash,
                     marker="o",
@@ -226,16 +259,25 @@ def medium_figure(summary: Sequence[dict[str, Any]]) -> Any:
                     label=f"{protocol}, R = {range_m:g} m",
                 )
         ax.set_xscale("log")
-        ax.set_xticks(list(SIZES), [str(n) for n in SIZES])
+        ax.set_xticks(sizes, [str(n) for n in sizes])
         ax.minorticks_off()
         if log:
             ax.set_yscale("log")
-        ax.set_xlabel("UAVs")
-        ax.set_title(label, fontsize=9)
+            label_log_axis(ax.yaxis)
+        else:  # a share: the whole of [0, 1], so that panels and studies compare
+            ax.set_ylim(-0.03, 1.03)
+        ax.set_xlabel("swarm size N (UAVs)", fontsize=9)
+        ax.set_title(label, fontsize=10)
         ax.grid(alpha=0.3)
     handles, labels = axes[0].get_legend_handles_labels()
     # Long handles, or the dashes of R = 100 m hide behind the marker and read as solid.
-    figure.legend(handles, labels, loc="outside lower center", ncol=6, fontsize=7, handlelength=4.5)
+    # Two columns: a protocol's three ranges one under the other.
+    figure.legend(handles, labels, loc="outside lower center", ncol=2, fontsize=8, handlelength=4.5)
+    seeds = "/".join(str(n) for n in sorted({s["runs"] for s in summary}))
+    title = f"means of {seeds} seeds per point with their 95 % intervals"
+    if any(line.get_gid() == "clipped" for ax in axes for line in ax.lines):
+        title += "; a triangle: the interval reaches 0 or below (clipped on the log axis)"
+    figure.suptitle(title, fontsize=9)
     return figure
 
 
@@ -245,13 +287,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--out", default="runs/medium", help="output directory")
     parser.add_argument("--seeds", type=int, default=5, help="seeds per cell (default 5)")
     parser.add_argument("--workers", type=int, default=None, help="worker processes")
+    parser.add_argument(
+        "--sizes",
+        default=",".join(map(str, SIZES)),
+        help="swarm sizes N, comma-separated (default: %(default)s; fewer for a short run)",
+    )
     args = parser.parse_args(argv)
     if args.seeds < 1:
         parser.error("--seeds must be at least 1")
+    try:
+        sizes = tuple(int(n) for n in args.sizes.split(","))
+    except ValueError:
+        parser.error(f"--sizes must be whole numbers separated by commas, got {args.sizes!r}")
+    if any(n < 1 for n in sizes):
+        parser.error("--sizes must be at least 1")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     with open_executor(args.workers) as executor:
-        rows = run_study(out, args.seeds, executor, sys.stderr.isatty())
+        rows = run_study(out, args.seeds, executor, sys.stderr.isatty(), sizes)
     write_csv(out / "medium.csv", rows)
     summary = summarise(rows, ("protocol", "n_uavs", "range_m"), MEASURES)
     write_csv(out / "medium_summary.csv", summary)

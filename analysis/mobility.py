@@ -25,13 +25,23 @@ Columns of the tidy tables (``latency.csv``, ``loss.csv``, ``restrike.csv``)
 ``end_reason``, ``decision_time_s``, ``transmissions``, ``link_changes``, ``G_ratio``
 (G / G* of the decision on the t = 0 plans), ``realised_G``, ``realised_ratio``
 (realised G / G*: what the flown mission earned, per unit of the best plan of t = 0),
-``targets_struck``, ``targets_lost``, ``mission_time_s``; part 3 adds ``kills``,
-``restrike`` (on/off), ``waves``.
+``targets_struck``, ``targets_lost``, ``mission_time_s``, ``converged_decision_time_s``
+(the decision time of a converged run, empty otherwise: a run that did not converge has
+no decision time, only its last decision change); part 3 adds ``kills``, ``restrike``
+(on/off), ``waves``.
 
 ``summary.csv`` has per part, world, mobility and x value the mean of each measure with
 its 95 % Student-t interval over the seeds; ``first_loss.csv`` the smallest latency at
 which some seed lost a target, per world and mobility. ``mobility.png``/``.svg`` draw
 parts 1-2, ``restrike.png``/``.svg`` part 3.
+
+How the figures mark convergence: a point whose runs all converged is filled, one where
+some did not is hollow, and one where none did is a cross. The decision-time panel draws
+the mean over converged runs; where none converged it draws the cross at the mean of the
+runs' last decision changes, off the line: a time at which the UAVs stopped, each with a
+decision of its own (at 1 s per hop every first round times out before anything
+arrives, so each UAV decides alone, early, and the swarm over-strikes), not a faster
+decision.
 """
 
 from __future__ import annotations
@@ -83,6 +93,7 @@ MEASURES = (
     "targets_struck",
     "targets_lost",
     "mission_time_s",
+    "converged_decision_time_s",
 )
 
 
@@ -107,25 +118,28 @@ def tidy(row: dict[str, Any]) -> dict[str, Any]:
         "targets_struck": get("outcome.targets_struck"),
         "targets_lost": get("outcome.targets_lost"),
         "mission_time_s": get("outcome.mission_time_s"),
+        "converged_decision_time_s": get("decision_time_s") if get("converged") else None,
     }
 
 
-def _spec(part: str, mobility: str, seeds: int) -> SweepSpec:
+def _spec(part: str, mobility: str, seeds: int, worlds: Sequence[str] = WORLDS) -> SweepSpec:
     base = RunConfig(fly=True, **MOBILITY[mobility])
-    common = {"scenario": WORLDS, "seed": tuple(range(seeds)), "base": base}
+    common = {"scenario": tuple(worlds), "seed": tuple(range(seeds)), "base": base}
     if part == "latency":
         return SweepSpec(latency=tuple(f"const:{s:g}" for s in LATENCIES_S), loss=(0.0,), **common)
     return SweepSpec(latency=(LOSS_LATENCY,), loss=LOSSES, **common)
 
 
-def sweep_parts(out: Path, seeds: int, executor: Any, progress: bool) -> dict[str, list[dict]]:
-    """Parts 1-2: four sweeps (part x mobility); returns their tidy rows per part."""
+def sweep_parts(
+    out: Path, seeds: int, executor: Any, progress: bool, worlds: Sequence[str] = WORLDS
+) -> dict[str, list[dict]]:
+    """Parts 1-2: four sweeps (part x mobility) over ``worlds``; returns their tidy rows
+    per part."""
     tables: dict[str, list[dict]] = {"latency": [], "loss": []}
     for part in tables:
         for mobility in MOBILITY:
-            rows = run_sweep(
-                _spec(part, mobility, seeds), out / f"{part}-{mobility}", executor, progress
-            )
+            spec = _spec(part, mobility, seeds, worlds)
+            rows = run_sweep(spec, out / f"{part}-{mobility}", executor, progress)
             tables[part] += [{**tidy(r), "mobility": mobility} for r in rows]
     return tables
 
@@ -180,11 +194,14 @@ def run_restrike(task: RestrikeTask) -> dict[str, Any]:
     }
 
 
-def restrike_part(out: Path, seeds: int, executor: Any, progress: bool) -> list[dict]:
-    """Part 3, journaled in ``OUT/restrike.jsonl`` (a finished task is never run again)."""
+def restrike_part(
+    out: Path, seeds: int, executor: Any, progress: bool, worlds: Sequence[str] = WORLDS
+) -> list[dict]:
+    """Part 3 over ``worlds``, journaled in ``OUT/restrike.jsonl`` (a finished task is never
+    run again)."""
     tasks = [
         RestrikeTask(world, seed, kills, restrike)
-        for world in WORLDS
+        for world in worlds
         for kills in KILLS
         for seed in range(seeds)
         for restrike in (True, False)
@@ -257,24 +274,72 @@ _PANELS = (
     ("decision_time_s", "decision time (s)"),
 )
 _STYLE = {"on": ("tab:red", "o", "mobility on"), "off": ("tab:blue", "s", "mobility off")}
+_COUNTS = ("targets_lost",)
+"""Measures that count whole things: integer ticks (a mean over seeds may fall between)."""
+FIGURE_WIDTH_IN = 10.4
+"""Both figures fit a page width of 1,600 px at their 150 dpi."""
+
+
+def convergence_class(share: float) -> str:
+    """How a point's marker shows its runs' convergence (module docstring).
+
+    Parameters
+    ----------
+    share : the share of its runs that converged.
+
+    Returns
+    -------
+    ``"all"`` (filled), ``"some"`` (hollow) or ``"none"`` (a cross).
+    """
+    return "all" if share >= 1.0 else "none" if share <= 0.0 else "some"
+
+
+def _draw_line(ax: Any, cell: Sequence[dict[str, Any]], x_name: str, measure: str, style) -> None:
+    """One mobility setting's points of one panel: line, interval and convergence marks."""
+    colour, marker, name = style
+    x = np.array([s[x_name] for s in cell], dtype=float)
+    kind = [convergence_class(s["converged_share"]) for s in cell]
+    # Decision time: converged runs only, and the cross off the line where none converged.
+    shown = "converged_decision_time_s" if measure == "decision_time_s" else measure
+    y = np.array([s[shown] for s in cell], dtype=float)
+    ax.plot(x, y, color=colour, lw=1.5, label=name)
+    if f"{shown}_low" in cell[0]:  # a share has no interval
+        low = np.array([s[f"{shown}_low"] for s in cell], dtype=float)
+        high = np.array([s[f"{shown}_high"] for s in cell], dtype=float)
+        ax.fill_between(x, low, high, color=colour, alpha=0.15, lw=0)
+    for k in ("all", "some"):
+        mask = np.array([c == k for c in kind])
+        face = colour if k == "all" else "white"
+        ax.plot(x[mask], y[mask], ls="", marker=marker, ms=4.5, mfc=face, mec=colour, mew=1.2)
+        ax.lines[-1].set_gid(f"{name}/{k}")
+    none = np.array([c == "none" for c in kind])
+    crosses = np.array([s[measure] for s in cell], dtype=float)[none]
+    ax.plot(x[none], crosses, ls="", marker="X", ms=6, mfc=colour, mec="black", mew=0.6)
+    ax.lines[-1].set_gid(f"{name}/none")
 
 
 def mobility_figure(summary: Sequence[dict[str, Any]]) -> Any:
-    """Parts 1-2: one row of panels per (part, world), a measure per column, both
-    mobility settings as lines with their 95 % intervals (shaded)."""
+    """Parts 1-2: a column of panels per (part, world), a measure per row, both mobility
+    settings as lines with their 95 % intervals (shaded) and their convergence marked
+    (module docstring). Returns the figure."""
     from matplotlib.figure import Figure
+    from matplotlib.lines import Line2D
+    from matplotlib.ticker import FuncFormatter, MaxNLocator, NullLocator
 
-    rows = [
+    from analysis.plots import plain_number
+
+    columns = [
         (part, world)
         for part in ("latency", "loss")
         for world in dict.fromkeys(s["world"] for s in summary if s["part"] == part)
     ]
-    figure = Figure(figsize=(3.0 * len(_PANELS), 2.6 * len(rows)), layout="constrained")
-    axes = figure.subplots(len(rows), len(_PANELS), squeeze=False)
-    for row_axes, (part, world) in zip(axes, rows, strict=True):
+    figure = Figure(figsize=(FIGURE_WIDTH_IN, 1.9 * len(_PANELS) + 1.0), layout="constrained")
+    axes = figure.subplots(len(_PANELS), len(columns), squeeze=False)
+    for c, (part, world) in enumerate(columns):
         x_name = "latency_s" if part == "latency" else "loss"
-        for ax, (measure, label) in zip(row_axes, _PANELS, strict=True):
-            for mobility, (colour, marker, name) in _STYLE.items():
+        for r, (measure, label) in enumerate(_PANELS):
+            ax = axes[r][c]
+            for mobility, style in _STYLE.items():
                 cell = sorted(
                     (
                         s
@@ -283,35 +348,57 @@ def mobility_figure(summary: Sequence[dict[str, Any]]) -> Any:
                     ),
                     key=lambda s: s[x_name],
                 )
-                x = np.array([s[x_name] for s in cell], dtype=float)
-                y = np.array([s[measure] for s in cell], dtype=float)
-                ax.plot(x, y, color=colour, marker=marker, label=name, lw=1.5, ms=4)
-                if f"{measure}_low" in cell[0]:  # a share has no interval
-                    low = np.array([s[f"{measure}_low"] for s in cell], dtype=float)
-                    high = np.array([s[f"{measure}_high"] for s in cell], dtype=float)
-                    ax.fill_between(x, low, high, color=colour, alpha=0.15, lw=0)
+                if part == "latency":
+                    cell = [{**s, "latency_s": 1000 * s["latency_s"]} for s in cell]
+                _draw_line(ax, cell, x_name, measure, style)
             if part == "latency":
                 ax.set_xscale("log")
-                ax.set_xlabel("per-hop latency (s)")
+                ax.set_xticks([5, 20, 50, 200, 500, 1000])
+                ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: plain_number(v)))
+                ax.xaxis.set_minor_locator(NullLocator())
+                ax.set_xlabel("per-hop latency (ms)", fontsize=8)
             else:
-                ax.set_xlabel(f"loss probability ({LOSS_LATENCY.split(':')[1]} s per hop)")
-            ax.set_title(f"{world}: {label}", fontsize=9)
+                ms = 1000 * float(LOSS_LATENCY.split(":")[1])
+                ax.set_xlabel(f"loss probability ({ms:g} ms per hop)", fontsize=8)
+            if measure in _COUNTS:
+                ax.yaxis.set_major_locator(MaxNLocator(integer=True))
+            ax.tick_params(labelsize=7)
+            ax.set_ylabel(label, fontsize=8)
+            if r == 0:
+                ax.set_title(
+                    f"{world}\n{'latency, no loss' if part == 'latency' else 'loss'}", fontsize=9
+                )
             ax.grid(alpha=0.3)
-    axes[0][0].legend(fontsize=8)
+    grey = {"color": "0.3", "ls": "", "mec": "0.3"}
+    handles = [Line2D([], [], color=c, marker=m, label=n) for c, m, n in _STYLE.values()] + [
+        Line2D([], [], marker="o", mfc="0.3", label="every run converged", **grey),
+        Line2D([], [], marker="o", mfc="white", label="some runs did not converge", **grey),
+        Line2D(
+            [],
+            [],
+            marker="X",
+            mfc="0.3",
+            label="no run converged (decision time: the last decision change)",
+            **grey,
+        ),
+    ]
+    figure.legend(handles=handles, loc="outside lower center", ncols=3, fontsize=8)
     return figure
 
 
 def restrike_figure(summary: Sequence[dict[str, Any]]) -> Any:
-    """Part 3: realised G / G* and targets lost against the kills, restrikes on and off."""
+    """Part 3: realised G / G* and targets lost against the kills, restrikes on and off;
+    a row of two panels per world. Returns the figure."""
     from matplotlib.figure import Figure
+    from matplotlib.ticker import MaxNLocator
 
     worlds = list(dict.fromkeys(s["world"] for s in summary))
     panels = (("realised_ratio", "realised G / G*"), ("targets_lost", "targets lost"))
-    figure = Figure(figsize=(3.4 * len(panels) * len(worlds), 2.9), layout="constrained")
-    axes = figure.subplots(1, len(panels) * len(worlds), squeeze=False)[0]
+    figure = Figure(figsize=(FIGURE_WIDTH_IN * 0.7, 2.6 * len(worlds)), layout="constrained")
+    axes = figure.subplots(len(worlds), len(panels), squeeze=False)
     style = {"on": ("tab:green", "restrike waves"), "off": ("tab:gray", "no restrike")}
-    for i, world in enumerate(worlds):
-        for ax, (measure, label) in zip(axes[2 * i : 2 * i + 2], panels, strict=True):
+    for row_axes, world in zip(axes, worlds, strict=True):
+        for ax, (measure, label) in zip(row_axes, panels, strict=True):
             for restrike, (colour, name) in style.items():
                 cell = sorted(
                     (s for s in summary if s["world"] == world and s["restrike"] == restrike),
@@ -330,10 +417,13 @@ def restrike_figure(summary: Sequence[dict[str, Any]]) -> Any:
                     x, y, yerr=np.nan_to_num(err), color=colour, marker="o", capsize=3, label=name
                 )
             ax.set_xticks(list(KILLS))
-            ax.set_xlabel("strikers shot down in flight")
-            ax.set_title(f"{world}: {label}", fontsize=9)
+            if measure in _COUNTS:
+                ax.yaxis.set_major_locator(MaxNLocator(integer=True))
+            ax.set_xlabel("strikers shot down in flight", fontsize=9)
+            ax.set_ylabel(label, fontsize=9)
+            ax.set_title(world, fontsize=9)
             ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=8)
+    axes[0][0].legend(fontsize=8)
     return figure
 
 
@@ -343,13 +433,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--out", default="runs/mobility", help="output directory")
     parser.add_argument("--seeds", type=int, default=10, help="seeds per cell (default 10)")
     parser.add_argument("--workers", type=int, default=None, help="worker processes")
+    parser.add_argument(
+        "--worlds",
+        default=",".join(WORLDS),
+        help="worlds, comma-separated (default: %(default)s; one for a short run)",
+    )
     args = parser.parse_args(argv)
+    worlds = tuple(args.worlds.split(","))
+    unknown = set(worlds) - set(WORLDS)
+    if unknown:
+        parser.error(f"--worlds: {', '.join(sorted(unknown))} not among {', '.join(WORLDS)}")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     progress = sys.stderr.isatty()
     with open_executor(args.workers) as executor:
-        tables = sweep_parts(out, args.seeds, executor, progress)
-        strikes = restrike_part(out, args.seeds, executor, progress)
+        tables = sweep_parts(out, args.seeds, executor, progress, worlds)
+        strikes = restrike_part(out, args.seeds, executor, progress, worlds)
     summary = []
     for part, rows in tables.items():
         x_name = "latency_s" if part == "latency" else "loss"

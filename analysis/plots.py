@@ -26,8 +26,8 @@ Aggregates (choices where the task left them open)
 Heatmaps
     Drawn when the sweep has at least two latencies and two losses: one figure per
     combination of the other axes but seed (scenario, topology, protocol, bitrate),
-    four panels, ``grid.loss`` on x and ``grid.latency`` on y, ticks spelled as in the
-    CSV, each cell annotated with its value. The colour scale of each panel is fitted
+    four panels, ``grid.loss`` on x and ``grid.latency`` on y, each cell annotated with
+    its value. The colour scale of each panel is fitted
     to its data:
 
     - convergence rate: 0 to 1, fixed, so panels of different figures compare;
@@ -43,10 +43,17 @@ Heatmaps
     and a legend under the panels says what hatching means in which panel.
 
 Names
-    Every panel title names the CSV column it shows (``Median of decision_time_s``),
-    axis labels name the ``grid.*`` or ``n_uavs`` column on the axis, and ticks and
-    titles spell values as the CSV does (``const:0.005``, loss ``0.2``, scenario
-    ``random:20x10:{seed}``).
+    Titles and axis labels are the quantities in words, with their units (``Median
+    decision time, converged runs``; ``per-hop latency (ms)``), never the CSV's column
+    names; the columns are named in the module docstring above. Latency ticks are in
+    milliseconds (:func:`latency_text`: ``const:0.005`` is ``5``, ``uniform:0.001:0.02``
+    is ``uniform 1-20``), losses as the probabilities they are, log axes in plain
+    numbers (``k`` and ``M`` for thousands and millions).
+
+Width
+    A figure is at most :data:`MAX_WIDTH_PX` pixels wide at :data:`DPI`, readable at a
+    page width of about 1,600 px without zooming: a heatmap figure stacks its four
+    panels in one column when two columns of its grid would be wider.
 
 Size curves
     Drawn when the rows cover at least two swarm sizes: median decision time,
@@ -83,6 +90,9 @@ from netsim.errors import UserError
 
 FORMATS = ("png", "svg")
 DPI = 150
+MAX_WIDTH_PX = 1600
+"""The widest a figure is drawn, pixels at :data:`DPI` (module docstring, "Width")."""
+MAX_WIDTH_IN = MAX_WIDTH_PX / DPI
 FACET_AXES = ("scenario", "topology", "protocol", "bitrate_bps")
 """Axes that pick a heatmap figure; latency and loss are its y and x, seeds its samples."""
 
@@ -105,6 +115,7 @@ class Column:
     name : the column's name in the CSV, and the row key.
     label : axis or colourbar label: the quantity and its unit.
     symbol : its short name in a fitted law's legend (``bytes ~ N^1.46``).
+    title : the quantity in words, for a panel title (``decision time``).
     converged_only : take it from converged runs only (a run that did not converge has
         no final decision, so its decision time is only a lower bound).
     """
@@ -112,6 +123,7 @@ class Column:
     name: str
     label: str
     symbol: str
+    title: str
     converged_only: bool = False
 
     def values(self, rows: Iterable[dict[str, Any]]) -> list[Any]:
@@ -130,15 +142,15 @@ class Column:
         return [v for r in chosen if (v := r.get(self.name)) is not None]
 
 
-CONVERGED = Column("converged", "runs converged (fraction)", "converged")
+CONVERGED = Column("converged", "share of runs converged", "converged", "runs converged")
 DECISION_TIME = Column(
-    "decision_time_s", "decision time (s, simulated)", "time", converged_only=True
+    "decision_time_s", "decision time (s, simulated)", "time", "decision time", converged_only=True
 )
 TRANSMISSIONS = Column(
-    "messages.transmissions", "transmissions (frames, relays included)", "frames"
+    "messages.transmissions", "transmissions (frames, relays included)", "frames", "transmissions"
 )
-BYTES = Column("messages.bytes", "bytes sent (B, relays included)", "bytes")
-RATIO = Column("benefit.ratio", "G / G* (1 = optimum)", "G/G*")
+BYTES = Column("messages.bytes", "bytes sent (B, relays included)", "bytes", "bytes sent")
+RATIO = Column("benefit.ratio", "G / G* (1 = optimum)", "G/G*", "G / G*")
 
 
 def _finite(data: np.ndarray) -> np.ndarray:
@@ -224,9 +236,11 @@ class Metric:
 
     @property
     def title(self) -> str:
-        """Panel title: the statistic and the CSV column it is taken of."""
+        """Panel title: the statistic and the quantity it is taken of, in words."""
+        if self.column is CONVERGED:
+            return "Share of runs converged"
         scope = ", converged runs\n(k/n in a cell: k of its n runs converged)"
-        return f"{self.statistic.capitalize()} of {self.column.name}" + (
+        return f"{self.statistic.capitalize()} {self.column.title}" + (
             scope if self.column.converged_only else ""
         )
 
@@ -322,16 +336,49 @@ def _product(spec: SweepSpec, axes: Sequence[str]) -> list[tuple]:
     return combos
 
 
-def _facet_text(facet: Iterable[tuple[str, Any]]) -> str:
-    """The values of some axes, as in the CSV (also the stem of figure file names)."""
+def latency_text(spec: str) -> str:
+    """A latency spec in milliseconds, for a tick or a legend (the unit goes beside it).
+
+    Parameters
+    ----------
+    spec : ``const:S``, ``uniform:LO:HI``, ``exp:MEAN`` or ``lognormal:MEDIAN:SIGMA``,
+        seconds (``netsim.channel.parse_latency``).
+
+    Returns
+    -------
+    ``5`` for ``const:0.005``; ``uniform 1-20``, ``exp 10`` (the mean) and ``lognormal 10
+    (σ 0.5)`` (median and sigma) for the others; a spec of another form unchanged.
+    """
+    model, _, params = spec.partition(":")
+    try:
+        numbers = [float(p) for p in params.split(":")]
+    except ValueError:
+        return spec
+    ms = [f"{1000 * v:.6g}" for v in numbers]
+    if model == "const" and len(ms) == 1:
+        return ms[0]
+    if model == "uniform" and len(ms) == 2:
+        return f"uniform {ms[0]}-{ms[1]}"
+    if model == "exp" and len(ms) == 1:
+        return f"exp {ms[0]}"
+    if model == "lognormal" and len(ms) == 2:
+        return f"lognormal {ms[0]} (σ {numbers[1]:g})"
+    return spec
+
+
+def _facet_text(facet: Iterable[tuple[str, Any]], *, human: bool = False) -> str:
+    """The values of some axes: as in the CSV (the stem of figure file names), or with
+    ``human`` in words and milliseconds (titles and legends)."""
     parts = []
     for axis, value in facet:
         if axis == "topology":
-            parts.append(f"topology {value or 'default'}")
+            parts.append(
+                f"{value or 'default'} topology" if human else f"topology {value or 'default'}"
+            )
         elif axis == "bitrate_bps":
             parts.append("unlimited bitrate" if value is None else f"{value:g} bit/s")
         elif axis == "latency":
-            parts.append(f"latency {value}")
+            parts.append(f"latency {latency_text(value)} ms" if human else f"latency {value}")
         elif axis == "loss":
             parts.append(f"loss {value:g}")
         else:
@@ -343,7 +390,8 @@ def label_log_axis(axis: Any) -> None:
     """Label a logarithmic axis at 1, 2 and 5 times each power of ten, in plain numbers.
 
     A decision time from 0.3 to 20 s would otherwise be labelled at 1 and 10 only, or
-    at a few minor ticks in scientific notation.
+    at a few minor ticks in scientific notation. From 10,000 on, the thousands and
+    millions are written ``k`` and ``M`` (``20k``, ``5M``), never ``5e+06``.
 
     Parameters
     ----------
@@ -352,8 +400,26 @@ def label_log_axis(axis: Any) -> None:
     from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
     axis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
-    axis.set_major_formatter(FuncFormatter(lambda value, _: f"{value:g}"))
+    axis.set_major_formatter(FuncFormatter(lambda value, _: plain_number(value)))
     axis.set_minor_formatter(NullFormatter())
+
+
+def plain_number(value: float) -> str:
+    """A tick value without an exponent: ``0.05``, ``2000``, ``20k``, ``5M``.
+
+    Parameters
+    ----------
+    value : the tick's value.
+
+    Returns
+    -------
+    ``f"{value:g}"`` below 10,000 (in magnitude), else the value in thousands (``k``),
+    millions (``M``) or billions (``G``) in at most three significant digits.
+    """
+    for scale, suffix in ((1e9, "G"), (1e6, "M"), (1e3, "k")):
+        if abs(value) >= 10 * scale or (suffix != "k" and abs(value) >= scale):
+            return f"{value / scale:.3g}{suffix}"
+    return f"{value:.6g}"
 
 
 def _cell_text(metric: Metric, value: float, runs: int, converged: int) -> str:
@@ -394,15 +460,18 @@ def heatmap_figure(heatmap: Heatmap, seeds: int) -> Figure:
 
     # Cells without a value are transparent: the hatched background shows through.
     cmap = mpl.colormaps[COLORMAP].with_extremes(bad=(0, 0, 0, 0))
-    # Ticks are spelled as the CSV's grid.latency and grid.loss cells.
-    y_ticks = list(heatmap.latencies)
+    y_ticks = [latency_text(spec) for spec in heatmap.latencies]
     x_ticks = [f"{p:g}" for p in heatmap.losses]
     # The figure grows with the grid, so that every cell has room for "-0.1234" at
-    # ANNOTATION_PT; the constants are the room the labels and the colourbar take.
-    width = 2 * (2.9 + CELL_IN[0] * max(len(x_ticks), 4))
-    height = 1.8 + 2 * (1.5 + CELL_IN[1] * max(len(y_ticks), 3))
+    # ANNOTATION_PT; the constants are the room the labels and the colourbar take. Two
+    # columns of panels where they fit in MAX_WIDTH_IN, else one.
+    panel_width = 2.9 + CELL_IN[0] * max(len(x_ticks), 4)
+    columns = 2 if 2 * panel_width <= MAX_WIDTH_IN else 1
+    rows = len(METRICS) // columns
+    width = min(columns * panel_width, MAX_WIDTH_IN)
+    height = 1.8 + rows * (1.5 + CELL_IN[1] * max(len(y_ticks), 3))
     figure = Figure(figsize=(width, height), layout="constrained")
-    panels = figure.subplots(2, 2).flat
+    panels = figure.subplots(rows, columns).flat
     empty = []
     for ax, metric in zip(panels, METRICS, strict=True):
         data = heatmap.values[metric.name]
@@ -419,8 +488,8 @@ def heatmap_figure(heatmap: Heatmap, seeds: int) -> Figure:
         if np.isnan(data).any():
             empty.append(metric)
         ax.set_title(metric.title, fontsize=11)
-        ax.set_xlabel("loss probability per reception, grid.loss", fontsize=10)
-        ax.set_ylabel("per-hop latency model (s), grid.latency", fontsize=10)
+        ax.set_xlabel("loss probability per reception", fontsize=10)
+        ax.set_ylabel("per-hop latency (ms)", fontsize=10)
         ax.set_xticks(range(len(x_ticks)), x_ticks)
         ax.set_yticks(range(len(y_ticks)), y_ticks)
         for (y, x), value in np.ndenumerate(data):
@@ -436,7 +505,7 @@ def heatmap_figure(heatmap: Heatmap, seeds: int) -> Figure:
                     facecolor=EMPTY_COLOUR,
                     edgecolor=EMPTY_HATCH_COLOUR,
                     hatch=EMPTY_HATCH,
-                    label=f"{m.column.name}: {m.missing}",
+                    label=f"{m.column.title}: {m.missing}",
                 )
                 for m in empty
             ],
@@ -446,8 +515,8 @@ def heatmap_figure(heatmap: Heatmap, seeds: int) -> Figure:
             fontsize=9,
         )
     figure.suptitle(
-        f"{_facet_text(heatmap.facet)}: cells of grid.latency x grid.loss, "
-        f"{seeds} seed{'s' * (seeds != 1)} each (sweep.csv)",
+        f"{_facet_text(heatmap.facet, human=True)}: per-hop latency x loss, "
+        f"{seeds} seed{'s' * (seeds != 1)} per cell (sweep.csv)",
         fontsize=12,
     )
     return figure
@@ -546,7 +615,8 @@ def size_curves(spec: SweepSpec, rows: Sequence[dict[str, Any]]) -> list[SizeCur
         }
         curves.append(
             SizeCurve(
-                label=_facet_text((a, named[a]) for a in varying) or named["protocol"],
+                label=_facet_text(((a, named[a]) for a in varying), human=True)
+                or named["protocol"],
                 n_uavs=sizes,
                 quartiles=quartiles,
                 fits={name: power_law_fit(sizes, q[1]) for name, q in quartiles.items()},
@@ -586,8 +656,8 @@ def size_figure(curves: Sequence[SizeCurve], title: str) -> Figure:
     from matplotlib.ticker import NullLocator
 
     # The legends sit under the panels, so the figure grows with them.
-    height = 5.0 + 0.16 * len(curves)
-    figure = Figure(figsize=(5.2 * len(SIZE_COLUMNS), height), layout="constrained")
+    height = 4.6 + 0.16 * len(curves)
+    figure = Figure(figsize=(MAX_WIDTH_IN, height), layout="constrained")
     panels = figure.subplots(1, len(SIZE_COLUMNS), squeeze=False)[0]
     sizes = sorted({int(n) for c in curves for n in c.n_uavs})
     for ax, column in zip(panels, SIZE_COLUMNS, strict=True):
@@ -607,15 +677,15 @@ def size_figure(curves: Sequence[SizeCurve], title: str) -> Figure:
         ax.set_xticks(sizes, [str(n) for n in sizes])
         ax.xaxis.set_minor_locator(NullLocator())
         scope = ", converged runs" if column.converged_only else ""
-        ax.set_title(f"Median of {column.name}{scope}", fontsize=11)
-        ax.set_xlabel("swarm size N (UAVs), n_uavs", fontsize=10)
-        ax.set_ylabel(column.label, fontsize=10)
+        ax.set_title(f"Median {column.title}{scope}", fontsize=10)
+        ax.set_xlabel("swarm size N (UAVs)", fontsize=9)
+        ax.set_ylabel(column.label, fontsize=9)
         ax.grid(alpha=0.3, which="both")
         # Under the panel: inside, a legend would hide some curve of some sweep.
         ax.legend(
-            fontsize=8,
+            fontsize=7,
             title="median; dashed: least-squares power law",
-            title_fontsize=8,
+            title_fontsize=7,
             loc="upper center",
             bbox_to_anchor=(0.5, -0.14),
         )

@@ -14,6 +14,7 @@ from scipy import stats
 import analysis.compare
 from analysis.compare import (
     DISTRIBUTED,
+    FIGURES,
     METHODS,
     SLOW,
     SUMMARY_COLUMNS,
@@ -35,6 +36,7 @@ from analysis.compare import (
     summarise,
 )
 from analysis.optimum import brute_force_optimum, optimal_assignment
+from analysis.plots import DPI, MAX_WIDTH_PX
 from analysis.pso import pso, vpso
 from analysis.sweep import open_executor
 from netsim.cli import main as cli_main
@@ -292,36 +294,42 @@ def strips(panel):
 
 
 COLUMNS = ("ratio", "excess_cost", "decision_time_s", "transmissions")
+TITLES = {p.column: p.title for p in analysis.compare._PANELS}
 
 
-def test_figure_has_one_panel_row_per_world_and_distributions_per_size(rows):
-    figure = compare_figure(rows)
-    assert len(figure.axes) == len(WORLDS) * len(COLUMNS)
-    for k, world in enumerate(WORLDS):
-        row_axes = figure.axes[k * len(COLUMNS) : (k + 1) * len(COLUMNS)]
-        titles = [ax.get_title().split("\n")[0] for ax in row_axes]
-        assert titles == [f"{world}: {column}" for column in COLUMNS]
-        for panel, column in zip(row_axes, COLUMNS, strict=True):
-            methods = (
-                [m for m in METHODS if m != "optimum"] if column in COLUMNS[:2] else DISTRIBUTED
-            )
-            expected = {
-                f"{world}/{column}/{size}/{method}": [
-                    r[column]
-                    for r in rows
-                    if (r["world"], r["size"], r["method"]) == (world, size, method)
-                ]
-                for size in SIZES
-                for method in methods
-            }
-            assert strips(panel) == expected
-            # One box per size and method, and no line joins one trial to the next: every
-            # line (whisker, cap, median, the optimum's reference) has at most two points.
-            boxes = [p for p in panel.patches if type(p).__name__ == "PathPatch"]
-            assert len(boxes) == len(expected)
-            assert all(len(line.get_xdata()) <= 2 for line in panel.lines)
-            assert [t.get_text() for t in panel.get_xticklabels()] == list(SIZES)
-        assert [ax.get_yscale() for ax in row_axes] == ["linear", "linear", "log", "log"]
+def test_figures_have_one_panel_row_per_world_and_distributions_per_size(rows):
+    assert [c for columns in FIGURES.values() for c in columns] == list(COLUMNS)
+    for columns in FIGURES.values():
+        figure = compare_figure(rows, columns)
+        assert len(figure.axes) == len(WORLDS) * len(columns)
+        assert figure.get_figwidth() * DPI <= MAX_WIDTH_PX  # readable at page width
+        for k, world in enumerate(WORLDS):
+            row_axes = figure.axes[k * len(columns) : (k + 1) * len(columns)]
+            titles = [ax.get_title() for ax in row_axes]
+            assert titles == [f"{world}: {TITLES[column]}" for column in columns]
+            for panel, column in zip(row_axes, columns, strict=True):
+                methods = (
+                    [m for m in METHODS if m != "optimum"] if column in COLUMNS[:2] else DISTRIBUTED
+                )
+                expected = {
+                    f"{world}/{column}/{size}/{method}": [
+                        r[column]
+                        for r in rows
+                        if (r["world"], r["size"], r["method"]) == (world, size, method)
+                    ]
+                    for size in SIZES
+                    for method in methods
+                }
+                assert strips(panel) == expected
+                # One box per size and method, and no line joins one trial to the next:
+                # every line (whisker, cap, median, the optimum's reference) has at most
+                # two points.
+                boxes = [p for p in panel.patches if type(p).__name__ == "PathPatch"]
+                assert len(boxes) == len(expected)
+                assert all(len(line.get_xdata()) <= 2 for line in panel.lines)
+                assert [t.get_text() for t in panel.get_xticklabels()] == list(SIZES)
+            scales = ["linear" if c in COLUMNS[:2] else "log" for c in columns]
+            assert [ax.get_yscale() for ax in row_axes] == scales
 
 
 def test_figure_crosses_and_names_the_trials_that_did_not_converge():
@@ -332,19 +340,21 @@ def test_figure_crosses_and_names_the_trials_that_did_not_converge():
         hand_row(0, "optimum", 11.0),
         hand_row(1, "optimum", 11.0),
     ]
-    figure = compare_figure(rows)
-    for panel, column in zip(figure.axes, COLUMNS, strict=True):
-        failed = strips(panel)[f"scarce/{column}/9x9/dcsdm/not-converged"]
-        assert failed == [rows[1][column]]
-    (legend,) = figure.legends
-    assert "run did not converge (scarce 9x9: trial 1)" in [
-        t.get_text() for t in legend.get_texts()
-    ]
+    for columns in FIGURES.values():
+        figure = compare_figure(rows, columns)
+        for panel, column in zip(figure.axes, columns, strict=True):
+            failed = strips(panel)[f"scarce/{column}/9x9/dcsdm/not-converged"]
+            assert failed == [rows[1][column]]
+        (legend,) = figure.legends
+        assert "run did not converge (scarce 9x9: trial 1)" in [
+            t.get_text() for t in legend.get_texts()
+        ]
     only_optimum = compare_figure(rows[2:])
-    assert [ax.get_title().split("\n")[0] for ax in only_optimum.axes] == [
-        "scarce: ratio",
-        "scarce: excess_cost",
+    assert [ax.get_title() for ax in only_optimum.axes] == [
+        f"scarce: {TITLES['ratio']}",
+        f"scarce: {TITLES['excess_cost']}",
     ]
+    assert compare_figure(rows[2:], FIGURES["compare-cost"]) is None  # the optimum has no cost
 
 
 def test_sizes_worlds_and_trials_are_validated():
@@ -409,7 +419,7 @@ def test_compare_command_writes_tables_tests_and_figure(tmp_path, capsys):
         tests = list(csv.DictReader(handle))
     assert tuple(tests[0]) == TEST_COLUMNS
     assert len(tests) == 2 * 2 * (len(METHODS) - 1)  # worlds x metrics x rivals
-    for name in ("compare.png", "compare.svg", "summary.txt"):
+    for name in ("compare.png", "compare.svg", "compare-cost.png", "summary.txt"):
         assert (out / name).stat().st_size > 0
     assert (out / "summary.txt").read_text().strip() in printed
     assert "infeasible" in printed and "p_holm" in printed

@@ -6,6 +6,7 @@ import argparse
 import csv
 import dataclasses
 import json
+import re
 import subprocess
 import sys
 import textwrap
@@ -308,7 +309,8 @@ def test_size_curves_show_the_medians_per_size_and_their_fitted_law(study):
             mine = [
                 r
                 for r in rows
-                if (r["grid.latency"], r["grid.loss"]) == (named["latency"], float(named["loss"]))
+                if (f"{plots.latency_text(r['grid.latency'])} ms", r["grid.loss"])
+                == (named["latency"], float(named["loss"]))
                 and (r["converged"] or not column.converged_only)
             ]
             expected = []
@@ -323,7 +325,7 @@ def test_size_curves_show_the_medians_per_size_and_their_fitted_law(study):
                 assert line.get_label().endswith("no fit")
 
 
-def test_figure_ticks_and_titles_are_spelled_as_in_the_csv(study):
+def test_figure_ticks_are_the_csv_values_in_ms_and_titles_name_the_quantities(study):
     out, spec, rows = study
     with open(out / "sweep.csv", newline="") as handle:
         table = list(csv.DictReader(handle))
@@ -334,12 +336,14 @@ def test_figure_ticks_and_titles_are_spelled_as_in_the_csv(study):
         figure = plots.heatmap_figure(heatmap, len(spec.seed))
         assert dict(heatmap.facet)["scenario"] in figure.get_suptitle()
         for ax, metric in zip(figure.axes, plots.METRICS, strict=False):
-            assert metric.column.name in table[0] and metric.column.name in ax.get_title()
+            assert metric.column.name in table[0]
+            assert not re.search(r"[a-z][._][a-z]", ax.get_title())  # no CSV column name
             assert [t.get_text() for t in ax.get_xticklabels()] == losses
-            assert [t.get_text() for t in ax.get_yticklabels()] == latencies
+            in_ms = [f"{1000 * float(spec.split(':')[1]):g}" for spec in latencies]
+            assert [t.get_text() for t in ax.get_yticklabels()] == in_ms
     figure = plots.size_figure(plots.size_curves(spec, rows), "t")
     for ax, column in zip(figure.axes, plots.SIZE_COLUMNS, strict=True):
-        assert column.name in table[0] and column.name in ax.get_title()
+        assert column.name in table[0] and column.title in ax.get_title()
         assert [t.get_text() for t in ax.get_xticklabels()] == sizes
 
 

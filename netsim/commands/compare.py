@@ -6,7 +6,9 @@ trials per world family and size (see :mod:`analysis.compare`), then writes
 ``OUT/compare.csv`` (one row per world, size, trial and method), ``OUT/summary.csv``
 (mean and 95 % interval of every metric per world, size and method), ``OUT/tests.csv``
 (Wilcoxon signed-rank tests of DCSDM against every rival), ``OUT/compare.png`` and
-``.svg`` (distributions per method, one panel row per world), ``OUT/summary.txt``
+``.svg`` (the scores' distributions per method, one panel row per world),
+``OUT/compare-cost.png`` and ``.svg`` (decision time and frames of the simulated
+methods, drawn when the study has them), ``OUT/summary.txt``
 (the printed tables) and ``OUT/claim.md`` (the paired tests as Markdown tables, "the
 paper's claim, tested"), and prints the tables.
 
@@ -29,6 +31,7 @@ from pathlib import Path
 
 from analysis.compare import (
     FAST_PSO,
+    FIGURES,
     METHODS,
     SIZES,
     SLOW,
@@ -136,7 +139,10 @@ def main(args: argparse.Namespace) -> int:
     write_csv(rows, out / "compare.csv")
     write_summary_csv(summaries, out / "summary.csv")
     write_tests_csv(tests, out / "tests.csv")
-    save(compare_figure(rows), out / "compare")
+    for stem, columns in FIGURES.items():
+        figure = compare_figure(rows, columns)
+        if figure is not None:
+            save(figure, out / stem)
     text = "\n\n".join(
         [format_worlds(rows), format_table(summaries)] + ([format_tests(tests)] if tests else [])
     )
@@ -155,6 +161,8 @@ OUTPUTS = (
     "tests.csv",
     "compare.png",
     "compare.svg",
+    "compare-cost.png",
+    "compare-cost.svg",
     "summary.txt",
     "claim.md",
 )
