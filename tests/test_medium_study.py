@@ -62,3 +62,13 @@ def test_the_world_where_a_straggler_lost_its_only_lineage_converges():
     result = run(medium.MediumTask("dcsdm", 100, 50.0, 0).config())
     assert result.converged, result.end_reason
     assert result.sim.decision_time_s < 10.0
+
+
+def test_a_short_study_runs_the_sizes_asked_for_and_refuses_bad_ones(capsys):
+    assert {t.n_uavs for t in medium.tasks(1, (20, 50))} == {20, 50}
+    assert {t.n_uavs for t in medium.tasks(1)} == set(medium.SIZES)
+    for bad in ("20,x", "0"):
+        with pytest.raises(SystemExit) as stop:
+            medium.main(["--sizes", bad])
+        assert stop.value.code == 2
+        assert "--sizes must be" in capsys.readouterr().err

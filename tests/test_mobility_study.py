@@ -79,3 +79,12 @@ def test_the_summary_has_intervals_and_the_figure_a_panel_per_measure():
     assert cell["realised_G_low"] < 1.1 < cell["realised_G_high"]
     figure = mobility.mobility_figure([{"part": "latency", **c} for c in summary])
     assert len(figure.axes) == len(mobility._PANELS)
+
+
+def test_a_short_study_takes_only_the_worlds_it_knows(capsys):
+    with pytest.raises(SystemExit) as stop:
+        mobility.main(["--worlds", "paper,nowhere"])
+    assert stop.value.code == 2
+    assert "--worlds: nowhere not among paper, random:50x15:{seed}" in capsys.readouterr().err
+    spec = mobility._spec("latency", "on", 1, ("paper",))
+    assert spec.scenario == ("paper",)
