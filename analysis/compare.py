@@ -1059,7 +1059,9 @@ def _failures(rows: Sequence[dict[str, Any]], cells: Sequence[tuple[str, str]]) 
 
 
 def compare_figure(
-    rows: Sequence[dict[str, Any]], columns: Sequence[str] = FIGURES["compare"]
+    rows: Sequence[dict[str, Any]],
+    columns: Sequence[str] = FIGURES["compare"],
+    pso_settings: PSOSettings | None = None,
 ) -> Figure | None:
     """Each method's results over the trials of each size, one panel row per world.
 
@@ -1071,6 +1073,8 @@ def compare_figure(
     ----------
     rows : rows of :func:`run_compare` (the columns of ``compare.csv``).
     columns : the columns to draw, a panel each (an entry of :data:`FIGURES`).
+    pso_settings : the swarm the PSO rows were run with; the title names it when it is
+        not Tables 4-5's (None: Tables 4-5).
 
     Returns
     -------
@@ -1142,8 +1146,14 @@ def compare_figure(
         {len({r["trial"] for r in rows if (r["world"], r["size"]) == c}) for c in cells}
     )
     count = "/".join(map(str, trials))
+    swarm = ""
+    if pso_settings not in (None, PSOSettings()) and any(r["method"] in SLOW for r in rows):
+        swarm = (
+            f"; PSO and VPSO with {pso_settings.particles} particles and "
+            f"{pso_settings.iterations} iterations, not Tables 4-5's"
+        )
     figure.suptitle(
-        f"compare.csv: {count} trials per world and size, one point each\n"
+        f"compare.csv: {count} trials per world and size, one point each{swarm}\n"
         "box: quartiles and median (black), whiskers: furthest trial within 1.5 IQR",
         fontsize=10,
     )

@@ -330,6 +330,9 @@ def test_figures_have_one_panel_row_per_world_and_distributions_per_size(rows):
                 assert [t.get_text() for t in panel.get_xticklabels()] == list(SIZES)
             scales = ["linear" if c in COLUMNS[:2] else "log" for c in columns]
             assert [ax.get_yscale() for ax in row_axes] == scales
+        assert "particles" not in figure.get_suptitle()  # Tables 4-5's swarm: nothing to say
+    fast = compare_figure(rows, FIGURES["compare"], PSOSettings(particles=40, iterations=60))
+    assert "PSO and VPSO with 40 particles and 60 iterations" in fast.get_suptitle()
 
 
 def test_figure_crosses_and_names_the_trials_that_did_not_converge():

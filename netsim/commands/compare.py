@@ -140,7 +140,7 @@ def main(args: argparse.Namespace) -> int:
     write_summary_csv(summaries, out / "summary.csv")
     write_tests_csv(tests, out / "tests.csv")
     for stem, columns in FIGURES.items():
-        figure = compare_figure(rows, columns)
+        figure = compare_figure(rows, columns, settings)
         if figure is not None:
             save(figure, out / stem)
     text = "\n\n".join(
