@@ -36,7 +36,8 @@ which some seed lost a target, per world and mobility. ``mobility.png``/``.svg``
 parts 1-2, ``restrike.png``/``.svg`` part 3.
 
 How the figures mark convergence: a point whose runs all converged is filled, one where
-some did not is hollow, and one where none did is a cross. The decision-time panel draws
+some did not is hollow, and one where none did is a cross, reached by a dotted line only
+(the solid line joins the points where some run converged). The decision-time panel draws
 the mean over converged runs; where none converged it draws the cross at the mean of the
 runs' last decision changes, off the line: a time at which the UAVs stopped, each with a
 decision of its own (at 1 s per hop every first round times out before anything
@@ -276,6 +277,9 @@ _PANELS = (
 _STYLE = {"on": ("tab:red", "o", "mobility on"), "off": ("tab:blue", "s", "mobility off")}
 _COUNTS = ("targets_lost",)
 """Measures that count whole things: integer ticks (a mean over seeds may fall between)."""
+_NON_NEGATIVE = ("targets_lost", "mission_time_s", "decision_time_s")
+"""Measures that cannot be negative: their shaded intervals stop at 0 (with two or three
+seeds a Student-t interval easily reaches below)."""
 FIGURE_WIDTH_IN = 10.4
 """Both figures fit a page width of 1,600 px at their 150 dpi."""
 
@@ -294,6 +298,16 @@ def convergence_class(share: float) -> str:
     return "all" if share >= 1.0 else "none" if share <= 0.0 else "some"
 
 
+def _integer_axis(ax: Any) -> None:
+    """Ticks at whole numbers only, and room for at least 0 and 1 (a count that is 0
+    everywhere would otherwise be labelled at -0.04, -0.02, ...)."""
+    from matplotlib.ticker import MaxNLocator
+
+    low, high = ax.get_ylim()
+    ax.set_ylim(min(low, -0.2), max(high, 1.2))
+    ax.yaxis.set_major_locator(MaxNLocator(integer=True, min_n_ticks=1))
+
+
 def _draw_line(ax: Any, cell: Sequence[dict[str, Any]], x_name: str, measure: str, style) -> None:
     """One mobility setting's points of one panel: line, interval and convergence marks."""
     colour, marker, name = style
@@ -302,17 +316,23 @@ def _draw_line(ax: Any, cell: Sequence[dict[str, Any]], x_name: str, measure: st
     # Decision time: converged runs only, and the cross off the line where none converged.
     shown = "converged_decision_time_s" if measure == "decision_time_s" else measure
     y = np.array([s[shown] for s in cell], dtype=float)
-    ax.plot(x, y, color=colour, lw=1.5, label=name)
+    none = np.array([c == "none" for c in kind])
+    # Solid through the points where some run converged; dotted on to those where none
+    # did (the decision-time crosses are another quantity, so no line reaches them).
+    if shown == measure:
+        ax.plot(x, y, color=colour, lw=1.0, ls=":")
+    ax.plot(x, np.where(none, np.nan, y), color=colour, lw=1.5, label=name)
     if f"{shown}_low" in cell[0]:  # a share has no interval
         low = np.array([s[f"{shown}_low"] for s in cell], dtype=float)
         high = np.array([s[f"{shown}_high"] for s in cell], dtype=float)
+        if measure in _NON_NEGATIVE:
+            low = np.maximum(low, 0.0)
         ax.fill_between(x, low, high, color=colour, alpha=0.15, lw=0)
     for k in ("all", "some"):
         mask = np.array([c == k for c in kind])
         face = colour if k == "all" else "white"
         ax.plot(x[mask], y[mask], ls="", marker=marker, ms=4.5, mfc=face, mec=colour, mew=1.2)
         ax.lines[-1].set_gid(f"{name}/{k}")
-    none = np.array([c == "none" for c in kind])
     crosses = np.array([s[measure] for s in cell], dtype=float)[none]
     ax.plot(x[none], crosses, ls="", marker="X", ms=6, mfc=colour, mec="black", mew=0.6)
     ax.lines[-1].set_gid(f"{name}/none")
@@ -324,7 +344,7 @@ def mobility_figure(summary: Sequence[dict[str, Any]]) -> Any:
     (module docstring). Returns the figure."""
     from matplotlib.figure import Figure
     from matplotlib.lines import Line2D
-    from matplotlib.ticker import FuncFormatter, MaxNLocator, NullLocator
+    from matplotlib.ticker import FuncFormatter, NullLocator
 
     from analysis.plots import plain_number
 
@@ -361,7 +381,7 @@ def mobility_figure(summary: Sequence[dict[str, Any]]) -> Any:
                 ms = 1000 * float(LOSS_LATENCY.split(":")[1])
                 ax.set_xlabel(f"loss probability ({ms:g} ms per hop)", fontsize=8)
             if measure in _COUNTS:
-                ax.yaxis.set_major_locator(MaxNLocator(integer=True))
+                _integer_axis(ax)
             ax.tick_params(labelsize=7)
             ax.set_ylabel(label, fontsize=8)
             if r == 0:
@@ -383,6 +403,8 @@ def mobility_figure(summary: Sequence[dict[str, Any]]) -> Any:
         ),
     ]
     figure.legend(handles=handles, loc="outside lower center", ncols=3, fontsize=8)
+    seeds = "/".join(str(n) for n in sorted({s["runs"] for s in summary}))
+    figure.suptitle(f"{seeds} seeds per point, 95 % intervals of the mean shaded", fontsize=9)
     return figure
 
 
@@ -390,7 +412,6 @@ def restrike_figure(summary: Sequence[dict[str, Any]]) -> Any:
     """Part 3: realised G / G* and targets lost against the kills, restrikes on and off;
     a row of two panels per world. Returns the figure."""
     from matplotlib.figure import Figure
-    from matplotlib.ticker import MaxNLocator
 
     worlds = list(dict.fromkeys(s["world"] for s in summary))
     panels = (("realised_ratio", "realised G / G*"), ("targets_lost", "targets lost"))
@@ -418,12 +439,14 @@ def restrike_figure(summary: Sequence[dict[str, Any]]) -> Any:
                 )
             ax.set_xticks(list(KILLS))
             if measure in _COUNTS:
-                ax.yaxis.set_major_locator(MaxNLocator(integer=True))
+                _integer_axis(ax)
             ax.set_xlabel("strikers shot down in flight", fontsize=9)
             ax.set_ylabel(label, fontsize=9)
             ax.set_title(world, fontsize=9)
             ax.grid(alpha=0.3)
     axes[0][0].legend(fontsize=8)
+    seeds = "/".join(str(n) for n in sorted({s["runs"] for s in summary}))
+    figure.suptitle(f"{seeds} seeds per point, 95 % intervals of the mean", fontsize=9)
     return figure
 
 

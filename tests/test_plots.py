@@ -325,6 +325,14 @@ def test_mobility_decision_time_is_of_converged_runs_and_a_point_without_one_is_
     (line,) = [line for line in ax.lines if line.get_label() == "mobility on"]
     # Converged runs only: the 500 ms mean is its one converged run, 1 s has none.
     np.testing.assert_allclose(line.get_ydata(), [0.35, 40.0, np.nan])
+    assert not [line for line in ax.lines if line.get_linestyle() == ":"]  # nothing to the cross
+    # Elsewhere the solid line stops before a point where no run converged; a dotted one
+    # goes on to it.
+    lost = mobility_panel(figure, "targets_lost")
+    (solid,) = [line for line in lost.lines if line.get_label() == "mobility on"]
+    np.testing.assert_allclose(solid.get_ydata(), [0.0, 2.0, np.nan])
+    dotted = [line for line in lost.lines if line.get_linestyle() == ":"]
+    assert [list(line.get_ydata()) for line in dotted] == [[0.0, 2.0, 3.5]] * 2
     cross = marks(ax, "mobility on/none")
     assert (list(cross.get_xdata()), list(cross.get_ydata())) == ([1000.0], [pytest.approx(1.05)])
     assert cross.get_marker() == "X"
@@ -342,6 +350,21 @@ def test_mobility_figure_fits_the_page_with_integer_counts_and_latency_in_ms():
     lost = mobility_panel(figure, "targets_lost")
     ticks = [t for t in lost.get_yticks() if lost.get_ylim()[0] <= t <= lost.get_ylim()[1]]
     assert ticks and all(float(t).is_integer() for t in ticks)
+    # A count that is 0 at every point still gets whole-number ticks only.
+    flat = [
+        {**s, "targets_lost": 0.0, "targets_lost_low": 0.0, "targets_lost_high": 0.0}
+        for s in mobility_summary()
+    ]
+    zero = mobility.mobility_figure(flat)
+    zero.canvas.draw()
+    lost = mobility_panel(zero, "targets_lost")
+    low, high = lost.get_ylim()
+    ticks = [t for t in lost.get_yticks() if low <= t <= high]
+    assert 0 in ticks and all(float(t).is_integer() for t in ticks)
+    # Times and counts cannot be negative, and neither can their shaded interval.
+    for measure in ("mission_time_s", "decision_time_s", "targets_lost"):
+        bands = mobility_panel(figure, measure).collections
+        assert bands and all(b.get_paths()[0].vertices[:, 1].min() >= 0 for b in bands)
     ax = mobility_panel(figure, "decision_time_s")
     assert ax.get_xlabel() == "per-hop latency (ms)"
     assert [t.get_text() for t in ax.get_xticklabels()] == ["5", "20", "50", "200", "500", "1000"]
