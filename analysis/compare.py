@@ -110,7 +110,7 @@ import numpy as np
 from analysis.objective import eq18_value, global_benefit, violations
 from analysis.optimum import Optimum, optimal_assignment
 from analysis.pso import pso, vpso
-from analysis.sweep import journaled, read_journal
+from analysis.sweep import MAX_RUNS, journaled, read_journal
 from netsim.engagement import compute_engagement
 from netsim.errors import UserError
 from netsim.runner import RunConfig, run
@@ -431,10 +431,17 @@ def plan(
 
     Raises
     ------
-    UserError : ``trials < 1``, or a method or world that does not exist.
+    UserError : ``trials < 1``, more than :data:`analysis.sweep.MAX_RUNS` tasks, or a
+        method or world that does not exist.
     """
     if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
         raise UserError(f"--trials must be an integer >= 1, got {trials!r}")
+    tasks = len(worlds) * len(sizes) * trials * len(methods)
+    if tasks > MAX_RUNS:
+        raise UserError(
+            f"--trials {trials} makes {tasks} tasks (worlds x sizes x trials x methods); "
+            f"a comparison holds at most {MAX_RUNS}"
+        )
     unknown = [m for m in methods if m not in METHODS]
     if unknown or not methods:
         raise UserError(f"methods must be among {', '.join(METHODS)}, got {list(methods)}")

@@ -241,7 +241,11 @@ def medium_figure(summary: Sequence[dict[str, Any]]) -> Any:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m analysis.medium [--out DIR] [--seeds N] [--workers W]``."""
-    parser = argparse.ArgumentParser(prog="python -m analysis.medium", description=__doc__)
+    parser = argparse.ArgumentParser(
+        prog="python -m analysis.medium",
+        description=__doc__,
+        allow_abbrev=False,
+    )
     parser.add_argument("--out", default="runs/medium", help="output directory")
     parser.add_argument("--seeds", type=int, default=5, help="seeds per cell (default 5)")
     parser.add_argument("--workers", type=int, default=None, help="worker processes")

@@ -339,7 +339,11 @@ def restrike_figure(summary: Sequence[dict[str, Any]]) -> Any:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m analysis.mobility [--out DIR] [--seeds N] [--workers W]``."""
-    parser = argparse.ArgumentParser(prog="python -m analysis.mobility", description=__doc__)
+    parser = argparse.ArgumentParser(
+        prog="python -m analysis.mobility",
+        description=__doc__,
+        allow_abbrev=False,
+    )
     parser.add_argument("--out", default="runs/mobility", help="output directory")
     parser.add_argument("--seeds", type=int, default=10, help="seeds per cell (default 10)")
     parser.add_argument("--workers", type=int, default=None, help="worker processes")

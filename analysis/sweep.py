@@ -78,10 +78,23 @@ if TYPE_CHECKING:
 
 from netsim.channel import parse_latency
 from netsim.errors import UserError
-from netsim.runner import PROTOCOLS, RunConfig, check_config, run
+from netsim.runner import PROTOCOLS, RunConfig, check_config, check_protocol_options, run
+from scenarios.loader import read_input_file
 
 AXES = ("scenario", "topology", "protocol", "bitrate_bps", "latency", "loss", "seed")
 """The axes of a sweep, in grid order (first outermost); each is a RunConfig field."""
+
+MAX_WORKERS = 512
+"""Worker processes: each holds its own interpreter and numpy (about 100 MB), so 512 is
+already some 50 GB; the default is the CPU count, clamped to this."""
+WORKERS_HELP = (
+    f"worker processes, at most {MAX_WORKERS} (each an interpreter of ~100 MB) "
+    "(default: the CPU count)"
+)
+"""``--workers``' help, in every command that takes it (the option is :func:`open_executor`'s)."""
+MAX_RUNS = 1_000_000
+"""Runs of one sweep (the product of its axes) or tasks of one comparison: every run's
+key and row are held in memory (about 1 kB a row, so a gigabyte at the bound)."""
 
 SPEC_FILE = "spec.json"
 ROWS_FILE = "rows.jsonl"
@@ -157,6 +170,9 @@ class SweepSpec:
                 raise UserError(f"{option} needs at least one value")
             if len(set(values)) != len(values):
                 raise UserError(f"{option} repeats a value: {list(values)}")
+        runs = math.prod(len(getattr(self, axis)) for axis in AXES)
+        if runs > MAX_RUNS:
+            raise UserError(f"the grid has {runs} runs; a sweep holds at most {MAX_RUNS}")
         for p in self.protocol:
             if p not in PROTOCOLS:
                 raise UserError(f"--protocol {p!r}: choose from {', '.join(PROTOCOLS)}")
@@ -334,12 +350,13 @@ def open_executor(workers: int | None = None, dask: str | None = None) -> Iterat
 
     Raises
     ------
-    UserError : ``workers < 1``, or ``dask`` given but ``dask[distributed]`` missing.
+    UserError : ``workers`` outside [1, :data:`MAX_WORKERS`], or ``dask`` given but
+        ``dask[distributed]`` missing.
     """
     if workers is None:
-        workers = os.cpu_count() or 1
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise UserError(f"--workers must be an integer >= 1, got {workers!r}")
+        workers = min(os.cpu_count() or 1, MAX_WORKERS)
+    if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= MAX_WORKERS:
+        raise UserError(f"--workers must be an integer in [1, {MAX_WORKERS}], got {workers!r}")
     if dask is None:
         if workers == 1:
             yield None
@@ -493,6 +510,8 @@ def read_journal(
     """
     if not path.exists():
         return {}
+    if not path.is_file():  # a FIFO or a device would block or never end
+        raise UserError(f"{path}: not a regular file")
     data = path.read_bytes()
     complete = data.rfind(b"\n") + 1
     if complete < len(data):
@@ -614,8 +633,8 @@ def _open_out(out: Path, spec: SweepSpec) -> dict[str, dict[str, Any]]:
     spec_path = out / SPEC_FILE
     if spec_path.exists():
         try:
-            stored = SweepSpec.from_json(json.loads(spec_path.read_text()))
-        except (ValueError, KeyError, TypeError, UserError) as err:
+            stored = SweepSpec.from_json(json.loads(read_input_file(spec_path)))
+        except (ValueError, KeyError, TypeError, UserError, OSError) as err:
             raise UserError(f"{spec_path}: not a readable sweep spec ({err})") from None
         done = load_rows(out)
         check_extension(stored, spec, done.values())
@@ -707,7 +726,7 @@ def read_spec(out: Path) -> SweepSpec:
     if not Path(out).is_dir():
         raise UserError(f"{out}: not a sweep output directory (not a directory)")
     try:
-        return SweepSpec.from_json(json.loads(path.read_text()))
+        return SweepSpec.from_json(json.loads(read_input_file(path)))
     except FileNotFoundError:
         raise UserError(f"{out}: not a sweep output directory (no {SPEC_FILE})") from None
     except OSError as err:
@@ -729,6 +748,8 @@ def read_rows(out: Path) -> list[dict[str, Any]]:
     path = Path(out) / PARQUET_FILE
     if not path.exists():
         raise UserError(f"{out}: no {PARQUET_FILE} (run or resume the sweep to the end first)")
+    if not path.is_file():
+        raise UserError(f"{path}: not a regular file")
     try:
         return pq.read_table(path).to_pylist()
     except (OSError, pa.ArrowException) as err:
@@ -754,6 +775,7 @@ def check_points(points: Sequence[GridPoint], base: RunConfig) -> None:
     ------
     UserError : the first bad run, naming its option.
     """
+    check_protocol_options(base, tuple(dict.fromkeys(point.protocol for point in points)))
     checked: set[RunConfig] = set()
     for point in points:
         config = dataclasses.replace(point.config(base), seed=0)

@@ -34,7 +34,7 @@ def best_of(config: RunConfig, repeat: int) -> tuple[float, object]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0], allow_abbrev=False)
     parser.add_argument("--repeat", type=int, default=5)
     args = parser.parse_args()
     print(f"{'world':<16} {'moving s':>9} {'static s':>9} {'ratio':>6} {'goal':>5}  links  events")

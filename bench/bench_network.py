@@ -191,7 +191,7 @@ def time_bare_flood(
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0], allow_abbrev=False)
     parser.add_argument("--nodes", type=int, default=60)
     parser.add_argument("--degree", type=float, default=6.0, help="mean degree")
     parser.add_argument("--floods", type=int, default=20, help="floods per node")

@@ -99,7 +99,7 @@ def flood(
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], allow_abbrev=False)
     parser.add_argument("--sizes", default="100x10,300x30,1000x100,2000x200")
     parser.add_argument("--sources", type=int, default=20, help="floods per world")
     args = parser.parse_args()

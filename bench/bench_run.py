@@ -106,7 +106,7 @@ def best(config: RunConfig, repeat: int) -> tuple[float, RunResult]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0], allow_abbrev=False)
     parser.add_argument("--repeat", type=int, default=3)
     args = parser.parse_args()
 

@@ -89,7 +89,7 @@ def measure(
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0], allow_abbrev=False)
     parser.add_argument("--sizes", default="1000x100,2000x200")
     parser.add_argument("--protocols", default="dcsdm,cbaa")
     parser.add_argument("--loss", type=float, default=0.1)

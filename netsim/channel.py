@@ -96,6 +96,16 @@ from protocol.base import MIN_MTU_BYTES
 
 Routing = Literal["flood", "shortest"]
 ROUTINGS: tuple[str, ...] = ("flood", "shortest")
+# Upper bounds of the channel's counts, each with its reason (a count beyond them is a
+# typo, and some would cost memory or time without bound).
+MAX_TTL = 5000
+"""Hops: a flood never needs more hops than the largest swarm has UAVs (5000)."""
+MAX_MTU_BYTES = 65535
+"""Bytes: the largest IP datagram; no radio link carries a larger frame."""
+MAX_CW_SLOTS = 2**20
+"""CSMA window, slots: 802.11 stops at 1023; 2^20 slots of 20 us is 21 s of backoff."""
+MAX_RETRY_LIMIT = 255
+"""CSMA retransmissions: 802.11's retry counters are 8-bit."""
 MACS: tuple[str, ...] = ("none", "aloha", "slotted-aloha", "csma")
 """Medium access models (module docstring, "Medium access")."""
 RECEPTIONS: tuple[str, ...] = ("disk", "logdistance")
@@ -280,7 +290,8 @@ class ChannelConfig:
         the module docstring).
     difs_s : CSMA's DIFS, seconds (default 50e-6).
     cw_slots : CSMA's contention window, slots (default 32).
-    sifs_s : CSMA's SIFS, the gap before an ACK, seconds (default 10e-6; below DIFS).
+    sifs_s : CSMA's SIFS, the gap before an ACK, seconds (default 10e-6; below DIFS when
+        unicasts are acknowledged, i.e. with ``routing="shortest"``).
     ack_bytes : a CSMA ACK frame, bytes (default 14).
     retry_limit : CSMA's retransmissions of an unacknowledged unicast (default 7).
     cw_max_slots : CSMA's largest contention window, slots (default 1024; >= cw_slots).
@@ -334,8 +345,12 @@ class ChannelConfig:
             math.isfinite(self.bitrate_bps) and self.bitrate_bps > 0
         ):
             raise ChannelError(f"bitrate_bps must be > 0 bit/s or None, got {self.bitrate_bps}")
-        if isinstance(self.ttl, bool) or not isinstance(self.ttl, int) or self.ttl < 1:
-            raise ChannelError(f"ttl must be an integer >= 1 hop, got {self.ttl!r}")
+        if (
+            isinstance(self.ttl, bool)
+            or not isinstance(self.ttl, int)
+            or not 1 <= self.ttl <= MAX_TTL
+        ):
+            raise ChannelError(f"ttl must be an integer in [1, {MAX_TTL}] hops, got {self.ttl!r}")
         if self.routing not in ROUTINGS:
             raise ChannelError(
                 f"routing must be one of {', '.join(ROUTINGS)}, got {self.routing!r}"
@@ -343,10 +358,11 @@ class ChannelConfig:
         if (
             isinstance(self.mtu_bytes, bool)
             or not isinstance(self.mtu_bytes, int)
-            or self.mtu_bytes < MIN_MTU_BYTES
+            or not MIN_MTU_BYTES <= self.mtu_bytes <= MAX_MTU_BYTES
         ):
             raise ChannelError(
-                f"mtu_bytes must be an integer >= {MIN_MTU_BYTES} bytes, got {self.mtu_bytes!r}"
+                f"mtu_bytes must be an integer in [{MIN_MTU_BYTES}, {MAX_MTU_BYTES}] bytes, "
+                f"got {self.mtu_bytes!r}"
             )
         if self.mac not in MACS:
             raise ChannelError(f"mac must be one of {', '.join(MACS)}, got {self.mac!r}")
@@ -364,22 +380,24 @@ class ChannelConfig:
         if self.slot_s is not None and not (math.isfinite(self.slot_s) and self.slot_s > 0):
             raise ChannelError(f"slot_s must be a positive number of seconds, got {self.slot_s}")
         _check_duration("difs_s", self.difs_s)
-        if (
-            isinstance(self.cw_slots, bool)
-            or not isinstance(self.cw_slots, int)
-            or self.cw_slots < 1
-        ):
-            raise ChannelError(f"cw_slots must be an integer >= 1, got {self.cw_slots!r}")
         _check_duration("sifs_s", self.sifs_s)
-        if self.sifs_s >= self.difs_s:
+        # Only acknowledged unicasts (the hops of routing="shortest") have an ACK that must
+        # win the medium before anyone's DIFS ends; broadcasts never wait SIFS, so a short
+        # DIFS is theirs to choose.
+        if self.routing == "shortest" and self.sifs_s >= self.difs_s:
             raise ChannelError(
                 f"sifs_s must be shorter than difs_s ({self.difs_s:g} s), got {self.sifs_s:g}: "
                 "an ACK must win the medium before anyone's DIFS ends"
             )
-        for name, low in (("ack_bytes", 1), ("retry_limit", 0), ("cw_max_slots", self.cw_slots)):
+        for name, low, high in (
+            ("cw_slots", 1, MAX_CW_SLOTS),
+            ("ack_bytes", 1, self.mtu_bytes),
+            ("retry_limit", 0, MAX_RETRY_LIMIT),
+            ("cw_max_slots", self.cw_slots, MAX_CW_SLOTS),
+        ):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < low:
-                raise ChannelError(f"{name} must be an integer >= {low}, got {value!r}")
+            if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+                raise ChannelError(f"{name} must be an integer in [{low}, {high}], got {value!r}")
         if self.reception not in RECEPTIONS:
             raise ChannelError(
                 f"reception must be one of {', '.join(RECEPTIONS)}, got {self.reception!r}"

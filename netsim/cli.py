@@ -12,15 +12,19 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import re
 import sys
 from collections.abc import Sequence
-from typing import NoReturn
+from typing import Any, NoReturn
 
 from netsim import __version__
 from netsim.errors import UserError
 from scenarios.loader import ScenarioError
 
 COMMANDS: tuple[str, ...] = ("scenarios", "run", "view", "compare", "sweep", "plot")
+_VALUE_WORD = re.compile(r"-(\.?\d|inf|nan)", re.IGNORECASE)
+"""A command-line word that starts like a negative number (``-61.2,40``, ``-.5``,
+``-inf``): an option's value, never an option."""
 
 
 class _OneLineParser(argparse.ArgumentParser):
@@ -32,6 +36,16 @@ class _OneLineParser(argparse.ArgumentParser):
 
     commands: dict[str, argparse.ArgumentParser]
     """The subcommands' parsers by name (set on the top-level parser only)."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        # An abbreviation is a guess: ``sweep --seed 1`` would silently mean ``--seeds 1``.
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kwargs)
+        # argparse takes a value for an option only if it looks like a plain negative
+        # number, so ``--jam -61.2,40,100@0`` (the README's own form) failed with "expected
+        # one argument". No option of ours starts with "-" and a digit, so every such word
+        # is a value.
+        self._negative_number_matcher = _VALUE_WORD
 
     def error(self, message: str) -> NoReturn:
         command = self.prog.removeprefix("netsim").strip()

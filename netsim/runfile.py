@@ -63,6 +63,7 @@ from pathlib import Path
 from typing import Any
 
 from netsim.errors import UserError
+from scenarios.loader import ScenarioError, check_toml_depth, read_input_file
 
 # RunConfig field -> the ``netsim run`` option's argparse dest, and the TOML types taken.
 FIELDS: dict[str, tuple[str, tuple[type, ...]]] = {
@@ -156,14 +157,21 @@ def load_run(path: str | Path) -> dict[str, Any]:
 
     Raises
     ------
-    RunFileError : unreadable file, not TOML, unknown key or wrong type.
+    RunFileError : unreadable file (or not a regular file, or larger than
+        :data:`scenarios.loader.MAX_FILE_BYTES`), not TOML (or nested deeper than
+        :data:`scenarios.loader.MAX_TOML_DEPTH`), unknown key or wrong type.
     """
     path = Path(path)
     try:
-        document = tomllib.loads(path.read_text())
-    except OSError as err:
-        raise RunFileError(f"--config {path}: cannot read it ({err.strerror})") from None
-    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as err:
+        text = read_input_file(path)
+    except FileNotFoundError:
+        raise RunFileError(f"--config {path}: cannot read it (no such file)") from None
+    except ScenarioError as err:
+        raise RunFileError(f"--config {path}: {err}") from None
+    try:
+        check_toml_depth(text)
+        document = tomllib.loads(text)
+    except (ScenarioError, tomllib.TOMLDecodeError) as err:
         raise RunFileError(f"--config {path}: not a TOML run file ({err})") from None
     extra = set(document) - {"run"}
     if extra or not isinstance(document.get("run"), dict):

@@ -403,30 +403,7 @@ def check_config(config: RunConfig) -> Scenario:
         raise UserError(f"--until must be a positive number of seconds, got {config.until_s}")
     if isinstance(config.seed, bool) or not isinstance(config.seed, int) or config.seed < 0:
         raise UserError(f"--seed must be an integer >= 0, got {config.seed!r}")
-    defaults = RunConfig()
-    if config.protocol in ONE_HOP_PROTOCOLS and (
-        config.ttl != defaults.ttl or config.routing != defaults.routing
-    ):
-        raise UserError(
-            f"--ttl and --routing shape messages the network relays; {config.protocol} sends "
-            "one-hop frames and relays itself, so they would change nothing: leave them out"
-        )
-    if config.relay not in RELAYS:
-        raise UserError(f"--relay must be one of {', '.join(RELAYS)}, got {config.relay!r}")
-    if config.relay != defaults.relay and config.protocol not in ("dcsdm", "dcsdm-vector"):
-        raise UserError(
-            f"--relay chooses which DCSDM agents forward records; {config.protocol} has no "
-            "such choice: leave it out"
-        )
-    unicast_knobs = ("sifs_s", "ack_bytes", "retry_limit", "cw_max_slots")
-    if config.protocol in ONE_HOP_PROTOCOLS and any(
-        getattr(config, k) != getattr(defaults, k) for k in unicast_knobs
-    ):
-        raise UserError(
-            "--sifs, --ack-bytes, --retry-limit and --cw-max shape CSMA's acknowledged "
-            f"unicasts; {config.protocol} sends only broadcasts, so they would change "
-            "nothing: leave them out"
-        )
+    check_protocol_options(config, (config.protocol,))
     config.channel()
     scenario = resolve_scenario(config.scenario)
     ids = {u.id for u in scenario.uavs}
@@ -453,6 +430,44 @@ def check_config(config: RunConfig) -> Scenario:
             f"got {config.restrike_detection_s}"
         )
     return scenario
+
+
+def check_protocol_options(config: RunConfig, protocols: Sequence[str]) -> None:
+    """Refuse an option set away from its default that none of ``protocols`` reads.
+
+    ``netsim run`` asks it of its one protocol (:func:`check_config`), ``netsim sweep`` of
+    the protocols of its grid (:func:`analysis.sweep.check_points`), so the two commands
+    refuse the same options for the same protocols.
+
+    Raises
+    ------
+    UserError : naming the options and why they would change nothing.
+    """
+    defaults = RunConfig()
+
+    def changed(*names: str) -> bool:
+        return any(getattr(config, name) != getattr(defaults, name) for name in names)
+
+    who = protocols[0] if len(protocols) == 1 else f"each of {', '.join(protocols)}"
+    one_hop = all(p in ONE_HOP_PROTOCOLS for p in protocols)
+    if one_hop and changed("ttl", "routing"):
+        raise UserError(
+            f"--ttl and --routing shape messages the network relays; {who} sends "
+            "one-hop frames and relays itself, so they would change nothing: leave them out"
+        )
+    if config.relay not in RELAYS:
+        raise UserError(f"--relay must be one of {', '.join(RELAYS)}, got {config.relay!r}")
+    if changed("relay") and not any(p in ("dcsdm", "dcsdm-vector") for p in protocols):
+        raise UserError(
+            f"--relay chooses which DCSDM agents forward records; {who} has no such "
+            "choice: leave it out"
+        )
+    if one_hop and changed("sifs_s", "ack_bytes", "retry_limit", "cw_max_slots"):
+        raise UserError(
+            "--sifs, --ack-bytes, --retry-limit and --cw-max shape CSMA's acknowledged "
+            f"unicasts; {who} sends only broadcasts, so they would change "
+            "nothing: leave them out"
+        )
 
 
 def topology_spec(config: RunConfig, scenario: Scenario) -> str:

@@ -554,9 +554,17 @@ def get_scenario(name: str) -> Scenario:
     if entry is not None:
         return entry.build(params if sep else None)
     path = Path(name)
-    if path.suffix == ".toml" or len(path.parts) > 1 or path.exists():
+    if path.suffix == ".toml" or len(path.parts) > 1 or _exists(path):
         return load_scenario(path)
     usages = ", ".join(e.usage for e in BUILTINS.values())
     raise ScenarioError(
         f"unknown scenario {name!r} (built-ins: {usages}; or the path of a .toml file)"
     )
+
+
+def _exists(path: Path) -> bool:
+    """Whether ``path`` names something; a name the system refuses (too long, say) does not."""
+    try:
+        return path.exists()
+    except OSError:
+        return False

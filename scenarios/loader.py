@@ -49,6 +49,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import stat
 import tomllib
 from collections.abc import Callable
 from numbers import Integral
@@ -74,6 +75,112 @@ class ScenarioError(ValueError):
 
     The CLI prints it as one line (``netsim: error: ...``) and exits with status 2.
     """
+
+
+MAX_FILE_BYTES = 8 * 2**20
+"""Largest input file read (scenario or run file): over ten times the largest scenario
+the bounds allow (5000 UAVs and 1000 targets dump to about 0.7 MB), so a valid file always
+fits, and a huge or endless one (``/dev/zero``) costs one line, not the machine's memory."""
+MAX_TOML_DEPTH = 16
+"""Deepest nesting of arrays and inline tables in an input file. Ours need 2 (``kills =
+[[8, 0.5]]``); tomllib recurses once per level and would raise RecursionError near 1000."""
+
+
+def read_input_file(path: str | os.PathLike[str]) -> str:
+    """The UTF-8 text of an input file, read only if it is a regular file of at most
+    :data:`MAX_FILE_BYTES`.
+
+    The file is opened without blocking, so a FIFO is refused instead of waiting for a
+    writer, and is read up to the bound alone.
+
+    Raises
+    ------
+    FileNotFoundError : no such file.
+    ScenarioError : not a regular file (a directory, a FIFO, a device), larger than the
+        bound, unreadable or not UTF-8; the message does not name the path (callers do).
+    """
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    except FileNotFoundError:
+        raise  # the callers' own message ("no such ... file")
+    except OSError as err:
+        raise ScenarioError(f"cannot read it ({err.strerror})") from None
+    try:
+        mode = os.fstat(fd).st_mode
+        if not stat.S_ISREG(mode):
+            what = "a directory" if stat.S_ISDIR(mode) else "a special file"
+            raise ScenarioError(f"is {what}, not a regular file")
+        with os.fdopen(fd, "rb", closefd=False) as handle:
+            data = handle.read(MAX_FILE_BYTES + 1)
+    except OSError as err:
+        raise ScenarioError(f"cannot read it ({err.strerror})") from None
+    finally:
+        os.close(fd)
+    if len(data) > MAX_FILE_BYTES:
+        raise ScenarioError(f"is larger than {MAX_FILE_BYTES // 2**20} MiB")
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as err:
+        raise ScenarioError(f"is not UTF-8 text ({err})") from None
+
+
+def check_toml_depth(text: str) -> None:
+    """Refuse TOML text whose arrays and inline tables nest deeper than
+    :data:`MAX_TOML_DEPTH`, before tomllib recurses into them.
+
+    Brackets and braces are counted outside strings and comments; a table header such as
+    ``[[uav]]`` opens and closes on its line, so it never adds up.
+
+    Raises
+    ------
+    ScenarioError : the text nests too deeply (the message gives the line).
+    """
+    depth, line, i, n = 0, 1, 0, len(text)
+    while i < n:
+        c = text[i]
+        if c in "[{":
+            depth += 1
+            if depth > MAX_TOML_DEPTH:
+                raise ScenarioError(
+                    f"line {line}: arrays or tables nested deeper than {MAX_TOML_DEPTH} levels"
+                )
+        elif c in "]}":
+            depth = max(0, depth - 1)
+        elif c == "\n":
+            line += 1
+        elif c == "#":
+            i = _line_end(text, i)
+            continue
+        elif c in "\"'":
+            quote = text[i : i + 3] if text.startswith(c * 3, i) else c
+            i, line = _string_end(text, i + len(quote), quote, line)
+            continue
+        i += 1
+
+
+def _line_end(text: str, i: int) -> int:
+    end = text.find("\n", i)
+    return len(text) if end < 0 else end
+
+
+def _string_end(text: str, i: int, quote: str, line: int) -> tuple[int, int]:
+    """Where the string opened by ``quote`` just before ``i`` ends, and the line there. A
+    one-line string also ends at the end of its line (tomllib refuses what follows)."""
+    escapes = quote[0] == '"'
+    n = len(text)
+    while i < n:
+        c = text[i]
+        if escapes and c == "\\":
+            i += 2
+            continue
+        if c == "\n":
+            if len(quote) == 1:
+                return i, line
+            line += 1
+        elif text.startswith(quote, i):
+            return i + len(quote), line
+        i += 1
+    return n, line
 
 
 # ---------------------------------------------------------------------------
@@ -329,8 +436,9 @@ def parse_scenario(
         message starts with ``source`` and names the field.
     """
     try:
+        check_toml_depth(text)
         doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
+    except (tomllib.TOMLDecodeError, ScenarioError) as err:
         raise ScenarioError(f"{source}: invalid TOML: {err}") from None
     try:
         return _build(doc, default_name)
@@ -386,11 +494,11 @@ def load_scenario(path: str | os.PathLike[str]) -> Scenario:
     """
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        text = read_input_file(p)
     except FileNotFoundError:
         raise ScenarioError(f"{p}: no such scenario file") from None
-    except (OSError, UnicodeDecodeError) as err:
-        raise ScenarioError(f"{p}: cannot read scenario file: {err}") from None
+    except ScenarioError as err:
+        raise ScenarioError(f"scenario file {p}: {err}") from None
     return parse_scenario(text, source=str(p), default_name=p.stem)
 
 

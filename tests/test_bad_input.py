@@ -7,7 +7,10 @@ input is refused *before* any run starts (and before any output is prepared).
 
 from __future__ import annotations
 
+import argparse
+import dataclasses
 import json
+import os
 from pathlib import Path
 
 import pytest
@@ -15,10 +18,16 @@ import pytest
 import analysis.compare
 import analysis.sweep
 import netsim.commands.run
-from analysis.sweep import SweepSpec, run_sweep
-from netsim.cli import main
+from analysis.sweep import SweepSpec, check_points, run_sweep
+from netsim.cli import build_parser, main
 from scenarios.builtin import get_scenario
-from scenarios.loader import dump_scenario
+from scenarios.loader import (
+    MAX_FILE_BYTES,
+    MAX_TOML_DEPTH,
+    ScenarioError,
+    check_toml_depth,
+    dump_scenario,
+)
 
 # A small valid scenario whose fields the file cases break one at a time.
 SCENARIO = dump_scenario(get_scenario("swarmA"))
@@ -45,7 +54,11 @@ FILES = {
     "export/run.toml": "[run]\n",
     "compared/compare.csv": "size,trial\n",
     "corrupt/sweep.parquet": "not parquet\n",
+    # Nested past MAX_TOML_DEPTH (and past tomllib's recursion limit), as scenario and run.
+    "deep.toml": "x = " + "[" * 5000 + "]" * 5000 + "\n",
+    "deep_run.toml": "[run]\nkills = " + "[" * 5000 + "]" * 5000 + "\n",
 }
+LONG = "n" * 300  # a file name longer than any file system takes (255 bytes)
 
 
 @pytest.fixture(scope="module")
@@ -68,6 +81,10 @@ def world(tmp_path, monkeypatch, finished_sweep):
     spec = SweepSpec(scenario=("swarmA",), loss=(0.0,), seed=(0,))
     (tmp_path / "corrupt" / "spec.json").write_text(json.dumps(spec.to_json()))
     (tmp_path / "adir").mkdir()
+    (tmp_path / "adir.toml").mkdir()
+    os.mkfifo(tmp_path / "fifo.toml")  # opening it for reading would wait for a writer
+    with open(tmp_path / "big.toml", "wb") as big:  # a comment just past the size bound
+        big.write(b"#" * (MAX_FILE_BYTES + 1))
 
     def no_work(*args, **kwargs):
         raise AssertionError("bad input must be refused before any work starts")
@@ -88,9 +105,9 @@ CASES = [
     ("run --bitrate 0", "bitrate"),
     ("run --bitrate fast", "expected bit/s or inf"),
     ("run --burst ge:x", "burst"),
-    ("run --burst ''", "--burst is empty"),
+    ("run --burst ''", "argument --burst: is empty"),
     ("run --processing -1", "--processing must be a finite number of seconds >= 0"),
-    ("run --mtu 10", "--mtu must be at least 64 bytes"),
+    ("run --mtu 10", "--mtu must be 64 to 65535 bytes, got 10"),
     ("run --ttl 3", "--ttl and --routing"),
     ("run --protocol cbaa --routing shortest", "cbaa sends one-hop frames"),
     ("run --protocol nosuch", "invalid choice: 'nosuch'"),
@@ -102,11 +119,11 @@ CASES = [
     ("run --seed one", "invalid int value: 'one'"),
     # --- scenario and topology
     ("run --topology nosuch", "nosuch"),
-    ("run --topology ''", "--topology is empty"),
+    ("run --topology ''", "argument --topology: is empty"),
     ("run --topology disk:-3", "disk"),
     ("run --topology swarmA --scenario paper", "swarmA"),
     ("run --scenario nosuch", "unknown scenario 'nosuch'"),
-    ("run --scenario ''", "--scenario is empty"),
+    ("run --scenario ''", "argument --scenario: is empty"),
     ("run --scenario /no/such/file.toml", "/no/such/file.toml"),
     ("run --scenario random:100000x1", "has 100000 UAVs; at most 5000 are supported"),
     ("run --scenario random:10x2000", "has 2000 targets; at most 1000 are supported"),
@@ -126,7 +143,7 @@ CASES = [
     ("run --mac tdma", "invalid choice: 'tdma'"),
     ("run --mac aloha --bitrate 1e6 --latency-per-link", "--latency-per-link would give"),
     ("run --mac slotted-aloha --bitrate 1e6 --slot 0", "slot_s must be a positive number"),
-    ("run --mac csma --bitrate 1e6 --cw 0", "cw_slots must be an integer >= 1"),
+    ("run --mac csma --bitrate 1e6 --cw 0", "cw_slots must be an integer in [1, 1048576]"),
     ("run --mac csma --bitrate 1e6 --difs -1", "difs_s must be a finite number of seconds"),
     ("run --mac csma --bitrate 1e6 --retry-limit 3", "dcsdm sends only broadcasts"),
     ("run --mac csma --bitrate 1e6 --sensing-range 300", "--sensing-range needs a shared medium"),
@@ -184,11 +201,11 @@ CASES = [
     ("sweep --scenario paper,random:100000x2 --out s", "at most 5000"),
     ("sweep --scenario paper,nosuch --out s", "unknown scenario 'nosuch'"),
     ("sweep --protocol dcsdm,nosuch --out s", "--protocol 'nosuch'"),
-    ("sweep --seeds 0 --out s", "--seeds must be >= 1"),
+    ("sweep --seeds 0 --out s", "--seeds must be in [1, 1000000]"),
     ("sweep --bitrate fast --out s", "--bitrate expects numbers"),
     ("sweep --loss 0,,0.1 --out s", "--loss has an empty item"),
     ("sweep --ttl 3 --out s", "--ttl and --routing"),
-    ("sweep --workers 0 --out s", "--workers must be an integer >= 1"),
+    ("sweep --workers 0 --out s", "--workers must be an integer in [1, 512], got 0"),
     ("sweep --out afile", "afile"),
     # --- netsim plot
     ("plot afile", "not a sweep output directory"),
@@ -204,13 +221,58 @@ CASES = [
     ("compare --trials 0 --workers 1", "--trials must be an integer >= 1"),
     ("compare --out afile --workers 1", "is a file, not a directory"),
     ("compare --out compared --workers 1", "holds an earlier comparison (compare.csv)"),
-    ("compare --workers 0 --out c", "--workers must be an integer >= 1"),
+    ("compare --workers 0 --out c", "--workers must be an integer in [1, 512], got 0"),
     # --- netsim view, and the top level
     ("view /no/such.rrd", "no recording at /no/such.rrd"),
     ("view adir", "no recording at adir"),
     ("view", "the following arguments are required: FILE.rrd"),
     ("nosuch", "invalid choice: 'nosuch'"),
     ("", "the following arguments are required: COMMAND"),
+    # --- input files: only regular files, read up to a bound, nested within a bound
+    ("run --scenario /dev/zero", "/dev/zero: is a special file, not a regular file"),
+    ("run --config /dev/zero", "--config /dev/zero: is a special file, not a regular file"),
+    ("sweep --scenario /dev/zero --out s", "/dev/zero: is a special file"),
+    ("scenarios show /dev/zero", "/dev/zero: is a special file"),
+    ("run --scenario fifo.toml", "fifo.toml: is a special file, not a regular file"),
+    ("run --config fifo.toml", "--config fifo.toml: is a special file"),
+    ("run --scenario adir.toml", "adir.toml: is a directory, not a regular file"),
+    ("run --config adir", "--config adir: is a directory, not a regular file"),
+    ("run --scenario big.toml", "big.toml: is larger than 8 MiB"),
+    ("run --config big.toml", "--config big.toml: is larger than 8 MiB"),
+    ("run --scenario deep.toml", f"nested deeper than {MAX_TOML_DEPTH} levels"),
+    ("run --config deep_run.toml", f"nested deeper than {MAX_TOML_DEPTH} levels"),
+    ("scenarios show deep.toml", "line 1: arrays or tables nested deeper than"),
+    # --- counts: every one has an upper bound
+    (f"compare --no-pso --workers 1 --trials {10**30}", "a comparison holds at most 1000000"),
+    ("compare --trials 20000 --workers 1 --out c", "a comparison holds at most 1000000"),
+    (f"sweep --seeds {10**30} --out s", "--seeds must be in [1, 1000000]"),
+    ("sweep --seeds 600000 --loss 0,0.1 --latency const:0.1 --out s", "the grid has 1200000 runs"),
+    ("sweep --workers 100000 --out s", "--workers must be an integer in [1, 512]"),
+    ("run --mtu 100000", "--mtu must be 64 to 65535 bytes"),
+    ("run --mac csma --bitrate 1e6 --cw 2000000", "cw_slots must be an integer in [1,"),
+    # --- empty strings are refused, never read as "absent"
+    ("run --record ''", "run: argument --record: is empty"),
+    ("run --export ''", "run: argument --export: is empty"),
+    ("run --config ''", "run: argument --config: is empty"),
+    ("run --kill ''", "run: argument --kill: is empty"),
+    ("sweep --out ''", "sweep: argument --out: is empty"),
+    ("compare --out '' --workers 1", "compare: argument --out: is empty"),
+    ("plot {sweep} --figures ''", "plot: argument --figures: is empty"),
+    # --- abbreviations are not guesses
+    ("sweep --seed 1 --out s", "unrecognized arguments: --seed 1"),
+    ("run --scen paper", "unrecognized arguments: --scen paper"),
+    ("compare --trial 3 --workers 1", "unrecognized arguments: --trial 3"),
+    # --- a value that starts with a minus sign is a value, and is judged as one
+    ("run --jam -61.2,40,-100@0", "radius must be a finite distance > 0 m"),
+    ("run --jam -.5,40,100@-1", "0 <= T1 < T2"),
+    # --- sweep refuses what run refuses
+    ("sweep --protocol cbaa --relay backbone --out s", "--relay chooses which DCSDM agents"),
+    # --- outputs that cannot be written, found before the run
+    (f"run --record {LONG}.rrd", "cannot write it (File name too long)"),
+    (f"run --export {LONG}", "--export"),
+    (f"run --scenario {LONG}", "unknown scenario"),
+    ("run --record /dev/full --force", "--record /dev/full: not a regular file"),
+    ("run --export adir", "--export adir: exists; --force to write into it"),
 ]
 
 
@@ -250,3 +312,62 @@ def test_a_timer_above_the_old_hidden_maximum_runs(tmp_path, monkeypatch, capsys
     document = json.loads(capsys.readouterr().out)
     assert document["config"]["round_timeout_s"] == 11.0
     assert document["converged"] is True
+
+
+def test_the_depth_bound_counts_brackets_outside_strings_and_comments_only():
+    check_toml_depth("kills = " + "[" * MAX_TOML_DEPTH + "]" * MAX_TOML_DEPTH)
+    quoted = "a = '" + "[" * 40 + "' # " + "{" * 40 + '\nb = """\n' + "[" * 40 + '\n"""\n'
+    check_toml_depth(quoted + 'c = "\\"[[[["\n')
+    with pytest.raises(ScenarioError, match="line 5: arrays or tables nested deeper than 16"):
+        check_toml_depth(quoted + "c = " + "[" * (MAX_TOML_DEPTH + 1))
+
+
+def test_the_size_bound_holds_the_largest_scenario_ten_times():
+    """:data:`MAX_FILE_BYTES`' reason: every scenario the bounds allow fits ten times over."""
+    largest = dump_scenario(get_scenario("random:5000x1000:1")).encode()
+    assert 10 * len(largest) < MAX_FILE_BYTES
+
+
+def test_sweep_refuses_what_run_refuses(world, capsys):
+    """One shared check (``netsim.runner.check_protocol_options``): an option no protocol
+    of the sweep reads is refused with run's message; one some protocol reads is taken."""
+    refused = ["--protocol", "cbaa", "--relay", "backbone"]
+    assert main(["run", *refused]) == 2
+    run_error = capsys.readouterr().err
+    assert main(["sweep", *refused, "--out", "s"]) == 2
+    sweep_error = capsys.readouterr().err
+    assert "--relay chooses which DCSDM agents" in run_error
+    assert sweep_error == run_error
+    points = SweepSpec(protocol=("dcsdm", "cbaa"), loss=(0.0,), seed=(0,)).points()
+    base = dataclasses.replace(SweepSpec().base, relay="backbone")
+    check_points(points, base)  # dcsdm reads --relay: the mixed grid is valid
+
+
+def test_a_value_starting_with_a_minus_sign_is_a_value(tmp_path, monkeypatch, capsys):
+    """The README's own form ``--jam -61.2,40,100@0``, not only ``--jam=-61.2,...``."""
+    monkeypatch.chdir(tmp_path)
+    argv = ["run", "--topology", "swarmA", "--no-record", "--json"]
+    argv += ["--jam", "-61.2,40,100@0", "--tx-power", "-5", "--noise", "-90"]
+    assert main(argv) == 0
+    config = json.loads(capsys.readouterr().out)["config"]
+    assert config["jams"] == ["-61.2,40,100@0"]
+    assert (config["tx_power_dbm"], config["noise_dbm"]) == (-5.0, -90.0)
+
+
+def test_no_parser_takes_abbreviations():
+    parsers = list(build_parser().commands.values())
+    while parsers:
+        parser = parsers.pop()
+        assert parser.allow_abbrev is False, parser.prog
+        for action in parser._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                parsers.extend(action.choices.values())
+
+
+def test_a_short_difs_is_taken_where_nothing_is_acknowledged(tmp_path, monkeypatch, capsys):
+    """SIFS must undercut DIFS only for acknowledged unicasts (``--routing shortest``),
+    which no shipped protocol sends: a DIFS under the 10 us SIFS is theirs to choose."""
+    monkeypatch.chdir(tmp_path)
+    argv = ["run", "--topology", "swarmA", "--no-record", "--json", "--mac", "csma"]
+    assert main([*argv, "--bitrate", "1e6", "--difs", "5e-6"]) == 0
+    assert json.loads(capsys.readouterr().out)["config"]["difs_s"] == 5e-6

@@ -76,9 +76,14 @@ def test_loss_message_is_the_documented_one_liner() -> None:
         ({"routing": "ospf"}, "routing"),
         ({"latency": "const:0.1"}, "latency"),
         ({"latency_per_link": "yes"}, "latency_per_link"),
-        ({"sifs_s": 60e-6}, "sifs_s must be shorter than difs_s"),
+        ({"sifs_s": 60e-6, "routing": "shortest"}, "sifs_s must be shorter than difs_s"),
+        ({"ttl": 5001}, "ttl must be an integer in \\[1, 5000\\]"),
+        ({"mtu_bytes": 65536}, "mtu_bytes must be an integer in \\[64, 65535\\]"),
+        ({"retry_limit": 256}, "retry_limit must be an integer in \\[0, 255\\]"),
+        ({"cw_max_slots": 2**21}, "cw_max_slots must be an integer in \\[32, 1048576\\]"),
+        ({"ack_bytes": 1501}, "ack_bytes must be an integer in \\[1, 1500\\]"),
         ({"retry_limit": -1}, "retry_limit"),
-        ({"cw_max_slots": 16}, "cw_max_slots must be an integer >= 32"),
+        ({"cw_max_slots": 16}, "cw_max_slots must be an integer in \\[32, "),
         ({"ack_bytes": 0}, "ack_bytes"),
     ],
 )
@@ -192,3 +197,10 @@ def test_split_keeps_receiver_order_and_partitions() -> None:
         [],
         receivers,
     )
+
+
+def test_sifs_must_undercut_difs_only_where_unicasts_are_acknowledged() -> None:
+    """Broadcasts never wait SIFS: a DIFS under it is refused with routing="shortest" only."""
+    assert ChannelConfig(mac="csma", bitrate_bps=1e6, difs_s=5e-6).difs_s == 5e-6
+    with pytest.raises(ChannelError, match="sifs_s must be shorter than difs_s"):
+        ChannelConfig(mac="csma", bitrate_bps=1e6, difs_s=5e-6, routing="shortest")

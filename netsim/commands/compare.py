@@ -52,9 +52,10 @@ from analysis.compare import (
     write_tests_csv,
 )
 from analysis.plots import save
-from analysis.sweep import open_executor
+from analysis.sweep import MAX_RUNS, WORKERS_HELP, open_executor
+from netsim.commands.values import text
 from netsim.errors import UserError
-from scenarios.loader import check_size
+from scenarios.loader import check_size, read_input_file
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -66,19 +67,28 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "size, every method scored by the global benefit G and by Eq. 18 against the exact "
         "optimum G*, DCSDM tested against every rival trial by trial (Wilcoxon).",
     )
-    p.add_argument("--trials", type=int, default=50, help="trials per world and size (default 50)")
+    p.add_argument(
+        "--trials",
+        type=int,
+        default=50,
+        help=f"trials per world and size; at most {MAX_RUNS} tasks (worlds x sizes x trials x "
+        "methods) in all, each row held in memory (default 50)",
+    )
     p.add_argument(
         "--sizes",
+        type=text,
         default=",".join(SIZES),
         help="comma-separated UAVSxTARGETS (default %(default)s)",
     )
     p.add_argument(
         "--worlds",
+        type=text,
         default=",".join(WORLDS),
         help="comma-separated world families among %(default)s (default: all)",
     )
     p.add_argument(
         "--out",
+        type=text,
         metavar="DIR",
         help="output directory (default: runs/compare-<digest of the settings>)",
     )
@@ -89,7 +99,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="print nothing but errors (the progress bar is shown only on a terminal)",
     )
     p.add_argument(
-        "--workers", type=int, metavar="N", help="worker processes (default: the CPU count)"
+        "--workers",
+        type=int,
+        metavar="N",
+        help=WORKERS_HELP,
     )
     p.add_argument(
         "--no-pso", action="store_true", help="skip the four PSO variants (the slow ones)"
@@ -217,7 +230,7 @@ def _prepare_out(out: Path, study: dict[str, object], *, force: bool) -> bool:
     if study_path.exists():
         earlier.insert(0, STUDY_FILE)
         try:
-            stored = json.loads(study_path.read_text())
+            stored = json.loads(read_input_file(study_path))
         except (OSError, ValueError):
             stored = None
         readable = isinstance(stored, dict) and bool(stored)

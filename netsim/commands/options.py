@@ -11,7 +11,8 @@ import argparse
 import math
 from typing import Any
 
-from netsim.channel import MACS, RECEPTIONS
+from netsim.channel import MACS, MAX_CW_SLOTS, MAX_MTU_BYTES, MAX_RETRY_LIMIT, MAX_TTL, RECEPTIONS
+from netsim.commands.values import text
 from netsim.errors import UserError
 from netsim.runner import RELAYS, RunConfig
 from protocol.base import MIN_MTU_BYTES
@@ -36,6 +37,7 @@ def add_fixed_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--burst",
+        type=text,
         metavar="ge:P_GB:P_BG:LOSS_BAD",
         help="Gilbert-Elliott burst losses (--loss is then the Good-state loss)",
     )
@@ -43,7 +45,8 @@ def add_fixed_options(p: argparse.ArgumentParser) -> None:
         "--ttl",
         type=int,
         default=DEFAULTS.ttl,
-        help="hop limit of network flooding (default %(default)s); refused for dcsdm, "
+        help=f"hop limit of network flooding, at most {MAX_TTL} (the largest swarm) "
+        "(default %(default)s); refused for dcsdm, "
         "dcsdm-vector and cbaa, which send one-hop frames and relay by themselves",
     )
     p.add_argument(
@@ -133,29 +136,30 @@ def add_fixed_options(p: argparse.ArgumentParser) -> None:
         type=int,
         default=DEFAULTS.cw_slots,
         metavar="SLOTS",
-        help="CSMA's contention window, slots (default %(default)s)",
+        help="CSMA's contention window, slots, at most --cw-max (default %(default)s)",
     )
     p.add_argument(
         "--sifs",
         type=float,
         default=DEFAULTS.sifs_s,
         metavar="S",
-        help="CSMA's SIFS, the gap before a unicast's ACK, s (default %(default)s)",
+        help="CSMA's SIFS, the gap before a unicast's ACK, s; shorter than --difs when "
+        "unicasts are acknowledged (--routing shortest) (default %(default)s)",
     )
     p.add_argument(
         "--ack-bytes",
         type=int,
         default=DEFAULTS.ack_bytes,
         metavar="BYTES",
-        help="CSMA's ACK frame, bytes (default %(default)s)",
+        help="CSMA's ACK frame, bytes, at most --mtu (default %(default)s)",
     )
     p.add_argument(
         "--retry-limit",
         type=int,
         default=DEFAULTS.retry_limit,
         metavar="N",
-        help="CSMA: retransmissions of an unacknowledged unicast before it is given up "
-        "(default %(default)s)",
+        help="CSMA: retransmissions of an unacknowledged unicast before it is given up, at "
+        f"most {MAX_RETRY_LIMIT} (802.11's 8-bit counter) (default %(default)s)",
     )
     p.add_argument(
         "--cw-max",
@@ -163,7 +167,7 @@ def add_fixed_options(p: argparse.ArgumentParser) -> None:
         default=DEFAULTS.cw_max_slots,
         metavar="SLOTS",
         help="CSMA's largest contention window, slots: a retry doubles the window up to "
-        "it (default %(default)s)",
+        f"it; at most {MAX_CW_SLOTS} (21 s of 20 us slots) (default %(default)s)",
     )
     p.add_argument(
         "--reception",
@@ -189,6 +193,7 @@ def add_fixed_options(p: argparse.ArgumentParser) -> None:
         )
     p.add_argument(
         "--fading",
+        type=text,
         default=DEFAULTS.fading,
         metavar="none|rayleigh|nakagami:M",
         help="fading of the log-distance model, per reception (default %(default)s)",
@@ -205,7 +210,8 @@ def add_fixed_options(p: argparse.ArgumentParser) -> None:
         type=int,
         default=DEFAULTS.mtu_bytes,
         metavar="BYTES",
-        help=f"largest frame on the air, bytes, >= {MIN_MTU_BYTES} (default %(default)s: an IP "
+        help=f"largest frame on the air, bytes, {MIN_MTU_BYTES}..{MAX_MTU_BYTES} (the largest "
+        "IP datagram) (default %(default)s: an IP "
         "MTU; a SiK-class telemetry radio carries about 252)",
     )
 
@@ -223,8 +229,8 @@ def fixed_options(args: argparse.Namespace) -> dict[str, Any]:
             raise UserError(
                 f"{flag} must be a finite number of seconds >= {MIN_TIMER_S:g}, got {value}"
             )
-    if args.mtu < MIN_MTU_BYTES:
-        raise UserError(f"--mtu must be at least {MIN_MTU_BYTES} bytes, got {args.mtu}")
+    if not MIN_MTU_BYTES <= args.mtu <= MAX_MTU_BYTES:
+        raise UserError(f"--mtu must be {MIN_MTU_BYTES} to {MAX_MTU_BYTES} bytes, got {args.mtu}")
     return {
         "latency_per_link": args.latency_per_link,
         "processing_s": args.processing,

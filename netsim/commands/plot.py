@@ -9,6 +9,7 @@ import argparse
 from pathlib import Path
 
 from analysis.plots import FORMATS, plot_sweep
+from netsim.commands.values import text
 from netsim.errors import UserError
 
 
@@ -24,10 +25,15 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "bytes against N with the fitted power-law exponent. Titles and ticks use the "
         "names and values of the sweep's CSV columns.",
     )
-    p.add_argument("out", metavar="OUT", help="the sweep's output directory (netsim sweep --out)")
-    p.add_argument("--figures", metavar="DIR", help="where to write (default OUT/figures)")
+    p.add_argument(
+        "out", type=text, metavar="OUT", help="the sweep's output directory (netsim sweep --out)"
+    )
+    p.add_argument(
+        "--figures", type=text, metavar="DIR", help="where to write (default OUT/figures)"
+    )
     p.add_argument(
         "--format",
+        type=text,
         default=",".join(FORMATS),
         help="comma-separated image formats (default %(default)s)",
     )

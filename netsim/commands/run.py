@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from netsim.commands.options import add_fixed_options, fixed_options
+from netsim.commands.values import text
 from netsim.errors import UserError
 from netsim.outcome import NOT_CHOSEN
 from netsim.runfile import dump_run
@@ -64,6 +65,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--config",
+        type=text,
         metavar="RUN.toml",
         help="take every option from a run file (as --export writes it); options given "
         "here as well override the file's",
@@ -72,11 +74,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON document instead")
     p.add_argument(
         "--export",
+        type=text,
         metavar="DIR",
         help=f"write {', '.join(EXPORT_FILES)} (re-run with --config DIR/run.toml)",
     )
     p.add_argument(
         "--record",
+        type=text,
         metavar="FILE.rrd",
         help="Rerun recording of the decision and the flight (default: "
         "runs/<scenario>_<protocol>_seed<N>_<digest>.rrd)",
@@ -107,11 +111,13 @@ def add_run_options(p: argparse.ArgumentParser) -> None:
     """The options that describe one run."""
     p.add_argument(
         "--scenario",
+        type=text,
         help="built-in name or TOML path (default: paper, or the "
         "scenario named by --topology swarmA/swarmB)",
     )
     p.add_argument(
         "--topology",
+        type=text,
         help="swarmA, swarmB, complete, line, ring, grid, er:P, knn:K, "
         "disk:R (default: the scenario's own)",
     )
@@ -124,6 +130,7 @@ def add_run_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--latency",
+        type=text,
         default=DEFAULTS.latency,
         help="const:S, uniform:LO:HI, exp:MEAN, lognormal:MEDIAN:SIGMA (default %(default)s)",
     )
@@ -148,6 +155,7 @@ def add_run_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--kill",
+        type=text,
         action="append",
         default=[],
         metavar="UAV@T",
@@ -156,6 +164,7 @@ def add_run_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--cut",
+        type=text,
         action="append",
         default=[],
         metavar="A-B@T1[:T2]",
@@ -164,6 +173,7 @@ def add_run_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--jam",
+        type=text,
         action="append",
         default=[],
         metavar="X,Y,R@T1[:T2]",
@@ -178,12 +188,6 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
     name = args.scenario
     if name is None:
         name = args.topology if args.topology in ("swarmA", "swarmB") else DEFAULTS.scenario
-    if not name.strip():
-        raise UserError("--scenario is empty")
-    if args.topology is not None and not args.topology.strip():
-        raise UserError("--topology is empty (leave it out for the scenario's own)")
-    if args.burst is not None and not args.burst.strip():
-        raise UserError("--burst is empty (leave it out for independent losses)")
     scenario = get_scenario(name)
     kills = tuple(parse_kill(text, scenario) for text in args.kill)
     config = RunConfig(
@@ -273,32 +277,41 @@ def _make_dirs(directory: Path, created: list[Path], option: str) -> None:
 def _prepare_file(path: Path, option: str, created: list[Path], *, force: bool) -> bool:
     """Make sure ``path`` can be written before the run; True if it exists (and may go).
 
-    Directories it creates for it are appended to ``created``.
+    Only a regular file is written: a device such as ``/dev/full`` would fail only once
+    the whole run is done. Directories it creates for it are appended to ``created``.
     """
-    if path.is_dir():
-        raise UserError(f"{option} {path}: is a directory")
-    exists = path.exists()
-    if exists and not force:
-        raise UserError(f"{option} {path}: exists (--force to overwrite it)")
-    _make_dirs(path.parent, created, option)
     try:
+        if path.is_dir():
+            raise UserError(f"{option} {path}: is a directory")
+        exists = path.exists()
+        if exists and not path.is_file():
+            raise UserError(f"{option} {path}: not a regular file")
+        if exists and not force:
+            raise UserError(f"{option} {path}: exists (--force to overwrite it)")
+        _make_dirs(path.parent, created, option)
         with open(path, "ab"):
             pass
+        if not exists:
+            path.unlink()
+        return exists
     except OSError as err:
         raise UserError(f"{option} {path}: cannot write it ({err.strerror})") from None
-    if not exists:
-        path.unlink()
-    return exists
 
 
 def _prepare_export(directory: Path, created: list[Path], *, force: bool) -> None:
-    """Make sure ``directory`` can take an export, and holds no earlier one unless forced."""
-    earlier = [name for name in EXPORT_FILES if (directory / name).exists()]
-    if earlier and not force:
-        raise UserError(
-            f"--export {directory}: holds an earlier run ({earlier[0]}); --force to overwrite"
-        )
-    _make_dirs(directory, created, "--export")
+    """Make sure ``directory`` can take an export: a new directory, or with ``force`` an
+    existing one (an earlier export in it is overwritten)."""
+    try:
+        if directory.is_dir() and not force:
+            earlier = [name for name in EXPORT_FILES if (directory / name).exists()]
+            what = f"holds an earlier run ({earlier[0]})" if earlier else "exists"
+            raise UserError(f"--export {directory}: {what}; --force to write into it")
+        _make_dirs(directory, created, "--export")
+        for name in EXPORT_FILES:
+            if (directory / name).is_dir():
+                raise UserError(f"--export {directory}: {name} is a directory")
+    except OSError as err:
+        raise UserError(f"--export {directory}: cannot create it ({err.strerror})") from None
     if not os.access(directory, os.W_OK):
         raise UserError(f"--export {directory}: cannot write in it")
 

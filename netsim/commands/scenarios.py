@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from netsim.commands.values import text
 from scenarios.builtin import get_scenario, list_builtin
 from scenarios.loader import dump_scenario, scenario_warnings
 
@@ -29,7 +30,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     actions = parser.add_subparsers(dest="action", metavar="ACTION")
     show = actions.add_parser("show", help="print one scenario as TOML")
     show.add_argument(
-        "name", metavar="NAME", help="built-in name (e.g. paper, random:50x15:3) or a .toml path"
+        "name",
+        type=text,
+        metavar="NAME",
+        help="built-in name (e.g. paper, random:50x15:3) or a .toml path",
     )
     parser.set_defaults(func=run)
 

@@ -16,13 +16,16 @@ from analysis.sweep import (
     CSV_FILE,
     DEFAULT_LATENCIES,
     DEFAULT_LOSSES,
+    MAX_RUNS,
     PARQUET_FILE,
+    WORKERS_HELP,
     SweepSpec,
     default_out,
     open_executor,
     run_sweep,
 )
 from netsim.commands.options import add_fixed_options, fixed_options
+from netsim.commands.values import text
 from netsim.errors import UserError
 from netsim.runner import PROTOCOLS, RunConfig
 
@@ -41,37 +44,48 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--scenario",
+        type=text,
         default="paper",
         help="scenario names or TOML paths; {seed} in a name is replaced by the run's "
         "seed, e.g. random:20x10:{seed} (default %(default)s)",
     )
     p.add_argument(
         "--topology",
+        type=text,
         default="default",
         help="topology specs; 'default' (the default) = each scenario's own",
     )
     p.add_argument(
         "--protocol",
+        type=text,
         default="dcsdm",
         help=f"protocols, of {', '.join(PROTOCOLS)} (default %(default)s)",
     )
     p.add_argument(
         "--latency",
+        type=text,
         default=",".join(DEFAULT_LATENCIES),
         help="per-hop latency models, seconds (default %(default)s)",
     )
     p.add_argument(
         "--loss",
+        type=text,
         default=",".join(f"{x:g}" for x in DEFAULT_LOSSES),
         help="loss probabilities per reception (default %(default)s)",
     )
     p.add_argument(
         "--bitrate",
+        type=text,
         default="inf",
         help="transmitter bitrates, bit/s; inf = unlimited (default %(default)s)",
     )
     p.add_argument(
-        "--seeds", type=int, default=5, metavar="N", help="seeds 0..N-1 per point (default 5)"
+        "--seeds",
+        type=int,
+        default=5,
+        metavar="N",
+        help=f"seeds 0..N-1 per point; the whole grid at most {MAX_RUNS} runs, each held in "
+        "memory (default 5)",
     )
     add_fixed_options(p)
     p.add_argument(
@@ -81,15 +95,20 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--out",
+        type=text,
         metavar="DIR",
         help="output directory; give an earlier sweep's to resume or extend it (default: "
         "runs/sweep-<digest of the grid and settings>, so a different sweep gets its own)",
     )
     p.add_argument(
-        "--workers", type=int, metavar="N", help="worker processes (default: the CPU count)"
+        "--workers",
+        type=int,
+        metavar="N",
+        help=WORKERS_HELP,
     )
     p.add_argument(
         "--dask",
+        type=text,
         metavar="ADDRESS",
         help="run on Dask: a scheduler address, or 'local' for a LocalCluster "
         "(needs the optional dask extra)",
@@ -132,8 +151,10 @@ def _bitrates(text: str) -> tuple[float | None, ...]:
 
 def spec_from_args(args: argparse.Namespace) -> SweepSpec:
     """Turn parsed options into a :class:`~analysis.sweep.SweepSpec`."""
-    if args.seeds < 1:
-        raise UserError(f"--seeds must be >= 1, got {args.seeds}")
+    if not 1 <= args.seeds <= MAX_RUNS:
+        raise UserError(
+            f"--seeds must be in [1, {MAX_RUNS}] (runs a sweep holds), got {args.seeds}"
+        )
     topologies = _items(args.topology, "--topology")
     return SweepSpec(
         scenario=tuple(_items(args.scenario, "--scenario")),
