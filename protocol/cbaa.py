@@ -455,14 +455,21 @@ class CbaaAgent:
         if message.sender == self.uav:
             return []
         changed = lacking = False
-        for i, (k, bid) in enumerate(zip(message.winners, message.bids, strict=True)):
-            s = first + i
-            theirs, mine = _key(k, bid), _key(self._winners[s], self._bids[s])
-            if theirs > mine:
-                self._winners[s], self._bids[s] = k, bid
-                changed = True
-            elif mine > theirs:
-                lacking = True
+        winners, bids = self._winners, self._bids
+        end = first + count
+        # Most tables a neighbour sends agree with ours slot for slot: two C-level
+        # comparisons settle those, and within a table equal entries skip the key order.
+        if tuple(winners[first:end]) != message.winners or tuple(bids[first:end]) != message.bids:
+            for s, k, bid in zip(range(first, end), message.winners, message.bids, strict=True):
+                w = winners[s]
+                if k == w and (k is None or bid == bids[s]):
+                    continue
+                theirs, mine = _key(k, bid), _key(w, bids[s])
+                if theirs > mine:
+                    winners[s], bids[s] = k, bid
+                    changed = True
+                elif mine > theirs:
+                    lacking = True
         actions: list[Action] = []
         if self._slot is not None and self._winners[self._slot] != self.uav:
             s, self._slot = self._slot, None
