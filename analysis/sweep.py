@@ -85,16 +85,16 @@ AXES = ("scenario", "topology", "protocol", "bitrate_bps", "latency", "loss", "s
 """The axes of a sweep, in grid order (first outermost); each is a RunConfig field."""
 
 MAX_WORKERS = 512
-"""Worker processes: each holds its own interpreter and numpy (about 100 MB), so 512 is
-already some 50 GB; the default is the CPU count, clamped to this."""
+"""Worker processes: each is a process with its own interpreter, numpy and simulator, so
+more than a large machine has cores only costs memory; the default is the CPU count,
+clamped to this."""
 WORKERS_HELP = (
-    f"worker processes, at most {MAX_WORKERS} (each an interpreter of ~100 MB) "
-    "(default: the CPU count)"
+    f"worker processes, at most {MAX_WORKERS} (each a process of its own) (default: the CPU count)"
 )
 """``--workers``' help, in every command that takes it (the option is :func:`open_executor`'s)."""
 MAX_RUNS = 1_000_000
 """Runs of one sweep (the product of its axes) or tasks of one comparison: every run's
-key and row are held in memory (about 1 kB a row, so a gigabyte at the bound)."""
+key and row are held in memory (a row is a few kB, so gigabytes at the bound)."""
 
 SPEC_FILE = "spec.json"
 ROWS_FILE = "rows.jsonl"

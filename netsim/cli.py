@@ -3,8 +3,8 @@
 Every subcommand lives in its own module; this file only wires them together and
 turns :class:`~netsim.errors.UserError`, :class:`~scenarios.loader.ScenarioError` (bad
 scenario names and files; the ``scenarios`` package does not depend on ``netsim``, so
-it has its own error type) and argparse's own errors into one line on stderr with exit
-status 2.
+it has its own error type), an operating-system error on a named path, and argparse's
+own errors into one line on stderr with exit status 2.
 """
 
 from __future__ import annotations
@@ -108,6 +108,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(args.func(args) or 0)
     except (UserError, ScenarioError) as err:
         print(f"netsim: error: {err}", file=sys.stderr)
+        return 2
+    except OSError as err:
+        if err.filename is None:
+            raise
+        # A path the system refuses (a name too long, a loop of links) wherever a command
+        # first touches it: the user's input, not our bug.
+        print(f"netsim: error: {err.filename}: {err.strerror}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("netsim: interrupted", file=sys.stderr)

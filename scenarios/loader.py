@@ -36,7 +36,10 @@ components of a position are named by axis (``uav[3].position_m[y]``). Checked:
   targets, coordinates within +-1e6 m, ``cost_per_m <= 1e6``;
 - ``detonation_multiple >= 1`` (b < 1 would let a UAV "detonate" by slowing down),
   ``cost_per_m >= 0``;
-- at least one UAV and one target.
+- at least one UAV and one target;
+- the file itself (:func:`read_input_file`, :func:`check_toml_depth`): a regular file (a
+  FIFO, a device or a directory is refused without blocking), at most
+  :data:`MAX_FILE_BYTES`, arrays and inline tables nested at most :data:`MAX_TOML_DEPTH`.
 
 What is legal but hopeless is a warning, not an error (:func:`scenario_warnings`): a
 target that needs more UAVs than the scenario has, a UAV whose detonation speed

@@ -272,6 +272,10 @@ CASES = [
     (f"run --export {LONG}", "--export"),
     (f"run --scenario {LONG}", "unknown scenario"),
     ("run --record /dev/full --force", "--record /dev/full: not a regular file"),
+    (f"sweep --out {LONG}", "File name too long"),
+    (f"compare --out {LONG} --workers 1", "File name too long"),
+    (f"plot {LONG}", "File name too long"),
+    (f"view {LONG}.rrd", "File name too long"),
     ("run --export adir", "--export adir: exists; --force to write into it"),
 ]
 
@@ -371,3 +375,9 @@ def test_a_short_difs_is_taken_where_nothing_is_acknowledged(tmp_path, monkeypat
     argv = ["run", "--topology", "swarmA", "--no-record", "--json", "--mac", "csma"]
     assert main([*argv, "--bitrate", "1e6", "--difs", "5e-6"]) == 0
     assert json.loads(capsys.readouterr().out)["config"]["difs_s"] == 5e-6
+
+
+def test_a_sweep_row_is_a_few_kilobytes(finished_sweep):
+    """:data:`analysis.sweep.MAX_RUNS`' reason: rows are held in memory, a few kB each."""
+    rows = (finished_sweep / "rows.jsonl").read_bytes().splitlines()
+    assert rows and all(1_000 < len(row) < 10_000 for row in rows)

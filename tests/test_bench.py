@@ -3,12 +3,14 @@ same work (frames, first copies handed over, SimPy events), or their ratio means
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 from pathlib import Path
 
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
+from bench_corners import CORNERS, config_of
 from bench_mac import BITRATE_BPS, count_events, time_bare_csma_flood
 from bench_network import (
     LATENCY_S,
@@ -69,3 +71,14 @@ def test_one_hop_broadcasts_under_csma_make_the_same_frames_on_both_sides() -> N
     # Both deliver only clean receptions: fewer than every neighbour of every frame.
     assert 0 < delivered < 10 * 2 * graph.number_of_edges()
     assert 0 < skeleton_delivered < 10 * 2 * graph.number_of_edges()
+
+
+@pytest.mark.parametrize("corner", CORNERS, ids=[c[0] for c in CORNERS])
+def test_each_slow_corner_is_timed_against_its_own_world_without_faults(corner) -> None:
+    """The ratio of ``bench_corners.py`` compares like with like: the twin is the corner
+    with its kills, cuts and loss taken out, and nothing else."""
+    _, world, faults, until_s = corner
+    faulted, clean = config_of(f"{world} {faults}", until_s), config_of(world, until_s)
+    assert faulted.kills or faulted.cuts
+    assert faulted.until_s == clean.until_s == until_s
+    assert dataclasses.replace(faulted, kills=(), cuts=(), loss=clean.loss) == clean

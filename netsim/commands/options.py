@@ -129,7 +129,8 @@ def add_fixed_options(p: argparse.ArgumentParser) -> None:
         type=float,
         default=DEFAULTS.difs_s,
         metavar="S",
-        help="CSMA's DIFS, s (default %(default)s)",
+        help="CSMA's DIFS, s; longer than --sifs with --routing shortest, any duration "
+        "for broadcasts (default %(default)s)",
     )
     p.add_argument(
         "--cw",
