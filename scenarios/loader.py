@@ -501,7 +501,7 @@ def load_scenario(path: str | os.PathLike[str]) -> Scenario:
     except FileNotFoundError:
         raise ScenarioError(f"{p}: no such scenario file") from None
     except ScenarioError as err:
-        raise ScenarioError(f"scenario file {p}: {err}") from None
+        raise ScenarioError(f"{p}: cannot read scenario file: {err}") from None
     return parse_scenario(text, source=str(p), default_name=p.stem)
 
 

@@ -53,7 +53,7 @@ from analysis.compare import (
 )
 from analysis.plots import save
 from analysis.sweep import MAX_RUNS, WORKERS_HELP, open_executor
-from netsim.commands.values import text
+from netsim.commands.values import nonempty
 from netsim.errors import UserError
 from scenarios.loader import check_size, read_input_file
 
@@ -76,19 +76,19 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--sizes",
-        type=text,
+        type=nonempty,
         default=",".join(SIZES),
         help="comma-separated UAVSxTARGETS (default %(default)s)",
     )
     p.add_argument(
         "--worlds",
-        type=text,
+        type=nonempty,
         default=",".join(WORLDS),
         help="comma-separated world families among %(default)s (default: all)",
     )
     p.add_argument(
         "--out",
-        type=text,
+        type=nonempty,
         metavar="DIR",
         help="output directory (default: runs/compare-<digest of the settings>)",
     )

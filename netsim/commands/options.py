@@ -12,7 +12,7 @@ import math
 from typing import Any
 
 from netsim.channel import MACS, MAX_CW_SLOTS, MAX_MTU_BYTES, MAX_RETRY_LIMIT, MAX_TTL, RECEPTIONS
-from netsim.commands.values import text
+from netsim.commands.values import nonempty
 from netsim.errors import UserError
 from netsim.runner import RELAYS, RunConfig
 from protocol.base import MIN_MTU_BYTES
@@ -37,7 +37,7 @@ def add_fixed_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--burst",
-        type=text,
+        type=nonempty,
         metavar="ge:P_GB:P_BG:LOSS_BAD",
         help="Gilbert-Elliott burst losses (--loss is then the Good-state loss)",
     )
@@ -194,7 +194,7 @@ def add_fixed_options(p: argparse.ArgumentParser) -> None:
         )
     p.add_argument(
         "--fading",
-        type=text,
+        type=nonempty,
         default=DEFAULTS.fading,
         metavar="none|rayleigh|nakagami:M",
         help="fading of the log-distance model, per reception (default %(default)s)",

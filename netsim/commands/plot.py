@@ -9,7 +9,7 @@ import argparse
 from pathlib import Path
 
 from analysis.plots import FORMATS, plot_sweep
-from netsim.commands.values import text
+from netsim.commands.values import nonempty
 from netsim.errors import UserError
 
 
@@ -26,14 +26,17 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "names and values of the sweep's CSV columns.",
     )
     p.add_argument(
-        "out", type=text, metavar="OUT", help="the sweep's output directory (netsim sweep --out)"
+        "out",
+        type=nonempty,
+        metavar="OUT",
+        help="the sweep's output directory (netsim sweep --out)",
     )
     p.add_argument(
-        "--figures", type=text, metavar="DIR", help="where to write (default OUT/figures)"
+        "--figures", type=nonempty, metavar="DIR", help="where to write (default OUT/figures)"
     )
     p.add_argument(
         "--format",
-        type=text,
+        type=nonempty,
         default=",".join(FORMATS),
         help="comma-separated image formats (default %(default)s)",
     )

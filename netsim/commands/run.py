@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from netsim.commands.options import add_fixed_options, fixed_options
-from netsim.commands.values import text
+from netsim.commands.values import nonempty
 from netsim.errors import UserError
 from netsim.outcome import NOT_CHOSEN
 from netsim.runfile import dump_run
@@ -65,7 +65,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--config",
-        type=text,
+        type=nonempty,
         metavar="RUN.toml",
         help="take every option from a run file (as --export writes it); options given "
         "here as well override the file's",
@@ -74,13 +74,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON document instead")
     p.add_argument(
         "--export",
-        type=text,
+        type=nonempty,
         metavar="DIR",
         help=f"write {', '.join(EXPORT_FILES)} (re-run with --config DIR/run.toml)",
     )
     p.add_argument(
         "--record",
-        type=text,
+        type=nonempty,
         metavar="FILE.rrd",
         help="Rerun recording of the decision and the flight (default: "
         "runs/<scenario>_<protocol>_seed<N>_<digest>.rrd)",
@@ -111,13 +111,13 @@ def add_run_options(p: argparse.ArgumentParser) -> None:
     """The options that describe one run."""
     p.add_argument(
         "--scenario",
-        type=text,
+        type=nonempty,
         help="built-in name or TOML path (default: paper, or the "
         "scenario named by --topology swarmA/swarmB)",
     )
     p.add_argument(
         "--topology",
-        type=text,
+        type=nonempty,
         help="swarmA, swarmB, complete, line, ring, grid, er:P, knn:K, "
         "disk:R (default: the scenario's own)",
     )
@@ -130,7 +130,7 @@ def add_run_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--latency",
-        type=text,
+        type=nonempty,
         default=DEFAULTS.latency,
         help="const:S, uniform:LO:HI, exp:MEAN, lognormal:MEDIAN:SIGMA (default %(default)s)",
     )
@@ -155,7 +155,7 @@ def add_run_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--kill",
-        type=text,
+        type=nonempty,
         action="append",
         default=[],
         metavar="UAV@T",
@@ -164,7 +164,7 @@ def add_run_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--cut",
-        type=text,
+        type=nonempty,
         action="append",
         default=[],
         metavar="A-B@T1[:T2]",
@@ -173,7 +173,7 @@ def add_run_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--jam",
-        type=text,
+        type=nonempty,
         action="append",
         default=[],
         metavar="X,Y,R@T1[:T2]",

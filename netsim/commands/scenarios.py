@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from netsim.commands.values import text
+from netsim.commands.values import nonempty
 from scenarios.builtin import get_scenario, list_builtin
 from scenarios.loader import dump_scenario, scenario_warnings
 
@@ -31,7 +31,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     show = actions.add_parser("show", help="print one scenario as TOML")
     show.add_argument(
         "name",
-        type=text,
+        type=nonempty,
         metavar="NAME",
         help="built-in name (e.g. paper, random:50x15:3) or a .toml path",
     )

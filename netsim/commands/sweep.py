@@ -25,7 +25,7 @@ from analysis.sweep import (
     run_sweep,
 )
 from netsim.commands.options import add_fixed_options, fixed_options
-from netsim.commands.values import text
+from netsim.commands.values import nonempty
 from netsim.errors import UserError
 from netsim.runner import PROTOCOLS, RunConfig
 
@@ -44,38 +44,38 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--scenario",
-        type=text,
+        type=nonempty,
         default="paper",
         help="scenario names or TOML paths; {seed} in a name is replaced by the run's "
         "seed, e.g. random:20x10:{seed} (default %(default)s)",
     )
     p.add_argument(
         "--topology",
-        type=text,
+        type=nonempty,
         default="default",
         help="topology specs; 'default' (the default) = each scenario's own",
     )
     p.add_argument(
         "--protocol",
-        type=text,
+        type=nonempty,
         default="dcsdm",
         help=f"protocols, of {', '.join(PROTOCOLS)} (default %(default)s)",
     )
     p.add_argument(
         "--latency",
-        type=text,
+        type=nonempty,
         default=",".join(DEFAULT_LATENCIES),
         help="per-hop latency models, seconds (default %(default)s)",
     )
     p.add_argument(
         "--loss",
-        type=text,
+        type=nonempty,
         default=",".join(f"{x:g}" for x in DEFAULT_LOSSES),
         help="loss probabilities per reception (default %(default)s)",
     )
     p.add_argument(
         "--bitrate",
-        type=text,
+        type=nonempty,
         default="inf",
         help="transmitter bitrates, bit/s; inf = unlimited (default %(default)s)",
     )
@@ -95,7 +95,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--out",
-        type=text,
+        type=nonempty,
         metavar="DIR",
         help="output directory; give an earlier sweep's to resume or extend it (default: "
         "runs/sweep-<digest of the grid and settings>, so a different sweep gets its own)",
@@ -108,7 +108,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--dask",
-        type=text,
+        type=nonempty,
         metavar="ADDRESS",
         help="run on Dask: a scheduler address, or 'local' for a LocalCluster "
         "(needs the optional dask extra)",

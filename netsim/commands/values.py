@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 
 
-def text(value: str) -> str:
+def nonempty(value: str) -> str:
     """``value`` if it holds more than white space.
 
     Raises

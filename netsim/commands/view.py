@@ -26,7 +26,7 @@ import sys
 from collections.abc import Mapping
 from pathlib import Path
 
-from netsim.commands.values import text
+from netsim.commands.values import nonempty
 from netsim.errors import UserError
 
 LOOPBACK = "127.0.0.1"
@@ -41,7 +41,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         description="Open a recording written by netsim in the Rerun viewer of the installed "
         "rerun-sdk. Without a display (or under CI) print how to open it instead.",
     )
-    p.add_argument("file", type=text, metavar="FILE.rrd", help="the recording to open")
+    p.add_argument("file", type=nonempty, metavar="FILE.rrd", help="the recording to open")
     p.set_defaults(func=run)
 
 
