@@ -91,7 +91,7 @@ def _ratio(a: object, b: object) -> str:
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0], allow_abbrev=False)
     parser.add_argument("--transport", choices=("paced", "flood"), default="paced")
     parser.add_argument("--relay", choices=("all", "backbone"), default="all")
     parser.add_argument("--rows", choices=("paper", "random", "all"), default="all")

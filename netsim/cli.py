@@ -3,8 +3,8 @@
 Every subcommand lives in its own module; this file only wires them together and
 turns :class:`~netsim.errors.UserError`, :class:`~scenarios.loader.ScenarioError` (bad
 scenario names and files; the ``scenarios`` package does not depend on ``netsim``, so
-it has its own error type) and argparse's own errors into one line on stderr with exit
-status 2.
+it has its own error type), an operating-system error on a named path, and argparse's
+own errors into one line on stderr with exit status 2.
 """
 
 from __future__ import annotations
@@ -12,15 +12,19 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import re
 import sys
 from collections.abc import Sequence
-from typing import NoReturn
+from typing import Any, NoReturn
 
 from netsim import __version__
 from netsim.errors import UserError
 from scenarios.loader import ScenarioError
 
 COMMANDS: tuple[str, ...] = ("scenarios", "run", "view", "compare", "sweep", "plot")
+_VALUE_WORD = re.compile(r"-(\.?\d|inf|nan)", re.IGNORECASE)
+"""A command-line word that starts like a negative number (``-61.2,40``, ``-.5``,
+``-inf``): an option's value, never an option."""
 
 
 class _OneLineParser(argparse.ArgumentParser):
@@ -32,6 +36,16 @@ class _OneLineParser(argparse.ArgumentParser):
 
     commands: dict[str, argparse.ArgumentParser]
     """The subcommands' parsers by name (set on the top-level parser only)."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        # An abbreviation is a guess: ``sweep --seed 1`` would silently mean ``--seeds 1``.
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kwargs)
+        # argparse takes a value for an option only if it looks like a plain negative
+        # number, so ``--jam -61.2,40,100@0`` (the README's own form) failed with "expected
+        # one argument". No option of ours starts with "-" and a digit, so every such word
+        # is a value.
+        self._negative_number_matcher = _VALUE_WORD
 
     def error(self, message: str) -> NoReturn:
         command = self.prog.removeprefix("netsim").strip()
@@ -94,6 +108,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(args.func(args) or 0)
     except (UserError, ScenarioError) as err:
         print(f"netsim: error: {err}", file=sys.stderr)
+        return 2
+    except OSError as err:
+        if err.filename is None:
+            raise
+        # A path the system refuses (a name too long, a loop of links) wherever a command
+        # first touches it: the user's input, not our bug.
+        print(f"netsim: error: {err.filename}: {err.strerror}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("netsim: interrupted", file=sys.stderr)
