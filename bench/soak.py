@@ -29,7 +29,15 @@ Anything else (disagreement under a partition, a time bound under total loss) is
 honest ending and is only counted. Every failure is kept as a one-line ``netsim
 run`` reproducer in ``--failures`` (default ``bench/soak_failures.txt``).
 
-Run: ``python bench/soak.py [--runs 2000] [--workers 2] [--seed 0] [--wall 120]``.
+The **connected class** (``--class connected``) asks more: every run's graph is
+connected at t = 0 and keeps its links (``--static-topology``), loss is at most 0.3, no
+UAV is killed, no link cut, nothing jammed; the medium is any of none, ALOHA, slotted
+ALOHA and CSMA (at 1 Mbit/s or 250 kbit/s when shared), and ``until_s`` is 300 s. Where
+nothing keeps the swarm apart, a DCSDM run (either variant) that ends in
+**disagreement** or at the **time bound** is a failure too: an avoidable one.
+
+Run: ``python bench/soak.py [--runs 2000] [--workers 2] [--seed 0] [--wall 120]
+[--class all|connected]``.
 A short slice of the same generator runs in CI (``tests/test_soak.py``), bounded by
 simulated time alone.
 """
@@ -37,6 +45,7 @@ simulated time alone.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import multiprocessing
 import signal
 import sys
@@ -45,10 +54,19 @@ from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 
+import networkx as nx
 import numpy as np
 
 from analysis.objective import violations
-from netsim.runner import PROTOCOLS, RunConfig, commit_times_s, run
+from netsim.runner import (
+    PROTOCOLS,
+    RunConfig,
+    check_config,
+    commit_times_s,
+    run,
+    topology_spec,
+)
+from netsim.topology import build_topology
 
 TOPOLOGIES = ("default", "complete", "line", "ring", "grid", "er:0.3", "knn:3", "disk:45")
 LATENCIES = ("const:0.005", "const:0.05", "uniform:0.001:0.02", "exp:0.01", "lognormal:0.01:0.5")
@@ -139,10 +157,66 @@ def draw_config(rng: np.random.Generator) -> RunConfig:
     )
 
 
-def draw_configs(n: int, seed: int) -> list[RunConfig]:
-    """The first ``n`` configurations of the soak seeded with ``seed``."""
+CLASSES = ("all", "connected")
+"""The soak's classes (module docstring)."""
+SHARED_MACS = ("aloha", "slotted-aloha", "csma")
+CONNECTED_LOSSES = (0.0, 0.0, 0.05, 0.1, 0.2, 0.3)
+CONNECTED_UNTIL_S = 300.0
+
+
+def connected_at_start(config: RunConfig) -> bool:
+    """Is the run's communication graph connected at t = 0 (the graph ``run`` builds)?"""
+    scenario = check_config(config)
+    positions = np.array([u.position_m for u in scenario.uavs], dtype=float)
+    graph = build_topology(
+        topology_spec(config, scenario), positions, np.random.default_rng(config.seed)
+    )
+    return nx.is_connected(graph)
+
+
+def draw_connected_config(rng: np.random.Generator) -> RunConfig:
+    """One configuration of the connected class (module docstring): a draw of the whole
+    soak narrowed to it, drawn again until its graph is connected."""
+    while True:
+        config = draw_config(rng)
+        mac = ("none", *SHARED_MACS)[int(rng.integers(4))]
+        bitrate_bps = config.bitrate_bps
+        if mac != "none":
+            bitrate_bps = (1e6, 250e3)[int(rng.integers(2))]
+        config = dataclasses.replace(
+            config,
+            loss=float(rng.choice(CONNECTED_LOSSES)),
+            burst=None,
+            kills=(),
+            cuts=(),
+            jams=(),
+            fly=False,
+            static_topology=True,
+            mac=mac,
+            bitrate_bps=bitrate_bps,
+            reception="disk",
+            fading="none",
+            sensing_range_m=None,
+            until_s=CONNECTED_UNTIL_S,
+        )
+        if connected_at_start(config):
+            return config
+
+
+def draw_configs(n: int, seed: int, kind: str = "all") -> list[RunConfig]:
+    """The first ``n`` configurations of the soak of class ``kind`` seeded with ``seed``."""
     rng = np.random.default_rng(seed)
-    return [draw_config(rng) for _ in range(n)]
+    draw = draw_connected_config if kind == "connected" else draw_config
+    return [draw(rng) for _ in range(n)]
+
+
+def avoidable(outcome: Outcome) -> Outcome:
+    """In the connected class, a DCSDM run that did not converge failed (module docstring)."""
+    if outcome.failure or outcome.config.protocol == "cbaa":
+        return outcome
+    if outcome.end_reason in ("disagreement", "time_bound"):
+        return dataclasses.replace(outcome, failure=f"avoidable-{outcome.end_reason}")
+    return outcome
 
 
 def reproducer(config: RunConfig) -> str:
@@ -167,6 +241,7 @@ def reproducer(config: RunConfig) -> str:
     argv += ["--static-topology"] if config.static_topology else []
     argv += ["--stale-information"] if config.stale_information else []
     argv += ["--relay", config.relay] if config.relay != "all" else []
+    argv += ["--transport", config.transport] if config.transport != "paced" else []
     for cut in config.cuts:
         argv += ["--cut", cut]
     for jam in config.jams:
@@ -266,15 +341,18 @@ def main() -> int:
     parser.add_argument(
         "--failures", type=Path, default=Path(__file__).with_name("soak_failures.txt")
     )
+    parser.add_argument("--class", dest="kind", choices=CLASSES, default="all")
     args = parser.parse_args()
 
-    configs = draw_configs(args.runs, args.seed)
+    configs = draw_configs(args.runs, args.seed, args.kind)
     outcomes: list[Outcome] = []
     start = time.perf_counter()
     with multiprocessing.Pool(args.workers, maxtasksperchild=50) as pool:
         for i, outcome in enumerate(
             pool.imap_unordered(_soak_task, [(c, args.wall) for c in configs]), 1
         ):
+            if args.kind == "connected":
+                outcome = avoidable(outcome)
             outcomes.append(outcome)
             if outcome.failure:
                 print(f"  {outcome.failure}: {outcome.detail}\n    {reproducer(outcome.config)}")
@@ -286,7 +364,8 @@ def main() -> int:
     table = Counter((o.config.protocol, o.end_reason) for o in outcomes)
     failures = Counter(o.failure for o in outcomes if o.failure)
     print(
-        f"\nsoak: {len(outcomes)} runs (seed {args.seed}), {time.perf_counter() - start:.0f} s wall"
+        f"\nsoak: {len(outcomes)} runs (class {args.kind}, seed {args.seed}), "
+        f"{time.perf_counter() - start:.0f} s wall"
     )
     print(f"{'protocol':<14} {'end_reason':<18} runs")
     for (protocol, reason), n in sorted(table.items()):
@@ -298,7 +377,10 @@ def main() -> int:
     print(f"most SimPy events in a run: {events}; runs at the simulated bound: {bounded}")
     missions = [o for o in outcomes if o.config.fly]
     print(f"missions flown: {len(missions)}")
-    for kind in ("hang", "crash", "converged-but-invalid", "dead-uav", "broken-mission"):
+    kinds = ["hang", "crash", "converged-but-invalid", "dead-uav", "broken-mission"]
+    if args.kind == "connected":
+        kinds += ["avoidable-disagreement", "avoidable-time_bound"]
+    for kind in kinds:
         print(f"{kind}: {failures.get(kind, 0)}")
     lines = [f"{o.failure}\t{o.detail}\t{reproducer(o.config)}" for o in outcomes if o.failure]
     args.failures.write_text("".join(line + "\n" for line in lines))
