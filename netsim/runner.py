@@ -770,6 +770,38 @@ def _partition_report(
     )
 
 
+COLLISION_WARN_SHARE = 0.5
+"""Share of the receptions lost to collisions from which a run warns (:func:`collision_warning`)."""
+
+
+def collision_warning(receptions: int, collisions: int) -> str | None:
+    """The warning for a run whose shared medium lost most receptions to collisions.
+
+    Parameters
+    ----------
+    receptions : frames that arrived (``SimResult.counters.receptions``).
+    collisions : receptions lost to overlapping transmissions (``counters.collisions``).
+
+    Returns
+    -------
+    ``WARN: ...`` when at least :data:`COLLISION_WARN_SHARE` of the attempted receptions
+    collided (a MAC whose frames all overlap, ``--mac aloha`` at a constant latency, say,
+    makes every UAV decide on what it knows alone), else None.
+    """
+    attempts = receptions + collisions
+    if not collisions or collisions < COLLISION_WARN_SHARE * attempts:
+        return None
+    consequence = (
+        "no frame was received: every UAV decided alone"
+        if not receptions
+        else "most UAVs decided on what little they heard"
+    )
+    return (
+        f"WARN: {collisions / attempts:.0%} of receptions collided ({collisions} collisions "
+        f"against {receptions} receptions); {consequence}"
+    )
+
+
 def _teams(problem: AllocationProblem, assignment: Assignment) -> dict[str, list[int]]:
     teams: dict[str, list[int]] = {}
     for k, j in enumerate(assignment):

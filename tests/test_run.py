@@ -14,6 +14,7 @@ import rerun_cli
 
 import netsim
 from netsim.cli import main
+from netsim.commands.run import summary
 from netsim.runner import RunConfig, resolve_scenario, run
 from protocol.dcsdm import solve_reference
 from protocol.problem import AllocationProblem
@@ -193,6 +194,29 @@ def test_cli_run_swarm_a_prints_a_summary_and_records_by_default(capsys, tmp_pat
         check=False,
     )
     assert verify.returncode == 0
+
+
+@pytest.mark.parametrize("mac", ["aloha", "slotted-aloha"])
+def test_summary_warns_when_every_reception_collides_and_not_otherwise(mac, capsys):
+    # paper at the default constant latency: every UAV sends in step, so all frames overlap.
+    assert main(["run", "--mac", mac, "--bitrate", "1e6", "--no-record"]) == 0
+    out = capsys.readouterr().out
+    (warning,) = [line for line in out.splitlines() if line.startswith("WARN:")]
+    assert "100% of receptions collided" in warning and "every UAV decided alone" in warning
+    assert " 0 receptions" in out
+    assert main(["run", "--no-record"]) == 0
+    assert "WARN" not in capsys.readouterr().out
+
+
+def test_summary_wall_time_counts_the_recording():
+    result = run(RunConfig(scenario="swarmA"))
+    document = result.to_json()
+    assert f"wall time: {result.wall_s:.2f} s (engagement, simulation, optimum, flight)\n" in (
+        summary(result, document) + "\n"
+    )
+    recorded = summary(result, document, recording_s=2.5)
+    parts = "engagement, simulation, optimum, flight, recording"
+    assert f"wall time: {result.wall_s + 2.5:.2f} s ({parts})" in recorded
 
 
 def test_cli_default_recording_names_differ_by_settings_and_repeat_for_the_same(tmp_path, capsys):

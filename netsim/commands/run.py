@@ -34,6 +34,7 @@ from netsim.runner import (
     RunConfig,
     RunResult,
     check_config,
+    collision_warning,
     parse_kill,
     run,
     run_digest,
@@ -210,6 +211,7 @@ def main(args: argparse.Namespace) -> int:
     config = config_from_args(args)
     scenario = get_scenario(config.scenario)
     record = None
+    recording_s = None
     created: list[Path] = []
     try:
         if args.export:
@@ -230,14 +232,14 @@ def main(args: argparse.Namespace) -> int:
     if record is not None:
         from netsim.recording import write_recording  # rerun only when recording
 
-        write_recording(result, result.flight, record)
+        recording_s = write_recording(result, result.flight, record).wall_s
         document["recording"] = str(record)
     if args.export:
         export(result, document, Path(args.export))
     if args.json:
         print(json.dumps(document, indent=2, allow_nan=False))
     elif not args.quiet:
-        print(summary(result, document))
+        print(summary(result, document, recording_s=recording_s))
         if args.export:
             print(
                 f"exported to {args.export}/ (re-run: netsim run --config {args.export}/run.toml)"
@@ -303,8 +305,11 @@ def _prepare_export(directory: Path, created: list[Path], *, force: bool) -> Non
         raise UserError(f"--export {directory}: cannot write in it")
 
 
-def summary(result: RunResult, d: dict[str, Any]) -> str:
-    """A short human summary of a run, from its JSON document ``d``."""
+def summary(result: RunResult, d: dict[str, Any], *, recording_s: float | None = None) -> str:
+    """A short human summary of a run, from its JSON document ``d``.
+
+    ``recording_s``, the wall time (s) spent writing its recording, counts in the wall time.
+    """
     s = result.scenario
     net, msg, ben = d["network"], d["messages"], d["benefit"]
     comps = len(net["components"])
@@ -348,6 +353,9 @@ def summary(result: RunResult, d: dict[str, Any]) -> str:
                 else ""
             )
         )
+    warning = collision_warning(msg["receptions"], msg["collisions"])
+    if warning:
+        lines.append(warning)
     lines.append("decision:")
     for target in s.targets:
         team = d["assignment"].get(str(target.id), [])
@@ -366,7 +374,8 @@ def summary(result: RunResult, d: dict[str, Any]) -> str:
     lines.append(f"reference: {match} the perfect-information decision of t = 0")
     if "outcome" in d:
         lines += outcome_lines(d["outcome"])
-    lines.append(f"wall time: {result.wall_s:.2f} s (engagement, simulation, optimum, flight)")
+    parts = "engagement, simulation, optimum, flight" + (", recording" if recording_s else "")
+    lines.append(f"wall time: {result.wall_s + (recording_s or 0.0):.2f} s ({parts})")
     agreement = d["agreement"]
     if agreement["views"] > 1:
         knew = agreement["knew_disagreement"]
