@@ -120,7 +120,7 @@ from netsim.errors import UserError
 from netsim.flight import FlightResult
 from netsim.network import TransmissionRecord
 from netsim.roots import bracketed_root
-from netsim.runner import RunResult, commit_times_s
+from netsim.runner import RunResult, collision_warning, commit_times_s
 from netsim.simulation import LogEntry
 
 APP_ID = "uav-netsim"
@@ -134,20 +134,27 @@ UAVS = "/world/uavs"
 TRAILS = "/world/trails"
 TARGET_LABELS = "/world/labels/targets"
 UAV_LABELS = "/world/labels/uavs"
+VERDICT_LABEL = "/world/labels/verdict"
+PROBLEM_LABELS = "/world/labels/problems"
 ASSIGNMENTS = "/world/assignments"
 IMPACTS = "/world/impacts"
 LINKS = "/world/network/links"
 FRAMES = "/world/network/frames"
 SENDERS = "/world/network/senders"
 GRAPH = "/graph"
+EVENTS = "/events"
 UAV_EVENTS = "/events/uavs"
 RUN_EVENTS = "/events/run"
+VERDICT = "/verdict"
 FRAMES_SERIES = "/metrics/traffic/frames"
 KILOBYTES_SERIES = "/metrics/traffic/kilobytes"
 DECISION_SERIES = "/metrics/decision"
 TARGET_SERIES = "/metrics/targets"
 COMMITS = "/metrics/commits"
 RANGES = "/metrics/range"
+
+FRAMES_SERIES_NAMES = ("frames sent", "receptions", "receptions lost", "receptions collided")
+"""The series of :data:`FRAMES_SERIES`, cumulative, in this order."""
 
 LABEL_LIMIT = 20
 """Most names drawn in a view: the graph view names its nodes in swarms up to this size,
@@ -159,11 +166,25 @@ TARGET_NAME_LIMIT = 10
 beyond, its id only (``T12``): 20 long names cover each other, and the hover still
 shows the full name."""
 
+GRAPH_SHADE = 0.55
+"""The graph view's node colours are the UAVs' state colours times this: it draws a
+node's name in the node's colour on white, where the light grey of an undecided UAV and
+a yellow target colour cannot be read (darkened, the lightest is 110 of 255)."""
+
 GRAPH_EDGE_UNITS = 60.0
 """Mean edge length in the graph view's units: about three node names wide."""
 
 FRAME_FLASH_S = 0.01
 """Longest time (s) a frame stays drawn after it went on the air."""
+
+LINK_REDRAW_S = 0.02
+"""Links are redrawn where they change and every this many seconds as the UAVs move."""
+
+ARC_POINTS = 5
+"""Points per link arc (:func:`arcs`)."""
+
+ARC_BOW = 0.3
+"""How far a link's arc bows out of its chord, as a share of the chord's length."""
 
 WARN_KINDS = frozenset({"timeout", "kill"})
 """Note kinds logged at WARN level; every other kind is INFO."""
@@ -207,6 +228,8 @@ _DEAD_COLOR = (165, 95, 215, 255)
 # Size of a UAV in each state, as a share of a striker's.
 _UNDECIDED_SIZE, _RESERVE_SIZE, _DEAD_SIZE = 0.65, 0.45, 0.8
 _LABEL_TEXT_COLOR = (20, 20, 20, 255)
+# What went wrong, on the map: dark red, readable on a label's light box.
+_WARN_TEXT_COLOR = (165, 0, 0, 255)
 _GROUND_COLOR = (44, 48, 56, 255)
 _BACKGROUND_COLOR = (24, 26, 30)
 _LINK_COLOR = (110, 160, 220, 110)
@@ -286,6 +309,13 @@ def uav_path(root: str, uav_id: int, width: int) -> str:
 def target_path(root: str, target_id: int, width: int) -> str:
     """Entity path of target ``target_id`` under ``root``, zero-padded to ``width`` digits."""
     return f"{root}/T{target_id:0{width}d}"
+
+
+def range_path(uav_ids: Sequence[int], target_ids: Sequence[int], k: int, j: int) -> str:
+    """Entity path of striker ``k``'s distance to target ``j`` (indices): one subtree per
+    team, ``/metrics/range/T03/U07``, so that a team can be picked in the viewer."""
+    team = target_path(RANGES, target_ids[j], len(str(max(target_ids))))
+    return uav_path(team, uav_ids[k], len(str(max(uav_ids))))
 
 
 def target_colors(count: int) -> np.ndarray:
@@ -809,6 +839,29 @@ class _Scene:
     def centre_m(self) -> np.ndarray:
         return 0.5 * (self.low_m + self.high_m)
 
+    @property
+    def pixel_m(self) -> float:
+        """Metres per pixel of the 3-D view at its look target (in a WINDOW_PX window)."""
+        depth = float(np.linalg.norm(self.camera.look_m - self.camera.eye_m))
+        tan_y = math.tan(math.radians(VIEW_FOV_Y_DEG) / 2.0)
+        return 2.0 * tan_y * depth / (WINDOW_PX[1] - _CHROME_PX)
+
+    def screen(self, points_m: np.ndarray) -> np.ndarray:
+        """Where ``points_m`` (shape ``(..., 3)``) are drawn, as metres across and up the
+        3-D view at its look target (perspective left out): enough to keep labels apart."""
+        elevation = math.radians(self.camera.elevation_deg)
+        points_m = np.asarray(points_m, dtype=float)
+        up = points_m[..., 1] * math.sin(elevation) + points_m[..., 2] * math.cos(elevation)
+        return np.stack((points_m[..., 0], up), axis=-1)
+
+    def label_half_m(self, chars: np.ndarray | int) -> tuple[np.ndarray, float]:
+        """Half width and half height (m on the view, :meth:`screen`) of a drawn label of
+        ``chars`` characters."""
+        chars = np.asarray(chars, dtype=float)
+        return 0.5 * (chars * _LABEL_CHAR_PX + _LABEL_PAD_PX) * self.pixel_m, (
+            0.5 * _LABEL_HEIGHT_PX * self.pixel_m
+        )
+
 
 def _scene(result: RunResult, tracks: _Tracks) -> _Scene:
     targets = result.scenario.targets
@@ -892,7 +945,7 @@ def write_recording(
 
     stream = rr.RecordingStream(APP_ID, recording_id=recording_id)
     try:
-        stream.save(path, default_blueprint=_blueprint(result, scene))
+        stream.save(path, default_blueprint=_blueprint(result, scene, end_s))
     except RuntimeError as err:  # how the SDK reports a file it cannot create
         raise UserError(f"cannot write recording {path}: {err}") from None
     rec = _Recorder(stream, sim.end_s)
@@ -905,6 +958,7 @@ def write_recording(
     _log_events(rec, result, flight)
     _log_metrics(rec, result, frames, states, scene, end_s)
     _log_commits(rec, result, scene)
+    _log_marks(rec, result, flight, scene)
     if flight is not None:
         _log_flight(rec, result, flight, tracks, states, scene)
         _log_ranges(rec, result, flight, tracks, scene)
@@ -955,18 +1009,75 @@ def _log_world(rec: _Recorder, result: RunResult, scene: _Scene) -> None:
             show_labels=False,
         ),
     )
-    south = np.zeros_like(target_m)
-    south[:, 1] = _RING_SHARE * scene.target_radius_m + scene.line_radius_m
+    drawn = _target_names(result)
+    anchors, shown = target_label_anchors(target_m, [len(name) for name in drawn], scene)
     rec.static_log(
         TARGET_LABELS,
         rr.Points3D(
-            target_m - south,
+            anchors[shown],
             radii=0.0,
             colors=[_LABEL_TEXT_COLOR],
-            labels=names if len(targets) <= TARGET_NAME_LIMIT else [f"T{t.id}" for t in targets],
+            labels=[name for name, keep in zip(drawn, shown, strict=True) if keep],
             show_labels=True,
         ),
     )
+
+
+def _target_names(result: RunResult) -> list[str]:
+    """The targets' drawn names: ``T1 A V=200 N=2``, or ``T12`` beyond TARGET_NAME_LIMIT."""
+    targets = result.scenario.targets
+    if len(targets) > TARGET_NAME_LIMIT:
+        return [f"T{t.id}" for t in targets]
+    return [f"T{t.id} {t.kind} V={t.value:g} N={t.required}" for t in targets]
+
+
+def target_label_anchors(
+    target_m: np.ndarray, chars: Sequence[int], scene: _Scene
+) -> tuple[np.ndarray, np.ndarray]:
+    """Where each target's name is drawn, and whether it is drawn at all.
+
+    Each name goes just south of its target's impact ring, or else north, east or west
+    of it, the first of these where it covers no name placed before it (targets in
+    order) and no target's ring (:meth:`_Scene.screen` boxes); a name with no free place
+    is left out (hovering the target still names it). So 20 targets' names do not pile
+    up, and the rings stay free.
+
+    Parameters
+    ----------
+    target_m : ``(n, 3)`` target positions, metres.
+    chars : the length of each name.
+    scene : the 3-D scene (its camera and the targets' radii).
+
+    Returns
+    -------
+    ``(n, 3)`` anchors (m) and an ``(n,)`` boolean mask of the names drawn.
+    """
+    target_m = np.asarray(target_m, dtype=float).reshape(-1, 3)
+    half_w, half_h = scene.label_half_m(np.asarray(chars))
+    ring_m = _RING_SHARE * scene.target_radius_m + scene.line_radius_m
+    elevation = math.radians(scene.camera.elevation_deg)
+    centre = scene.screen(target_m)
+    # Boxes (centre, half sizes) that a name must not cover: every ring, then the names.
+    boxes = [(centre[j], ring_m[j], ring_m[j] * math.sin(elevation)) for j in range(len(centre))]
+    anchors = target_m.copy()
+    shown = np.zeros(len(target_m), dtype=bool)
+    for j in range(len(target_m)):
+        # South, north, east, west of the ring, on the ground (metres).
+        north = (ring_m[j] * math.sin(elevation) + half_h) / math.sin(elevation)
+        east = ring_m[j] + half_w[j]
+        for offset in ((0.0, -north), (0.0, north), (east, 0.0), (-east, 0.0)):
+            at = target_m[j] + np.array([offset[0], offset[1], 0.0])
+            xy = scene.screen(at)
+            # (Touching is free: the south place touches its own ring, up to rounding.)
+            if all(
+                abs(xy[0] - c[0]) >= _TOUCH * (half_w[j] + w)
+                or abs(xy[1] - c[1]) >= _TOUCH * (half_h + h)
+                for c, w, h in boxes
+            ):
+                anchors[j], shown[j] = at, True
+                boxes.append((xy, half_w[j], half_h))
+                break
+    return anchors, shown
 
 
 def _uav_label(uav_id: int, state: int, target_ids: Sequence[int] | None) -> str:
@@ -1025,7 +1136,7 @@ def _log_uavs(
 def _log_uav_labels(
     rec: _Recorder, result: RunResult, tracks: _Tracks, states: _States, scene: _Scene
 ) -> None:
-    """Dark names below the UAVs that hold a target (until they hit) or were killed.
+    """Dark names above the UAVs that hold a target (until they hit) or were killed.
 
     Nothing when more than :data:`LABEL_LIMIT` UAVs are ever named.
     """
@@ -1036,9 +1147,22 @@ def _log_uav_labels(
     named = ((codes >= 0) & ~hit) | (codes == _DEAD)
     if not 0 < named.any(axis=0).sum() <= LABEL_LIMIT:
         return
-    pos = tracks.at(times)
+    # Above the UAV (a target's name is south of it, lower on the view), and left out
+    # while it would cover a target's name: a striker over its target is named by colour.
+    pos = tracks.at(times) + np.array([0.0, 0.0, 1.6 * scene.uav_radius_m])
+    chars = np.array([len(f"U{u}") for u in ids])[None, :] + 7 * (codes == _DEAD)
+    half_w, half_h = scene.label_half_m(chars)
+    xy = scene.screen(pos)
+    target_m = np.array([t.position_m for t in result.scenario.targets], dtype=float)
+    drawn = _target_names(result)
+    anchors, shown = target_label_anchors(target_m, [len(n) for n in drawn], scene)
+    for j in np.flatnonzero(shown):
+        name_xy = scene.screen(anchors[j])
+        name_w, _ = scene.label_half_m(len(drawn[j]))
+        named &= (np.abs(xy[..., 0] - name_xy[0]) >= half_w + name_w) | (
+            np.abs(xy[..., 1] - name_xy[1]) >= 2.0 * half_h
+        )
     rows, cols = np.nonzero(named)
-    below = np.array([0.0, 0.0, 1.6 * scene.uav_radius_m])
     rec.static_log(
         UAV_LABELS,
         rr.Points3D.from_fields(radii=[0.0], colors=[_LABEL_TEXT_COLOR], show_labels=True),
@@ -1047,13 +1171,32 @@ def _log_uav_labels(
         UAV_LABELS,
         times,
         rr.Points3D.columns(
-            positions=pos[rows, cols] - below,
+            positions=pos[rows, cols],
             # The sphere's colour and arrow tell the target; a short name fits between
             # neighbours 10 m apart on a start line.
             labels=[
                 _uav_label(ids[k], int(codes[r, k]), None) for r, k in zip(rows, cols, strict=True)
             ],
         ).partition(lengths=named.sum(axis=1)),
+    )
+
+
+def arcs(start_m: np.ndarray, end_m: np.ndarray) -> np.ndarray:
+    """The arcs that draw links from ``start_m`` to ``end_m`` (both ``(m, 3)``), ``(m, k, 3)``.
+
+    Each is a parabola of :data:`ARC_POINTS` points on the ground's plane, bowed to the
+    left of its direction by :data:`ARC_BOW` of its length: links between UAVs on one line
+    (the paper's start) would lie on each other and under the UAVs; as arcs, a longer
+    link bows further, and each can be seen (an arc diagram).
+    """
+    start_m = np.asarray(start_m, dtype=float).reshape(-1, 3)
+    chord = np.asarray(end_m, dtype=float).reshape(-1, 3) - start_m
+    left = np.column_stack((-chord[:, 1], chord[:, 0], np.zeros(len(chord))))
+    s = np.linspace(0.0, 1.0, ARC_POINTS)
+    return (
+        start_m[:, None, :]
+        + s[None, :, None] * chord[:, None, :]
+        + (ARC_BOW * 4.0 * s * (1.0 - s))[None, :, None] * left[:, None, :]
     )
 
 
@@ -1089,13 +1232,17 @@ def _log_network(
 ) -> None:
     """Links between the UAVs until ``clear_s`` (None: always), every frame as a flash."""
     frame_t, batches = frames
-    link_t = np.unique(np.concatenate((_link_times(result), frame_t)))
+    # Redrawn where the links change and, while the UAVs fly (with a flight, until
+    # clear_s), on a coarse grid: a row per frame repeated every link hundreds of times,
+    # most of a large swarm's file.
+    link_t = _link_times(result)
     if clear_s is not None:
+        link_t = np.unique(np.append(link_t, np.arange(0.0, clear_s, LINK_REDRAW_S)))
         link_t = link_t[link_t < clear_s]
     pos = tracks.at(link_t)
     strips, lengths = [], []
     for row, chosen in enumerate(_live_links(result, link_t)):
-        strips.extend(np.stack((pos[row, chosen[:, 0]], pos[row, chosen[:, 1]]), axis=1))
+        strips.append(arcs(pos[row, chosen[:, 0]], pos[row, chosen[:, 1]]))
         lengths.append(len(chosen))
     if clear_s is not None:
         link_t = np.append(link_t, clear_s)
@@ -1107,9 +1254,9 @@ def _log_network(
         LINKS,
         link_t,
         # A 3-D array takes the SDK's vectorised path (a list converts strip by strip).
-        rr.LineStrips3D.columns(strips=np.array(strips).reshape(-1, 2, 3)).partition(
-            lengths=lengths
-        ),
+        rr.LineStrips3D.columns(
+            strips=np.concatenate(strips) if strips else np.zeros((0, ARC_POINTS, 3))
+        ).partition(lengths=lengths),
     )
     if not batches:
         return
@@ -1119,8 +1266,8 @@ def _log_network(
     # Compared at the timeline's 1 ns: an "off" row on the next batch's instant would race it.
     gaps = off_t < next_t - 0.5e-9
     pos = tracks.at(frame_t)
-    ring = _circle(2.2 * scene.uav_radius_m)
-    strips, colors, lengths, senders, sender_lengths = [], [], [], [], []
+    ring = _circle(2.2 * scene.uav_radius_m, points=17)
+    ends, colors, lengths, senders, sender_lengths = [], [], [], [], []
     times: list[float] = []
     for row, (t_s, batch) in enumerate(zip(frame_t, batches, strict=True)):
         count = 0
@@ -1131,7 +1278,7 @@ def _log_network(
                 (record.collided, _COLLIDED_COLOR),
             ):
                 for receiver in receivers:
-                    strips.append((pos[row, record.sender], pos[row, receiver]))
+                    ends.append((row, record.sender, receiver))
                     colors.append(color)
                     count += 1
         senders.extend(pos[row, sorted({r.sender for r in batch})][:, None, :] + ring)
@@ -1142,12 +1289,15 @@ def _log_network(
             times.append(off_t[row])
             lengths.append(0)
             sender_lengths.append(0)
+    # On its link's arc: the arc of the pair from the lower index to the higher.
+    row, a, b = np.array(ends, dtype=np.int64).reshape(-1, 3).T
+    low, high = np.minimum(a, b), np.maximum(a, b)
     rec.static_log(FRAMES, rr.LineStrips3D.from_fields(radii=[1.8 * scene.line_radius_m]))
     rec.temporal(
         FRAMES,
         np.array(times),
         rr.LineStrips3D.columns(
-            strips=np.array(strips).reshape(-1, 2, 3), colors=np.array(colors, dtype=np.uint8)
+            strips=arcs(pos[row, low], pos[row, high]), colors=np.array(colors, dtype=np.uint8)
         ).partition(lengths=lengths),
     )
     rec.static_log(
@@ -1218,6 +1368,9 @@ def _log_graph(rec: _Recorder, result: RunResult, states: _States, scene: _Scene
     change_t = states.change_times()
     codes = states.all_at(change_t)
     colors, radii = _state_style(codes, scene.palette, scene.graph_node)
+    # The view draws a node's name in its colour on white: the same hues, darkened.
+    colors[..., :3] = (colors[..., :3] * GRAPH_SHADE).astype(np.uint8)
+    colors[..., 3] = 255
     rec.temporal(
         GRAPH,
         change_t,
@@ -1275,6 +1428,29 @@ def _log_events(rec: _Recorder, result: RunResult, flight: FlightResult | None) 
         np.array([e[0] for e in events]),
         rr.TextLog.columns(text=[e[1] for e in events], level=[e[2] for e in events]),
     )
+    _log_verdict(rec, events, result.sim.end_s)
+
+
+def _log_verdict(rec: _Recorder, events: Sequence[_Event], decision_end_s: float) -> None:
+    """The run log as one document that wraps its lines, growing row by row.
+
+    In time order, the run comes first and the decision's verdict and problems next, so
+    the verdict stays at the top of its view whatever follows (a text log's table cuts
+    long rows and scrolls its early ones away). Before the decision ends it says so.
+    """
+    lines = [
+        f"{'**WARN** ' if level == 'WARN' else ''}`{t_s:.3f} s` {text}"
+        for t_s, text, level in events
+    ]
+    times = sorted({t for t, _, _ in events})
+    documents = []
+    for t_s in times:
+        shown = [line for line, (t, _, _) in zip(lines, events, strict=True) if t <= t_s]
+        if t_s < decision_end_s:
+            shown.append("deciding ...")
+        documents.append("\n\n".join(shown))
+    rec.static_log(VERDICT, rr.TextDocument.from_fields(media_type=rr.MediaType.MARKDOWN))
+    rec.temporal(VERDICT, np.array(times), rr.TextDocument.columns(text=documents))
 
 
 def _run_summary(result: RunResult) -> list[_Event]:
@@ -1300,12 +1476,54 @@ def _run_summary(result: RunResult) -> list[_Event]:
     )
     # One row per problem: joined into the closing row they would be cut off.
     problems = list(dict.fromkeys([*result.verdict.problems, *ev.violations]))
-    level = "INFO" if result.converged and not problems else "WARN"
+    counters = sim.counters
+    medium = collision_warning(counters.receptions, counters.collisions)
+    if medium:
+        problems.append(medium.removeprefix("WARN: "))
     return [
         (0.0, opening, "INFO"),
-        (sim.end_s, closing, level),
+        (sim.end_s, closing, "INFO" if result.converged and not problems else "WARN"),
         *((sim.end_s, problem, "WARN") for problem in problems),
     ]
+
+
+@dataclass(frozen=True)
+class _Strike:
+    """How one target of the flight was struck: ``problem`` is "" when as it should be."""
+
+    target: int
+    when_s: float
+    arrived: tuple[int, ...]
+    need: int
+    problem: str
+
+
+def _strikes(result: RunResult, flight: FlightResult) -> list[_Strike]:
+    """One :class:`_Strike` per target of the flight, by target index.
+
+    A target nobody reached is NOT STRUCK at its planned arrival; one reached by more or
+    fewer strikers than it needs is OVER- or UNDER-STRUCK at its last arrival; one hit
+    below the impact speed it needs is TOO SLOW.
+    """
+    out = []
+    for j, tf in sorted(flight.targets.items()):
+        arrived = tuple(k for k in tf.members if flight.outcome[k] == "arrived")
+        need = int(result.scenario.targets[j].required)
+        if not arrived:
+            out.append(_Strike(j, tf.arrival_time_s, arrived, need, "NOT STRUCK"))
+            continue
+        problem = (
+            "OVER-STRUCK"
+            if len(arrived) > need
+            else "UNDER-STRUCK"
+            if len(arrived) < need
+            else "TOO SLOW"
+            if tf.min_impact_speed_mps < tf.required_impact_speed_mps
+            else ""
+        )
+        when = float(max(flight.arrival_time_s[k] for k in arrived))
+        out.append(_Strike(j, when, arrived, need, problem))
+    return out
 
 
 def _flight_events(result: RunResult, flight: FlightResult) -> list[_Event]:
@@ -1316,31 +1534,23 @@ def _flight_events(result: RunResult, flight: FlightResult) -> list[_Event]:
     for k, outcome in enumerate(flight.outcome):
         if outcome == "killed" and k not in decision_kills:
             events.append((float(flight.end_time_s[k]), f"UAV {ids[k]} killed in flight", "WARN"))
-    for j, tf in sorted(flight.targets.items()):
-        arrived = [k for k in tf.members if flight.outcome[k] == "arrived"]
-        need = int(result.scenario.targets[j].required)
-        name = f"T{target_ids[j]}"
-        if not arrived:
-            text = f"{name} NOT STRUCK: 0 of N={need} arrived (planned {tf.arrival_time_s:.2f} s)"
-            events.append((tf.arrival_time_s, text, "WARN"))
+    for strike in _strikes(result, flight):
+        tf = flight.targets[strike.target]
+        name = f"T{target_ids[strike.target]}"
+        if not strike.arrived:
+            text = (
+                f"{name} NOT STRUCK: 0 of N={strike.need} arrived (planned {strike.when_s:.2f} s)"
+            )
+            events.append((strike.when_s, text, "WARN"))
             continue
-        when = float(max(flight.arrival_time_s[k] for k in arrived))
-        who = ", ".join(f"U{ids[k]}" for k in arrived)
-        problem = (
-            "OVER-STRUCK: "
-            if len(arrived) > need
-            else "UNDER-STRUCK: "
-            if len(arrived) < need
-            else "TOO SLOW: "
-            if tf.min_impact_speed_mps < tf.required_impact_speed_mps
-            else ""
-        )
+        who = ", ".join(f"U{ids[k]}" for k in strike.arrived)
+        problem = f"{strike.problem}: " if strike.problem else ""
         text = (
-            f"{name} {problem}hit by {len(arrived)} of N={need} ({who}) at {when:.2f} s, "
-            f"spread {1000 * tf.arrival_spread_s:.0f} ms, impact >= "
+            f"{name} {problem}hit by {len(strike.arrived)} of N={strike.need} ({who}) at "
+            f"{strike.when_s:.2f} s, spread {1000 * tf.arrival_spread_s:.0f} ms, impact >= "
             f"{tf.min_impact_speed_mps:.1f} m/s (needs {tf.required_impact_speed_mps:.1f})"
         )
-        events.append((when, text, "WARN" if problem else "INFO"))
+        events.append((strike.when_s, text, "WARN" if problem else "INFO"))
     return events
 
 
@@ -1396,26 +1606,29 @@ def _log_metrics(
     t = np.concatenate(([0.0], frame_t, [end_s]))
     sent = _running_total([len(b) for b in batches])
     received = _running_total([sum(len(r.receivers) for r in b) for b in batches])
-    lost = _running_total([sum(len(r.lost) + len(r.collided) for r in b) for b in batches])
+    lost = _running_total([sum(len(r.lost) for r in b) for b in batches])
+    collided = _running_total([sum(len(r.collided) for r in b) for b in batches])
     kb = _running_total([sum(r.size_bytes for r in b) / 1000.0 for b in batches])
     rec.static_log(
         FRAMES_SERIES,
         _step_lines(
-            names=["frames sent", "receptions", "receptions lost"],
-            colors=[(140, 120, 235), _RECEIVED_COLOR[:3], _LOST_COLOR[:3]],
+            names=list(FRAMES_SERIES_NAMES),
+            colors=[(140, 120, 235), _RECEIVED_COLOR[:3], _LOST_COLOR[:3], _COLLIDED_COLOR[:3]],
         ),
     )
     rec.temporal(
         FRAMES_SERIES,
         t,
-        rr.Scalars.columns(scalars=np.column_stack((sent, received, lost)).ravel()).partition(
-            lengths=[3] * len(t)
-        ),
+        rr.Scalars.columns(
+            scalars=np.column_stack((sent, received, lost, collided)).ravel()
+        ).partition(lengths=[len(FRAMES_SERIES_NAMES)] * len(t)),
     )
     rec.static_log(KILOBYTES_SERIES, _step_lines(names=["kB sent"], colors=[(250, 200, 90)]))
     rec.temporal(KILOBYTES_SERIES, t, rr.Scalars.columns(scalars=kb))
 
-    change_t = np.append(states.change_times(), end_s)
+    # A UAV that holds a target when it finishes changes no state: its finish is a row too.
+    finish_t = [f for f in sim.finish_times_s if f is not None]
+    change_t = np.unique(np.concatenate((states.change_times(), finish_t, [end_s])))
     codes = states.all_at(change_t)
     n = codes.shape[1]
     decided = (
@@ -1485,16 +1698,15 @@ def _log_ranges(
 ) -> None:
     """Per striker, its distance (m) to its target on every flown sample, to its end."""
     ids, target_ids = result.problem.uav_ids, result.problem.target_ids
-    width = len(str(max(ids)))
     targets_m = np.array([t.position_m for t in result.scenario.targets], dtype=float)
     for k, j in enumerate(flight.assignment):
         if j is None:
             continue
-        path = uav_path(RANGES, ids[k], width)
+        path = range_path(ids, target_ids, k, j)
         rec.static_log(
             path,
             rr.SeriesLines(
-                colors=[scene.palette[j, :3]], names=[f"U{ids[k]}>T{target_ids[j]}"], widths=[2.0]
+                colors=[scene.palette[j, :3]], names=[f"T{target_ids[j]}: U{ids[k]}"], widths=[2.0]
             ),
         )
         distance_m = np.linalg.norm(tracks.points[k] - targets_m[j], axis=1)
@@ -1534,39 +1746,96 @@ def _log_flight(
             colors=np.array(colors, dtype=np.uint8).reshape(-1, 4),
         ).partition(lengths=lengths),
     )
-    struck = []
-    for j, tf in sorted(flight.targets.items()):
-        arrived = [k for k in tf.members if flight.outcome[k] == "arrived"]
-        if arrived:
-            struck.append((float(max(flight.arrival_time_s[k] for k in arrived)), j, arrived))
-    struck.sort()
+    struck = sorted(
+        (strike for strike in _strikes(result, flight) if strike.arrived),
+        key=lambda strike: strike.when_s,
+    )
     if not struck:
         return
     ids = result.problem.uav_ids
-    rows_t, rings, labels = [], [], []
-    for when, j, arrived in struck:
-        rows_t.append(when)
-        lift = np.array([0.0, 0.0, scene.line_radius_m])
-        rings.append(targets_m[j] + lift + _circle(_RING_SHARE * scene.target_radius_m[j]))
-        labels.append(
-            f"T{result.problem.target_ids[j]} hit by "
-            + ",".join(f"U{ids[k]}" for k in arrived)
-            + f" at {when:.2f} s"
-        )
+    lift = np.array([0.0, 0.0, scene.line_radius_m])
+    rings = [
+        targets_m[x.target] + lift + _circle(_RING_SHARE * scene.target_radius_m[x.target])
+        for x in struck
+    ]
+    labels = [
+        f"T{result.problem.target_ids[x.target]} hit by "
+        + ",".join(f"U{ids[k]}" for k in x.arrived)
+        + f" at {x.when_s:.2f} s"
+        for x in struck
+    ]
+    # A strike that went wrong (over- or under-struck, too slow) rings red.
+    colors = [_LOST_COLOR if x.problem else _IMPACT_COLOR for x in struck]
     rec.static_log(
         IMPACTS,
-        rr.LineStrips3D.from_fields(
-            radii=[1.5 * scene.line_radius_m], colors=[_IMPACT_COLOR], show_labels=False
-        ),
+        rr.LineStrips3D.from_fields(radii=[1.5 * scene.line_radius_m], show_labels=False),
     )
     # Each row holds every ring so far: a struck target stays marked.
     count = np.arange(1, len(rings) + 1)
     rec.temporal(
         IMPACTS,
-        np.array(rows_t),
+        np.array([x.when_s for x in struck]),
         rr.LineStrips3D.columns(
             strips=[ring for c in count for ring in rings[:c]],
             labels=[label for c in count for label in labels[:c]],
+            colors=np.array([color for c in count for color in colors[:c]], dtype=np.uint8),
+        ).partition(lengths=count),
+    )
+
+
+def _log_marks(
+    rec: _Recorder, result: RunResult, flight: FlightResult | None, scene: _Scene
+) -> None:
+    """Red words on the map for what went wrong: the verdict of a decision that did not
+    converge (or whose frames mostly collided), over the far edge of the ground, from the
+    decision's end; and the problem of each target, on the far side of its ring from its
+    name, from its strike (with a flight) or the decision's end (without, an over-filled
+    target only)."""
+    sim = result.sim
+    problem = collision_warning(sim.counters.receptions, sim.counters.collisions)
+    words = [] if result.converged else [f"DID NOT CONVERGE ({result.end_reason})"]
+    words += [problem.removeprefix("WARN: ").split(";")[0]] if problem else []
+    if words:
+        far = np.array([[scene.centre_m[0], scene.high_m[1], 0.0]])
+        rec.static_log(VERDICT_LABEL, rr.Points3D.from_fields(radii=[0.0], show_labels=True))
+        rec.temporal(
+            VERDICT_LABEL,
+            [sim.end_s],
+            rr.Points3D.columns(
+                positions=far, labels=["; ".join(words)], colors=[_WARN_TEXT_COLOR]
+            ),
+        )
+    target_ids = result.problem.target_ids
+    marks: list[tuple[float, int, str]] = []
+    if flight is not None:
+        for x in _strikes(result, flight):
+            if x.problem:
+                count = f"{len(x.arrived)} of N={x.need}"
+                marks.append((x.when_s, x.target, f"T{target_ids[x.target]} {x.problem} {count}"))
+    else:
+        holders = Counter(j for j, alive in zip(sim.decisions, sim.alive, strict=True) if alive)
+        for j, target in enumerate(result.scenario.targets):
+            if holders.get(j, 0) > target.required:
+                text = f"T{target.id} OVER-FILLED {holders[j]} for N={target.required}"
+                marks.append((sim.end_s, j, text))
+    if not marks:
+        return
+    marks.sort()
+    target_m = np.array([t.position_m for t in result.scenario.targets], dtype=float)
+    drawn = _target_names(result)
+    anchors, shown = target_label_anchors(target_m, [len(n) for n in drawn], scene)
+    # Opposite the name (north of a name-less target).
+    away = np.where(shown[:, None], 2.0 * target_m - anchors, anchors)
+    away[~shown, 1] += _RING_SHARE * scene.target_radius_m[~shown] + 2.0 * scene.label_half_m(1)[1]
+    count = np.arange(1, len(marks) + 1)
+    rec.static_log(PROBLEM_LABELS, rr.Points3D.from_fields(radii=[0.0], show_labels=True))
+    rec.temporal(
+        PROBLEM_LABELS,
+        np.array([t for t, _, _ in marks]),
+        rr.Points3D.columns(
+            positions=[away[j] for c in count for _, j, _ in marks[:c]],
+            labels=[text for c in count for _, _, text in marks[:c]],
+            colors=[_WARN_TEXT_COLOR] * int(count.sum()),
         ).partition(lengths=count),
     )
 
@@ -1576,16 +1845,28 @@ def _log_flight(
 COLUMN_SHARES = (0.44, 0.28, 0.28)
 """Widths of the world view, the decision column and the flight column."""
 
-DECISION_ROWS = (0.17, 0.21, 0.13, 0.14, 0.35)
+DECISION_ROWS = (0.16, 0.21, 0.13, 0.2, 0.3)
 """Heights in the decision column: commits, UAVs holding each target, decided / assigned,
-traffic (frames and kB side by side), communication graph."""
+traffic (frames, with room for its legend, and kB side by side), communication graph."""
 
-FLIGHT_ROWS = (0.42, 0.24, 0.34)
-"""Heights in the flight column: distance to target, run log, protocol notes."""
+TRAFFIC_COLUMNS = (0.64, 0.36)
+"""Widths of the frames and the kB plots in the traffic row."""
+
+FLIGHT_ROWS = (0.38, 0.3, 0.32)
+"""Heights in the flight column: distance to target, the run's document (verdict first),
+the log of the run and of every protocol note."""
+
+RANGE_TAIL = 0.06
+"""The distance plot runs this share of the flight past the last end, so that the last
+team's synchronised zero is not drawn on the plot's border."""
 
 WINDOW_PX = (1600.0, 1000.0)
 """The window the layout is fitted for (the camera fit and the legends depend on it)."""
 
+# A 3-D label in the viewer: width per character and padding, height (px), measured on
+# the screenshots.
+_LABEL_CHAR_PX, _LABEL_PAD_PX, _LABEL_HEIGHT_PX = 8.0, 10.0, 22.0
+_TOUCH = 0.999
 # The viewer's top bar, time panel and a view's title bar take this much height.
 _CHROME_PX = 90.0
 # One legend entry, and a plot's time axis and padding, in a 1600 x 1000 window.
@@ -1606,8 +1887,9 @@ def _legend(series: int, row_share: float, corner: str) -> rrb.PlotLegend:
     return rrb.PlotLegend(corner=corner, visible=fits)
 
 
-def _blueprint(result: RunResult, scene: _Scene) -> rrb.Blueprint:
-    """World | decision phase | flight (module docstring), on the ``sim_time`` timeline."""
+def _blueprint(result: RunResult, scene: _Scene, end_s: float) -> rrb.Blueprint:
+    """World | decision phase | flight (module docstring), on the ``sim_time`` timeline;
+    ``end_s`` is the run's last instant."""
     ids = result.problem.uav_ids
     width = len(str(max(ids)))
     n_targets = result.scenario.n_targets
@@ -1666,8 +1948,9 @@ def _blueprint(result: RunResult, scene: _Scene) -> rrb.Blueprint:
         decision_plot(TARGET_SERIES, "UAVs holding each target", holding, n_targets),
         decision_plot(DECISION_SERIES, "Share of UAVs decided / assigned", shares, 2),
         rrb.Horizontal(
-            decision_plot(FRAMES_SERIES, "Frames (cumulative)", traffic, 3),
+            decision_plot(FRAMES_SERIES, "Frames, cumulative", traffic, len(FRAMES_SERIES_NAMES)),
             decision_plot(KILOBYTES_SERIES, "kB sent", traffic, 1),
+            column_shares=list(TRAFFIC_COLUMNS),
         ),
         rrb.GraphView(
             origin=GRAPH,
@@ -1689,14 +1972,22 @@ def _blueprint(result: RunResult, scene: _Scene) -> rrb.Blueprint:
     flight = rrb.Vertical(
         rrb.TimeSeriesView(
             origin=RANGES,
-            name="Distance to target per striker (m)",
+            name="Distance to target per striker (m), by team",
             # Distances fall from the top left to 0: the top right stays clear.
             plot_legend=_legend(strikers, FLIGHT_ROWS[0], "RightTop"),
+            axis_x=rrb.TimeAxis(
+                view_range=rr.TimeRange(
+                    start=rrb.TimeRangeBoundary.absolute(seconds=0.0),
+                    end=rrb.TimeRangeBoundary.absolute(seconds=(1.0 + RANGE_TAIL) * end_s),
+                )
+            ),
         ),
-        rrb.TextLogView(
-            origin=RUN_EVENTS, name="Run: verdict, problems, strikes", columns=log_columns
+        rrb.TextDocumentView(
+            origin=VERDICT,
+            name="Run: verdict, problems, strikes",
+            format_options=rrb.archetypes.TextDocumentFormat(word_wrap=True),
         ),
-        rrb.TextLogView(origin=UAV_EVENTS, name="Protocol notes", columns=log_columns),
+        rrb.TextLogView(origin=EVENTS, name="Log: run and protocol notes", columns=log_columns),
         row_shares=list(FLIGHT_ROWS),
         name="Flight",
     )

@@ -63,6 +63,11 @@ class Recorded:
     def uav(self, root: str, k: int) -> str:
         return uav_path(root, self.ids[k], len(str(max(self.ids))))
 
+    def range(self, k: int) -> str:
+        """The distance series of striker ``k``: under its team's target."""
+        j = self.flight.assignment[k]
+        return f"{self.target(recording.RANGES, j)}/{self.uav('', k).lstrip('/')}"
+
     def target(self, root: str, j: int) -> str:
         tids = self.result.problem.target_ids
         return target_path(root, tids[j], len(str(max(tids))))
@@ -162,6 +167,23 @@ def named_uavs(rec: Recorded) -> set[int]:
     return held | dead
 
 
+def wrong_targets(rec: Recorded) -> set[int]:
+    """Target indices struck by more or fewer UAVs than they need, too slowly, or not at all
+    (without a flight: held by more than they need when the decision ends)."""
+    targets = rec.result.scenario.targets
+    if rec.flight is None:
+        sim = rec.result.sim
+        held = Counter(j for j, a in zip(sim.decisions, sim.alive, strict=True) if a)
+        return {j for j, n in held.items() if j is not None and n > targets[j].required}
+    out = set()
+    for j, tf in rec.flight.targets.items():
+        arrived = sum(rec.flight.outcome[k] == "arrived" for k in tf.members)
+        slow = tf.min_impact_speed_mps < tf.required_impact_speed_mps
+        if arrived != targets[j].required or slow:
+            out.add(j)
+    return out
+
+
 @pytest.mark.parametrize("name", ALL)
 def test_rrd_verify_accepts_the_file_and_rejects_a_damaged_copy(recorded, name, tmp_path):
     path = recorded[name].stats.path
@@ -194,14 +216,15 @@ def test_entity_paths_are_the_expected_ones(recorded, name):
     }
     if 0 < len(named_uavs(rec)) <= recording.LABEL_LIMIT:
         expected.add(recording.UAV_LABELS)
+    expected.add(recording.VERDICT)
+    if not rec.result.converged:
+        expected.add(recording.VERDICT_LABEL)
+    if wrong_targets(rec):
+        expected.add(recording.PROBLEM_LABELS)
     if rec.flight is not None:
         expected |= {rec.uav(recording.TRAILS, k) for k in range(n)}
         expected |= {recording.ASSIGNMENTS, recording.IMPACTS}
-        expected |= {
-            rec.uav(recording.RANGES, k)
-            for k, j in enumerate(rec.flight.assignment)
-            if j is not None
-        }
+        expected |= {rec.range(k) for k, j in enumerate(rec.flight.assignment) if j is not None}
     assert schema_paths == expected
     assert set(rec.stats.entity_paths) == expected
     # What the writer says it wrote is what the file holds.
@@ -327,10 +350,13 @@ def test_final_metrics_match_the_run(recorded, name):
     rec = recorded[name]
     sim = rec.result.sim
     _, frames = rec.column(recording.FRAMES_SERIES, "Scalars:scalars")
-    sent, received, lost = frames[-1]
+    sent, received, lost, collided = frames[-1]
     assert sent == sim.counters.transmissions
     assert lost == sim.counters.dropped
+    assert collided == sim.counters.collisions == 0  # no shared medium here
     assert received == sum(len(r.receivers) for r in sim.transmissions)
+    names = static_value(rec, recording.FRAMES_SERIES, "SeriesLines:names")
+    assert names == ["frames sent", "receptions", "receptions lost", "receptions collided"]
     _, kb = rec.column(recording.KILOBYTES_SERIES, "Scalars:scalars")
     assert kb[-1][0] == pytest.approx(sim.counters.bytes_sent / 1000.0)
     # Cumulative series never go down.
@@ -443,8 +469,10 @@ def test_recording_identity_and_blueprint(recorded, tmp_path):
                 for row in batch.column("ViewBlueprint:class_identifier").to_pylist()
                 for v in row or []
             )
-    assert kinds == {"3D": 1, "TimeSeries": 6, "Graph": 1, "TextLog": 2}
+    assert kinds == {"3D": 1, "TimeSeries": 6, "Graph": 1, "TextDocument": 1, "TextLog": 1}
     values = blueprint_values(rec.stats.path)
+    # The run's document wraps its lines (a text log's table cuts them).
+    assert values["TextDocumentFormat:word_wrap"] == [[True]]
     assert values["TimePanelBlueprint:timeline"] == [[recording.TIMELINE]]
     # The graph keeps the recorded layout: every force of the view's own layout is off.
     for force in ("ForceLink", "ForceManyBody", "ForcePosition", "ForceCollisionRadius"):
@@ -548,10 +576,14 @@ def test_striker_distances_run_through_the_flight_and_meet_zero_together(recorde
     targets_m = np.array([t.position_m for t in rec.result.scenario.targets])
     hits: dict[int, list[float]] = {}
     for k, j in enumerate(flight.assignment):
-        path = rec.uav(recording.RANGES, k)
         if j is None:
-            assert path not in rec.chunks
+            assert not any(
+                f"/U{rec.ids[k]:0{len(str(max(rec.ids)))}d}" in p
+                for p in rec.chunks
+                if p.startswith(recording.RANGES)
+            )
             continue
+        path = rec.range(k)
         times, values = rec.column(path, "Scalars:scalars")
         distance_m = np.array([v[0] for v in values])
         # From the start, past the decision, to the UAV's end (arrival or death).
@@ -849,3 +881,244 @@ def test_collisions_on_a_shared_medium_are_drawn_apart_from_losses(tmp_path):
     ):
         packed = rr.components.ColorBatch([color]).as_arrow_array()[0].as_py()
         assert sum(c == packed for c in colors) == expected
+
+
+def test_share_decided_rises_when_the_uavs_finish(recorded):
+    # swarmA: every UAV holds its target before it finishes, so finishing changes no
+    # state; the share must still reach 1 at the last finish, inside the decision phase.
+    rec = recorded["swarmA"]
+    sim = rec.result.sim
+    finish = sorted(sim.finish_times_s)
+    assert None not in finish and max(finish) <= sim.end_s
+    times, shares = rec.column(recording.DECISION_SERIES, "Scalars:scalars")
+    decided = np.array([row[0] for row in shares])
+    for t_s in finish:
+        at = decided[times <= t_s + 1e-9][-1]
+        assert at == pytest.approx(sum(f <= t_s + 1e-9 for f in finish) / len(finish))
+    assert decided[times <= max(finish) + 1e-9][-1] == 1.0
+
+
+def _documents(rec: Recorded) -> tuple[np.ndarray, list[str]]:
+    times, texts = rec.column(recording.VERDICT, "TextDocument:text")
+    return times, [text for (text,) in texts]
+
+
+@pytest.mark.parametrize("name", ALL)
+def test_the_run_document_holds_every_run_row_whole_with_the_verdict_first(recorded, name):
+    rec = recorded[name]
+    sim = rec.result.sim
+    assert static_value(rec, recording.VERDICT, "TextDocument:media_type") == ["text/markdown"]
+    times, documents = _documents(rec)
+    row_t, rows = rec.column(recording.RUN_EVENTS, "TextLog:text")
+    _, levels = rec.column(recording.RUN_EVENTS, "TextLog:level")
+    # Each row, whole (a table cut them), in the document from its instant on, WARN marked.
+    for t_s, (text,), (level,) in zip(row_t, rows, levels, strict=True):
+        later = [d for t, d in zip(times, documents, strict=True) if t >= t_s - 1e-9]
+        line = f"{'**WARN** ' if level == 'WARN' else ''}`{t_s:.3f} s` {text}"
+        assert later and all(line in d.split("\n\n") for d in later), text
+        assert not any(line in d for t, d in zip(times, documents, strict=True) if t < t_s - 1e-9)
+    before = [d for t, d in zip(times, documents, strict=True) if t < sim.end_s - 1e-9]
+    assert before and all(d.endswith("deciding ...") for d in before)
+    assert "deciding" not in documents[-1]
+    # The verdict follows the run's first row, above every strike, whatever follows.
+    (closing,) = [t for (t,) in rows if t.startswith("decision ")]
+    paragraphs = documents[-1].split("\n\n")
+    assert closing in paragraphs[1]
+    verdict = "converged" if rec.result.converged else "DID NOT CONVERGE"
+    assert f"decision {verdict}" in paragraphs[1]
+
+
+def test_a_run_that_did_not_converge_says_so_on_the_map_and_marks_its_over_struck_target(
+    recorded,
+):
+    rec = recorded["swarmB"]
+    result = rec.result
+    times, labels = rec.column(recording.VERDICT_LABEL, "Points3D:labels")
+    assert times.tolist() == pytest.approx([result.sim.end_s])
+    assert labels == [["DID NOT CONVERGE (disagreement)"]]
+    (color,) = rec.column(recording.VERDICT_LABEL, "Points3D:colors")[1][0]
+    r, g, b, _ = rgba(color)
+    assert r > 120 and g + b < 60  # dark red on the label's light box
+    assert recording.VERDICT_LABEL not in recorded["paper"].chunks
+    tids = result.problem.target_ids
+    (j,) = result.partition.over_struck
+    mark_t, marks = rec.column(recording.PROBLEM_LABELS, "Points3D:labels")
+    assert marks[-1] == [f"T{tids[j]} OVER-STRUCK 2 of N=1"]
+    tf = rec.flight.targets[j]
+    assert mark_t[0] == pytest.approx(max(rec.flight.arrival_time_s[k] for k in tf.members))
+    # Its impact ring is red; a strike as it should be rings white.
+    _, colors = rec.column(recording.IMPACTS, "LineStrips3D:colors")
+    struck = sorted(
+        (max(rec.flight.arrival_time_s[k] for k in t.members), i)
+        for i, t in rec.flight.targets.items()
+        if any(rec.flight.outcome[k] == "arrived" for k in t.members)
+    )
+    for (_, i), color in zip(struck, colors[-1], strict=True):
+        want = recording._LOST_COLOR if i in wrong_targets(rec) else recording._IMPACT_COLOR
+        assert color == packed(want)
+
+
+def test_a_decision_alone_marks_an_over_filled_target(tmp_path):
+    result = run(dataclasses.replace(CASES["swarmB"], fly=False))
+    stats = write_recording(result, None, tmp_path / "alone.rrd")
+    held = Counter(j for j, a in zip(result.sim.decisions, result.sim.alive, strict=True) if a)
+    targets = result.scenario.targets
+    want = [
+        f"T{t.id} OVER-FILLED {held[j]} for N={t.required}"
+        for j, t in enumerate(targets)
+        if held.get(j, 0) > t.required
+    ]
+    assert want
+    ((t_s, labels),) = recorded_rows(stats.path, recording.PROBLEM_LABELS, "Points3D:labels")
+    assert t_s == pytest.approx(result.sim.end_s, abs=1e-9) and labels == want
+
+
+def test_distances_run_past_the_last_end_grouped_by_team(recorded):
+    rec = recorded["swarmB"]
+    ends_ns = [
+        end
+        for (row,) in blueprint_values(rec.stats.path)["TimeAxis:view_range"]
+        for end in [row["end"]]
+    ]
+    # Five plots zoomed to the decision phase; the distances past the last end, so that the
+    # last team's synchronised zero is not on the plot's border.
+    last_s = float(max(rec.flight.end_time_s))
+    decision = 1.05 * max(rec.result.sim.end_s, 1e-3)
+    assert sorted(ends_ns)[:-1] == [pytest.approx(decision * 1e9, abs=1)] * 5
+    assert max(ends_ns) == pytest.approx((1 + recording.RANGE_TAIL) * last_s * 1e9, abs=1)
+    tids = rec.result.problem.target_ids
+    for k, j in enumerate(rec.flight.assignment):
+        if j is not None:
+            assert rec.range(k).startswith(rec.target(recording.RANGES, j) + "/")
+            (name,) = static_value(rec, rec.range(k), "SeriesLines:names")
+            assert name == f"T{tids[j]}: U{rec.ids[k]}"
+
+
+def test_frames_that_all_collide_show_in_the_plot_the_log_and_the_map(tmp_path):
+    # ALOHA on paper at the default constant latency: every frame overlaps another.
+    config = RunConfig(mac="aloha", bitrate_bps=1e6, log_transmissions=True)
+    result = run(config)
+    counters = result.sim.counters
+    assert counters.receptions == 0 < counters.collisions
+    stats = write_recording(result, result.flight, tmp_path / "aloha.rrd")
+    ((_, last),) = recorded_rows(stats.path, recording.FRAMES_SERIES, "Scalars:scalars")[-1:]
+    sent, received, lost, collided = last
+    assert (sent, received, lost) == (counters.transmissions, 0, 0)
+    assert collided == sum(len(r.collided) for r in result.sim.transmissions) > 0
+    rows = recorded_rows(stats.path, recording.RUN_EVENTS, "TextLog:text")
+    levels = recorded_rows(stats.path, recording.RUN_EVENTS, "TextLog:level")
+    warned = [
+        text for (_, (text,)), (_, (level,)) in zip(rows, levels, strict=True) if level == "WARN"
+    ]
+    assert any("100% of receptions collided" in t and "decided alone" in t for t in warned)
+    ((_, (words,)),) = recorded_rows(stats.path, recording.VERDICT_LABEL, "Points3D:labels")
+    assert "DID NOT CONVERGE" in words and "100% of receptions collided" in words
+
+
+def _scene(rec: Recorded) -> recording._Scene:
+    return recording._scene(rec.result, recording._Tracks(rec.result, rec.flight))
+
+
+def _boxes_overlap(a, b) -> bool:
+    """Two (centre, half width, half height) boxes on the view share area."""
+    return (
+        abs(a[0][0] - b[0][0]) < a[1] + b[1] - 1e-9 and abs(a[0][1] - b[0][1]) < a[2] + b[2] - 1e-9
+    )
+
+
+@pytest.mark.parametrize("name", FLOWN)
+def test_drawn_uav_names_never_cover_a_targets_name(recorded, name):
+    rec = recorded[name]
+    if recording.UAV_LABELS not in rec.chunks:
+        return
+    scene = _scene(rec)
+    (anchors,) = [static_value(rec, recording.TARGET_LABELS, "Points3D:positions")]
+    names = static_value(rec, recording.TARGET_LABELS, "Points3D:labels")
+    boxes = [
+        (scene.screen(np.array(a)), *scene.label_half_m(len(n)))
+        for a, n in zip(anchors, names, strict=True)
+    ]
+    _, positions = rec.column(recording.UAV_LABELS, "Points3D:positions")
+    _, labels = rec.column(recording.UAV_LABELS, "Points3D:labels")
+    drawn = 0
+    for row, texts in zip(positions, labels, strict=True):
+        for at, text in zip(row, texts, strict=True):
+            box = (scene.screen(np.array(at)), *scene.label_half_m(len(text)))
+            assert not any(_boxes_overlap(box, other) for other in boxes), text
+            drawn += 1
+    assert drawn
+
+
+def test_target_names_do_not_pile_up(recorded):
+    rec = recorded["paper"]
+    scene = _scene(rec)
+    # Twenty targets, 4 m apart in a row and in a tight cluster: not every name fits.
+    row_m = np.column_stack((40.0 * np.arange(10), np.zeros(10), np.zeros(10)))
+    cluster_m = np.column_stack((4.0 * np.arange(10), np.full(10, 150.0), np.zeros(10)))
+    target_m = np.vstack((row_m, cluster_m))
+    scene = dataclasses.replace(scene, target_radius_m=np.full(20, scene.uav_radius_m))
+    chars = [3] * 20
+    anchors, shown = recording.target_label_anchors(target_m, chars, scene)
+    boxes = [(scene.screen(anchors[j]), *scene.label_half_m(3)) for j in np.flatnonzero(shown)]
+    for a, b in itertools.combinations(boxes, 2):
+        assert not _boxes_overlap(a, b)
+    # Apart, each name sits south of its target; crowded, some are left to hovering.
+    np.testing.assert_allclose(anchors[:10, 0], row_m[:, 0])
+    assert np.all(anchors[:10, 1] < 0.0) and shown[:10].all()
+    assert 0 < shown[10:].sum() < 10
+
+
+@pytest.mark.parametrize("name", ALL)
+def test_graph_names_are_dark_enough_to_read_on_white(recorded, name):
+    rec = recorded[name]
+    _, rows = rec.column(recording.GRAPH, "GraphNodes:colors")
+
+    def luminance(c: float) -> float:
+        c /= 255.0
+        return c / 12.92 if c <= 0.04045 else ((c + 0.055) / 1.055) ** 2.4
+
+    for row in rows:
+        for color in row:
+            r, g, b, a = rgba(color)
+            y = 0.2126 * luminance(r) + 0.7152 * luminance(g) + 0.0722 * luminance(b)
+            # WCAG contrast of the name against white: 4.5 is readable body text.
+            assert 1.05 / (y + 0.05) >= 4.5 and a == 255
+
+
+def test_links_on_a_start_line_are_drawn_apart(recorded):
+    # paper: 20 UAVs 10 m apart on one line, linked to their neighbours within 25 m.
+    rec = recorded["paper"]
+    (t0, first), *_ = zip(*rec.column(recording.LINKS, "LineStrips3D:strips"), strict=True)
+    assert t0 == 0.0
+    start = np.array([u.position_m for u in rec.result.scenario.uavs])
+    radius = max(
+        r
+        for k in range(len(rec.ids))
+        for row in rec.column(rec.uav(recording.UAVS, k), "Points3D:radii")[1]
+        for r in row
+    )
+    arcs = np.array(first)
+    assert arcs.shape == (rec.result.graph.number_of_edges(), recording.ARC_POINTS, 3)
+    ends = {tuple(np.round(p, 6)) for p in start}
+    assert all(tuple(np.round(a[0], 6)) in ends and tuple(np.round(a[-1], 6)) in ends for a in arcs)
+    # No arc runs under a UAV's sphere, and no two arcs share their middle: each is seen.
+    middles = arcs[:, recording.ARC_POINTS // 2]
+    assert cdist(middles, start).min() > radius
+    assert pdist(middles).min() > 1.0
+
+
+def test_links_are_redrawn_on_a_grid_not_per_frame(recorded):
+    rec = recorded["paper"]
+    sim = rec.result.sim
+    times, _ = rec.column(recording.LINKS, "LineStrips3D:strips")
+    frame_times = {round(r.t_s * 1e9) for r in sim.transmissions}
+    grid = math.ceil(sim.end_s / recording.LINK_REDRAW_S)
+    assert len(times) <= grid + len(sim.link_changes) + 2 < len(frame_times)
+
+
+def test_a_200_uav_recording_stays_small(tmp_path):
+    result = run(RunConfig(scenario="random:200x20", log_transmissions=True))
+    stats = write_recording(result, result.flight, tmp_path / "large.rrd")
+    # 204 MB once (every link redrawn at every frame); a viewer loads 25 MB in well under
+    # a minute.
+    assert stats.bytes < 25e6
