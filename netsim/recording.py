@@ -21,10 +21,12 @@ The layout (fitted for a 16:10 window)
   marker per UAV at the instant it commits, at the height of its target's id, in its
   target's colour), the UAVs holding each target, the share of UAVs decided and
   assigned, the traffic, and the communication graph.
-- **Flight** (right), over the whole run, so the time cursor stays in view: the distance
-  of every striker to its target (the strikers of one target reach 0 together: that is
-  the synchronised arrival), the run's own log (verdict, problems, strikes; WARN rows
-  are what went wrong), and every protocol note.
+- **Flight** (right), over the whole run (and a little past its end, so the time cursor
+  and the last strike stay in view): the distance of every striker to its target, grouped
+  by team (the strikers of one target reach 0 together: that is the synchronised
+  arrival), the run's own document (what it was, the verdict first, then its problems and
+  strikes; WARN rows are what went wrong), and the log of the run and of every protocol
+  note.
 
 What is recorded (entity paths are the module constants below)
 ---------------------------------------------------------------
@@ -43,22 +45,33 @@ What is recorded (entity paths are the module constants below)
     ``labels/uavs``: the drawn names, in dark text (the viewer draws a 3-D label in its
     point's colour on a light box, where light colours cannot be read). A target's
     (``T1 A V=200 N=2``, or ``T12`` beyond ``TARGET_NAME_LIMIT`` targets) sits just
-    south of its impact ring, not on it. A UAV's (``U7``, ``U7 killed``) sits just below
-    it while it holds a target (until it hits) or once it is killed; reserves are not
-    named, so they do not bury the strikers' names on the start line, and beyond
+    south of its impact ring, not on it, or north, east or west of it where that covers
+    another name (:func:`target_label_anchors`; with no free place, hovering names it). A
+    UAV's (``U7``, ``U7 killed``) sits just above it while it holds a target (until it
+    hits) or once it is killed, except where it would cover a target's name; reserves are
+    not named, so they do not bury the strikers' names on the start line, and beyond
     ``LABEL_LIMIT`` such UAVs nobody is. The full names (``U7>T2``) stay on the UAVs and
-    targets themselves, for hovering. ``assignments``: an arrow from each
-    UAV that holds a target to that target, until it arrives. ``impacts``: a ring around
-    each target once its last striker has arrived. ``network/links``: the communication
-    graph drawn between the UAVs while the network is in use (the decision phase;
-    without a flight, to the end); a killed UAV loses its links. ``network/frames`` and
-    ``network/senders``: every frame put on the air, as a line from its sender to each
-    receiver (cyan; red where the reception was lost) and a ring around the sender.
+    targets themselves, for hovering. ``labels/verdict``: in dark red over the far edge of
+    the ground, from the decision's end, ``DID NOT CONVERGE (...)`` and a medium whose
+    receptions mostly collided. ``labels/problems``: in dark red on the far side of a
+    target's ring from its name, from its strike, ``T5 OVER-STRUCK 2 of N=1`` (and
+    UNDER-STRUCK, TOO SLOW, NOT STRUCK; without a flight, an over-filled target).
+    ``assignments``: an arrow from each UAV that holds a target to that target, until it
+    arrives. ``impacts``: a ring around
+    each target once its last striker has arrived (red when the strike went wrong).
+    ``network/links``: the communication graph drawn between the UAVs while the network
+    is in use (the decision phase; without a flight, to the end), every link an arc
+    (:func:`arcs`) so that links along one line stay apart, redrawn where the links change
+    and every ``LINK_REDRAW_S`` as the UAVs fly; a killed UAV loses its links.
+    ``network/frames`` and ``network/senders``: every frame put on the air, as its link's
+    arc from its sender to each receiver (cyan; red where the reception was lost, orange
+    where it collided) and a ring around the sender.
 ``/graph``
     The communication graph in a graph view, in a fixed layout (:func:`graph_layout`:
     hops drawn as distances, oriented and placed like the UAVs' start positions; the
     view's own force layout is switched off, so the picture is the same on every load),
-    nodes in the UAVs' state colours and sizes, edges gone with a killed UAV.
+    nodes in the UAVs' state colours darkened (``GRAPH_SHADE``: the view writes a node's
+    name in its colour on white) and sizes, edges gone with a killed UAV.
 ``/events``
     ``uavs/U07``: one text-log row per protocol note of that UAV (bid, spokesperson,
     invite, accept, decline, commit, release, timeout, done) and its kill; ``timeout``
@@ -67,17 +80,23 @@ What is recorded (entity paths are the module constants below)
     one WARN row per problem (an over-filled target, disagreeing views ...); every
     strike, one row per target, leading with its problem when it has one (WARN when
     over- or under-struck, not struck at all, or below the impact speed); every death
-    in flight.
+    in flight. A medium whose receptions mostly collided is a WARN problem row.
+``/verdict``
+    The rows of ``/events/run`` as one markdown document that wraps its lines, growing
+    row by row; the verdict comes right after the run's first row, so it stays at the
+    top of its view.
 ``/metrics`` (time series)
-    ``traffic/frames``: cumulative frames put on the air, receptions and lost
-    receptions; ``traffic/kilobytes``: cumulative kilobytes sent; ``decision``: the
-    share of UAVs that are finished ("decided": their agent's last finish time has
-    passed) and that hold a target ("assigned"); ``targets``: the number of UAVs
+    ``traffic/frames``: cumulative frames put on the air, receptions, receptions lost
+    and receptions collided; ``traffic/kilobytes``: cumulative kilobytes sent;
+    ``decision``: the share of UAVs that are finished ("decided": their agent's last
+    finish time has passed, a row at every finish) and that hold a target
+    ("assigned"); ``targets``: the number of UAVs
     holding each target, one series per target in its colour (these four in steps, to
     the end of the run). ``commits/T01``: one point per UAV committed to target 1, at
     its commit time (:func:`netsim.runner.commit_times_s`), of value 1 (the target's
-    id). ``range/U07``: the distance (m) from striker 7 to its target on every flown
-    sample, from t = 0 to its arrival (about 0 there) or death.
+    id). ``range/T02/U07``: the distance (m) from striker 7 to its target 2 on every
+    flown sample, from t = 0 to its arrival (about 0 there) or death, one subtree per
+    team, in the team's colour.
 
 Choices where nothing else decides
 ----------------------------------
