@@ -188,7 +188,7 @@ shows the full name."""
 GRAPH_SHADE = 0.55
 """The graph view's node colours are the UAVs' state colours times this: it draws a
 node's name in the node's colour on white, where the light grey of an undecided UAV and
-a yellow target colour cannot be read (darkened, the lightest is 110 of 255)."""
+a yellow target colour cannot be read (darkened, the undecided grey is 110 of 255)."""
 
 GRAPH_EDGE_UNITS = 60.0
 """Mean edge length in the graph view's units: about three node names wide."""
@@ -873,13 +873,20 @@ class _Scene:
         up = points_m[..., 1] * math.sin(elevation) + points_m[..., 2] * math.cos(elevation)
         return np.stack((points_m[..., 0], up), axis=-1)
 
-    def label_half_m(self, chars: np.ndarray | int) -> tuple[np.ndarray, float]:
+    def label_half_m(
+        self, chars: np.ndarray | int, at_m: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Half width and half height (m on the view, :meth:`screen`) of a drawn label of
-        ``chars`` characters."""
+        ``chars`` characters at ``at_m`` (shape ``(..., 3)``; default the look target): a
+        label keeps its size in pixels, so it spans more metres the farther it is."""
         chars = np.asarray(chars, dtype=float)
-        return 0.5 * (chars * _LABEL_CHAR_PX + _LABEL_PAD_PX) * self.pixel_m, (
-            0.5 * _LABEL_HEIGHT_PX * self.pixel_m
-        )
+        scale = self.pixel_m
+        if at_m is not None:
+            forward = self.camera.look_m - self.camera.eye_m
+            depth = (np.asarray(at_m, dtype=float) - self.camera.eye_m) @ forward
+            scale = scale * depth / float(forward @ forward)
+        half_w = 0.5 * (chars * _LABEL_CHAR_PX + _LABEL_PAD_PX) * scale
+        return half_w, 0.5 * _LABEL_HEIGHT_PX * np.broadcast_to(scale, np.shape(half_w))
 
 
 def _scene(result: RunResult, tracks: _Tracks) -> _Scene:
@@ -1072,7 +1079,7 @@ def target_label_anchors(
     ``(n, 3)`` anchors (m) and an ``(n,)`` boolean mask of the names drawn.
     """
     target_m = np.asarray(target_m, dtype=float).reshape(-1, 3)
-    half_w, half_h = scene.label_half_m(np.asarray(chars))
+    half_w, half_h = scene.label_half_m(np.asarray(chars), target_m)
     ring_m = _RING_SHARE * scene.target_radius_m + scene.line_radius_m
     elevation = math.radians(scene.camera.elevation_deg)
     centre = scene.screen(target_m)
@@ -1082,7 +1089,7 @@ def target_label_anchors(
     shown = np.zeros(len(target_m), dtype=bool)
     for j in range(len(target_m)):
         # South, north, east, west of the ring, on the ground (metres).
-        north = (ring_m[j] * math.sin(elevation) + half_h) / math.sin(elevation)
+        north = (ring_m[j] * math.sin(elevation) + half_h[j]) / math.sin(elevation)
         east = ring_m[j] + half_w[j]
         for offset in ((0.0, -north), (0.0, north), (east, 0.0), (-east, 0.0)):
             at = target_m[j] + np.array([offset[0], offset[1], 0.0])
@@ -1090,11 +1097,11 @@ def target_label_anchors(
             # (Touching is free: the south place touches its own ring, up to rounding.)
             if all(
                 abs(xy[0] - c[0]) >= _TOUCH * (half_w[j] + w)
-                or abs(xy[1] - c[1]) >= _TOUCH * (half_h + h)
+                or abs(xy[1] - c[1]) >= _TOUCH * (half_h[j] + h)
                 for c, w, h in boxes
             ):
                 anchors[j], shown[j] = at, True
-                boxes.append((xy, half_w[j], half_h))
+                boxes.append((xy, half_w[j], half_h[j]))
                 break
     return anchors, shown
 
@@ -1170,16 +1177,16 @@ def _log_uav_labels(
     # while it would cover a target's name: a striker over its target is named by colour.
     pos = tracks.at(times) + np.array([0.0, 0.0, 1.6 * scene.uav_radius_m])
     chars = np.array([len(f"U{u}") for u in ids])[None, :] + 7 * (codes == _DEAD)
-    half_w, half_h = scene.label_half_m(chars)
+    half_w, half_h = scene.label_half_m(chars, pos)
     xy = scene.screen(pos)
     target_m = np.array([t.position_m for t in result.scenario.targets], dtype=float)
     drawn = _target_names(result)
     anchors, shown = target_label_anchors(target_m, [len(n) for n in drawn], scene)
     for j in np.flatnonzero(shown):
         name_xy = scene.screen(anchors[j])
-        name_w, _ = scene.label_half_m(len(drawn[j]))
+        name_w, name_h = scene.label_half_m(len(drawn[j]), anchors[j])
         named &= (np.abs(xy[..., 0] - name_xy[0]) >= half_w + name_w) | (
-            np.abs(xy[..., 1] - name_xy[1]) >= 2.0 * half_h
+            np.abs(xy[..., 1] - name_xy[1]) >= half_h + name_h
         )
     rows, cols = np.nonzero(named)
     rec.static_log(

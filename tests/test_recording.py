@@ -1035,7 +1035,7 @@ def test_drawn_uav_names_never_cover_a_targets_name(recorded, name):
     (anchors,) = [static_value(rec, recording.TARGET_LABELS, "Points3D:positions")]
     names = static_value(rec, recording.TARGET_LABELS, "Points3D:labels")
     boxes = [
-        (scene.screen(np.array(a)), *scene.label_half_m(len(n)))
+        (scene.screen(np.array(a)), *scene.label_half_m(len(n), np.array(a)))
         for a, n in zip(anchors, names, strict=True)
     ]
     _, positions = rec.column(recording.UAV_LABELS, "Points3D:positions")
@@ -1043,7 +1043,7 @@ def test_drawn_uav_names_never_cover_a_targets_name(recorded, name):
     drawn = 0
     for row, texts in zip(positions, labels, strict=True):
         for at, text in zip(row, texts, strict=True):
-            box = (scene.screen(np.array(at)), *scene.label_half_m(len(text)))
+            box = (scene.screen(np.array(at)), *scene.label_half_m(len(text), np.array(at)))
             assert not any(_boxes_overlap(box, other) for other in boxes), text
             drawn += 1
     assert drawn
@@ -1059,7 +1059,10 @@ def test_target_names_do_not_pile_up(recorded):
     scene = dataclasses.replace(scene, target_radius_m=np.full(20, scene.uav_radius_m))
     chars = [3] * 20
     anchors, shown = recording.target_label_anchors(target_m, chars, scene)
-    boxes = [(scene.screen(anchors[j]), *scene.label_half_m(3)) for j in np.flatnonzero(shown)]
+    boxes = [
+        (scene.screen(anchors[j]), *scene.label_half_m(3, anchors[j]))
+        for j in np.flatnonzero(shown)
+    ]
     for a, b in itertools.combinations(boxes, 2):
         assert not _boxes_overlap(a, b)
     # Apart, each name sits south of its target; crowded, some are left to hovering.
