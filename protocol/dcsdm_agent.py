@@ -179,6 +179,12 @@ MIN_TIMER_S = 1e-3
 """Lower bound of every DCSDM timer option, seconds: below it a timer is a busy loop."""
 
 
+TIMER_SLACK_S = 1e-9
+"""A timer re-armed for the rest of a wait shorter than this counts as expired: ``now +
+rest`` can round back to ``now``, and the timer would fire again at the same instant, for
+ever (a run livelocked so at 16.36 s, 32 million expiries in)."""
+
+
 RELAY_REFRESH_S = 0.01
 """How long an agent's relay decision stands before it is made again, seconds: the
 simulator's range links move in steps of this size."""
@@ -646,7 +652,7 @@ class DcsdmAgent:
             if self._state.done:
                 return []
             wait_s = self._progress_s + self._rto_s() - now_s
-            if wait_s > 0.0:
+            if wait_s > TIMER_SLACK_S:
                 # Progress since it was armed: no pull yet. (Re-arming one timer later,
                 # never earlier, leaves no dead expiry in the simulator's queue.)
                 return self._arm_rto(wait_s)
@@ -659,7 +665,7 @@ class DcsdmAgent:
             missing = bits(self._state.speaker_mask & ~self._current().covered)
             timeout_s = self._timeout_s()
             idle_s = now_s - self._progress_s
-            if self._pacer.active and idle_s < timeout_s:
+            if self._pacer.active and timeout_s - idle_s > TIMER_SLACK_S:
                 # The timeout grew since it was armed (the jitter floor follows the airtime
                 # measured meanwhile): the round has not been idle that long yet.
                 return [SetTimer("round", timeout_s - idle_s)]

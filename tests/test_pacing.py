@@ -150,3 +150,25 @@ def test_paced_runs_repeat_with_their_seed_and_change_with_it() -> None:
 
     assert frames(3) == frames(3)
     assert frames(3) != frames(4)
+
+
+def test_a_round_timer_with_less_left_than_a_float_can_add_expires() -> None:
+    """At 16.36 s this run's round timer had ``timeout - idle`` left so small that ``now +
+    rest == now``: re-armed for it, it fired again at the same instant, 32 million times."""
+    result = run(
+        RunConfig(
+            scenario="scarce:37x4:435313",
+            topology="er:0.3",
+            latency="uniform:0.001:0.02",
+            bitrate_bps=57600.0,
+            mtu_bytes=252,
+            seed=876960787,
+            until_s=120.0,
+            kills=((20, 0.947), (23, 0.563), (28, 0.433)),
+            mac="aloha",
+            relay="backbone",
+            fly=False,
+        )
+    )
+    assert result.sim.end_s > 16.37
+    assert result.sim.simpy_events < 100_000
