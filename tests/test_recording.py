@@ -996,8 +996,9 @@ def test_distances_run_past_the_last_end_grouped_by_team(recorded):
 
 
 def test_frames_that_all_collide_show_in_the_plot_the_log_and_the_map(tmp_path):
-    # ALOHA on paper at the default constant latency: every frame overlaps another.
-    config = RunConfig(mac="aloha", bitrate_bps=1e6, log_transmissions=True)
+    # ALOHA on paper at the default constant latency, without the paced transport's jitter:
+    # every UAV sends in step, so every frame overlaps another.
+    config = RunConfig(mac="aloha", bitrate_bps=1e6, transport="flood", log_transmissions=True)
     result = run(config)
     counters = result.sim.counters
     assert counters.receptions == 0 < counters.collisions

@@ -198,13 +198,17 @@ def test_cli_run_swarm_a_prints_a_summary_and_records_by_default(capsys, tmp_pat
 
 @pytest.mark.parametrize("mac", ["aloha", "slotted-aloha"])
 def test_summary_warns_when_every_reception_collides_and_not_otherwise(mac, capsys):
-    # paper at the default constant latency: every UAV sends in step, so all frames overlap.
-    assert main(["run", "--mac", mac, "--bitrate", "1e6", "--no-record"]) == 0
+    # paper at the default constant latency, without the paced transport's jitter: every UAV
+    # sends in step, so all frames overlap.
+    argv = ["run", "--mac", mac, "--bitrate", "1e6", "--transport", "flood", "--no-record"]
+    assert main(argv) == 0
     out = capsys.readouterr().out
     (warning,) = [line for line in out.splitlines() if line.startswith("WARN:")]
     assert "100% of receptions collided" in warning and "every UAV decided alone" in warning
     assert " 0 receptions" in out
     assert main(["run", "--no-record"]) == 0
+    assert "WARN" not in capsys.readouterr().out
+    assert main(["run", "--mac", mac, "--bitrate", "1e6", "--no-record"]) == 0  # paced
     assert "WARN" not in capsys.readouterr().out
 
 
