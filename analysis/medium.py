@@ -1,4 +1,4 @@
-"""DCSDM and CBAA on a shared radio medium: the medium study (README, "A shared medium").
+"""DCSDM and CBAA on a shared radio medium: the medium study (docs/studies.md, "A shared medium").
 
 Every UAV of a random swarm shares one 802.11-style channel (``--mac csma``, 1 Mbit/s)
 and hears its neighbours through the log-distance model with Rayleigh fading
@@ -31,8 +31,8 @@ of each measure with its 95 % Student-t interval. ``medium.png``/``.svg``: the m
 against the swarm's size, a line per protocol and range.
 
 Run: ``python -m analysis.medium [--out DIR] [--seeds 5] [--workers 2] [--sizes 20,50,100,200]
-[--cw-counting dcf|bianchi]`` (the README's earlier table is ``--cw-counting bianchi``; about
-45 minutes on two cores at 5 seeds; the 200-UAV runs take 1-7 minutes each).
+[--cw-counting dcf|bianchi]`` (``--cw-counting bianchi`` repeats the earlier table of
+docs/studies.md; 27 minutes on one worker at 5 seeds on today's defaults).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""What delay costs the strike: the mobility study (README, "What delay costs the strike").
+"""What delay costs the strike: the mobility study (docs/studies.md, "What delay costs the strike").
 
 The swarm flies while it talks (``netsim.mobility``), so a slow decision is a strike that
 starts late, from further on, over links that broke and gains that changed. This study

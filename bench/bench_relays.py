@@ -3,7 +3,7 @@
 DCSDM's records cross the swarm by flooding: every UAV forwards what it learns
 (``protocol.dcsdm_agent``), so each record reaches each UAV from about every
 neighbour that forwards it, and at 1000 UAVs the decision's CPU is receptions times a
-flat cost per reception (README, "where a large decision's time goes"). The remedy
+flat cost per reception (docs/benchmarks.md, "where a large decision's time goes"). The remedy
 usually proposed is a relay subset such as OLSR's multipoint relays (MPR, RFC 3626,
 section 8.3.1): each UAV picks a few neighbours that together reach all of its
 two-hop neighbours, and a UAV forwards a flood only when its first copy came from a

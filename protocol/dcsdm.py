@@ -36,7 +36,7 @@ carries its competitiveness for *every* open target (C = a cos 1 for all but its
 best), and the whole competition is then computed locally. Since C / cos 1 = a,
 that record reveals the UAV's whole gain row, so the later rounds add no
 information; it stays as a named option because it shows what that full
-information buys (README, "DCSDM variants").
+information buys (docs/protocol.md, "Variants").
 
 The rules, as numbered steps
 ----------------------------
@@ -122,7 +122,7 @@ a UAV does not volunteer for a strike that costs more than its share V_j / N_j.
 This is individual rationality, and it can leave value on the table: a two-UAV
 target with shares 90 and -10 pays 80 as a team but is never formed. The exact
 optimum (``analysis.optimum``) has no such rule, so the gap shows up in G/G*
-(README, "DCSDM variants").
+(docs/protocol.md, "Variants").
 
 Termination and the round bound
 -------------------------------
@@ -138,7 +138,7 @@ one ends the competition), or one INFO round; then INVITE/REPLY pairs, in each o
 which every still-inviting target invites a candidate it never invited before
 and stops inviting for good once it stops, so at most N_u pairs; then one CONFIRM
 round. Hence **rounds <= (N_t (N_t + 1) / 2 + A) (N_t + 3 + 2 N_u)**
-(:func:`round_bound`). In practice a decision takes a few epochs (README).
+(:func:`round_bound`). In practice a decision takes a few epochs (docs/protocol.md).
 
 Record sizes (bytes, what :attr:`size_bytes` counts): every record starts with
 the author (u16) and a kind byte whose top bit says a ``rejoin`` list follows

@@ -121,7 +121,7 @@ def test_optimum_is_deterministic():
 @pytest.mark.parametrize(("n_u", "n_t", "max_required"), [(50, 15, 4), (50, 15, 8), (200, 20, 4)])
 @pytest.mark.parametrize("seed", range(3))
 def test_large_random_instances_are_valid_and_cannot_drop_a_target(n_u, n_t, max_required, seed):
-    # How fast HiGHS solves them is a benchmark (README, "Exact optimum"), not a test.
+    # How fast HiGHS solves them is a benchmark (docs/model.md, "Exact optimum"), not a test.
     problem = random_problem(np.random.default_rng(seed), n_u, n_t, max_required)
     opt = optimal_assignment(problem)
     assert violations(problem, opt.assignment, priority=False) == []
