@@ -146,8 +146,9 @@ def test_decision_time_grows_with_latency():
 
 
 def test_loss_costs_messages_and_decision_time_and_up_to_60_percent_still_converges():
-    """Measured (docs/studies.md, "Delay and loss sensitivity"): every seed converges up to 60 % loss on paper; frames and
-    decision time grow with loss, the lost records being asked for and sent again."""
+    """Measured (docs/studies.md, "Delay and loss sensitivity"): every seed converges up to
+    60 % loss on paper; frames and decision time grow with loss, the lost records being asked
+    for and sent again."""
 
     def runs(loss):
         return [
