@@ -109,6 +109,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (UserError, ScenarioError) as err:
         print(f"netsim: error: {err}", file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        # The reader went away (``netsim run | head``): not an error of ours. Point stdout
+        # at /dev/null so that the interpreter's own flush at exit does not fail again.
+        # (Before ``OSError``, of which it is a kind.)
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except OSError as err:
         if err.filename is None:
             raise
@@ -119,11 +125,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("netsim: interrupted", file=sys.stderr)
         return 130
-    except BrokenPipeError:
-        # The reader went away (``netsim run | head``): not an error of ours. Point stdout
-        # at /dev/null so that the interpreter's own flush at exit does not fail again.
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 0
 
 
 if __name__ == "__main__":

@@ -163,3 +163,22 @@ def test_json_with_quiet_still_prints_the_document(tmp_path, monkeypatch, capsys
     monkeypatch.chdir(tmp_path)
     assert main(["run", "--topology", "swarmA", "--no-record", "--quiet", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["scenario"] == "swarmA"
+
+
+def test_a_reader_that_went_away_gets_no_traceback(tmp_path):
+    """``netsim run | head`` closes the pipe early: exit quietly, as ``cat`` does."""
+    read_end, write_end = os.pipe()
+    os.close(read_end)  # gone before netsim writes a byte, so its first write fails
+    try:
+        done = subprocess.run(
+            [sys.executable, "-m", "netsim.cli", "run", "--no-record"],
+            stdout=write_end,
+            stderr=subprocess.PIPE,
+            text=True,
+            cwd=tmp_path,
+            timeout=600,
+        )
+    finally:
+        os.close(write_end)
+    assert done.returncode == 0, done.stderr
+    assert done.stderr == ""
