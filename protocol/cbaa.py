@@ -88,7 +88,9 @@ neighbour answers with its own) and waits ``settle_s / 2`` again; a neighbour
 that leaves ``probes`` probes in a row unanswered is taken to be gone (dead or out
 of range) and no longer waited for. A table that changes restarts the wait. In a
 connected swarm whose tables all stopped changing, neighbours agreeing everywhere
-means every table is the same. ``max_time_s`` after its start an agent commits
+means every table is the same. On a shared radio both waits are at least twice
+the agent's MAXJITTER (``protocol.pacing``): an answer to a probe waits for the
+probe's jitter and its own. ``max_time_s`` after its start an agent commits
 regardless, on every channel: that bound is what makes every run end, and a swarm
 cut short by it is reported as not converged when its tables still differ.
 
@@ -603,8 +605,16 @@ class CbaaAgent:
         ]
 
     def _settle_timer(self, now_s: float, wait_s: float | None = None) -> SetTimer:
-        """(Re-)arm the one termination timer, capped at the deadline."""
+        """(Re-)arm the one termination timer, capped at the deadline.
+
+        On a shared radio the wait is at least the time a neighbour's answer can take
+        (``Pacer.answer_floor_s``): a probe answered after our own jitter and the
+        neighbour's must not count as unanswered, or a live neighbour is taken to be
+        gone and the agent commits on a table the swarm has not settled."""
         wait_s = self.config.settle_s if wait_s is None else wait_s
+        if self._pacer.active:
+            live = sum(not p.gone for p in self._peers.values())
+            wait_s = max(wait_s, self._pacer.answer_floor_s(live))
         return SetTimer(SETTLE_TIMER, max(min(wait_s, self._deadline_s - now_s), 0.0))
 
     def _settle(self, now_s: float) -> list[Action]:

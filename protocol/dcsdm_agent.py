@@ -39,22 +39,23 @@ moment its radio can take one, never queues a second behind it (it waits for
 Who relays
 ----------
 With ``relay="all"`` (the default) every agent forwards every record it learns: a
-record leaves each UAV once, and on a dense range graph each UAV hears it from all
-its neighbours (16 at 1,000 UAVs on the family's default graph). With
-``relay="backbone"`` an agent forwards others' records only while it is a *relay*:
-when no connected set of its neighbours of higher priority (more neighbours, then
-the higher index) reaches all of its neighbours (:func:`covered_by_higher`, Wu and
-Dai's coverage condition). On one graph the relays form a connected dominating set,
-so what they forward reaches every UAV. An agent learns the graph from the
-*neighbour lists* its neighbours put in their frames (whom they heard in the last
-``neighbour_window_s``, sent when it changes and every half window), and relays
-while it lacks a neighbour's list. A non-relay still sends its own records, pulls,
-answers and final frames, but no other record and no summary that grew on its own;
-it answers a pull only with its own record, unless the same pull comes again (the
-puller's summary has not grown since its last one): then every neighbour answers,
-so a UAV that a stale list left without a relay is not stranded. On
-``random:300x30:0`` at 10 % loss about a third of the UAVs relay, and the decision
-takes half the frames (52,525 rather than 103,008) and 1.50 s rather than 1.14 s.
+record leaves each UAV once, and on a dense range graph each UAV hears it from all its
+neighbours (16 at 1,000 UAVs on the family's default graph). With ``relay="backbone"``
+an agent forwards others' records only while it is a *relay*: when no connected set of
+its neighbours of higher priority (more neighbours, then the higher index) reaches all
+of its neighbours (:func:`covered_by_higher`, Wu and Dai's coverage condition). On one
+graph the relays form a connected dominating set, so what they forward reaches every
+UAV. An agent learns the graph from the *neighbour lists* its neighbours put in their
+frames (whom they heard in the last ``neighbour_window_s`` or four RTOs, sent when it
+changes and every half window). It relays while it lacks a neighbour's list, and for two
+retransmission timeouts after it starts or first hears a new neighbour (until then
+others may be unheard, and only it may reach them). A non-relay still sends its own records, pulls,
+answers and final frames, but no other record and no summary that grew on its own; it
+answers a pull only with its own record, unless the same pull comes again (the
+puller's summary has not grown since its last one): then every neighbour answers, so a
+UAV that a stale list left without a relay is not stranded. On ``random:300x30:0`` at
+10 % loss about a third of the UAVs relay, and the decision takes half the frames
+(52,525 rather than 103,008) and 1.50 s rather than 1.14 s.
 
 On a shared radio
 -----------------
@@ -87,14 +88,18 @@ any round): it is then alive and behind -- on a long line the far end can enter 
 round two network crossings after the near end -- or a neighbour's summary accounts
 for it, or a neighbour is already past the round (its records exist; a lossy
 channel is slow to deliver them): the wait is then extended, up to
-``max_round_timeout_s`` after the round began. T adapts to the
-network: ``T = clip(max(round_timeout_s, timeout_multiple * longest round seen to
-complete, 8 * RTO once a round trip is measured), round_timeout_s,
-max_round_timeout_s)``. A round has at most N_u speakers, each new one re-arms the
-timeout and an extension ends ``max_round_timeout_s`` after the round began, so it
-lasts at most ``(N_u + 2) * max_round_timeout_s``, and the rounds
-are at most :func:`protocol.dcsdm.round_bound` whatever is lost: every agent is
-finished within :func:`decision_bound_s` of its start, alone in its component or not.
+``patience_s`` after the round began. T adapts to the
+network: ``T = clip(max(round_timeout_s, timeout_multiple * slowest, 8 * RTO once a
+round trip is measured, 8 * the jitter floor on a shared radio), round_timeout_s,
+max_round_timeout_s)``, where *slowest* is the longest round seen to complete or, if
+later, the longest after its start that a record of a speaker we had found absent
+arrived: that timeout was spurious, and the next waits longer (the Eifel
+algorithm's lesson, RFC 3522: learn from a timeout the network proved too short).
+A round has at most N_u speakers, each new one re-arms the timeout and an extension
+ends ``patience_s`` after the round began, so it lasts at most
+``(N_u + 2) * max_round_timeout_s``, and the rounds are at most
+:func:`protocol.dcsdm.round_bound` whatever is lost: every agent is finished within
+:func:`decision_bound_s` of its start, alone in its component or not.
 
 Branches. Frames name the state of their round by fingerprint, so a copy that
 closed a round with a different set of speakers is recognised (it is on another
@@ -211,7 +216,14 @@ class DcsdmConfig:
         one network crossing after this agent entered the round (the speaker entered
         late) and take another crossing to arrive, the longest round seen is about one
         crossing, and latency has tails. Default 4.0.
-    max_round_timeout_s : the longest round timeout. Default 10.0.
+    max_round_timeout_s : the longest round timeout. Default 60.0: on a shared radio
+        each hop can cost a second of jitter and a lost frame a few seconds of repair,
+        so on a ring or line of 50 UAVs one crossing takes 20-30 s, and a round timed out
+        sooner leaves live speakers out (``bench/soak.py --class connected``). The
+        timeout reaches it only on a network that showed itself that slow.
+    patience_s : the longest a round is extended, from its start, on evidence that its
+        missing speakers spoke, and the longest gap between the lineages a finished
+        agent repeats to a straggler. Default 10.0; at most ``max_round_timeout_s``.
     resend_interval_s : the first retransmission timeout, before any round trip is
         measured. Default 0.05 (a radio hop is milliseconds, not the Internet's second;
         the first sample arrives one round trip after the first record is sent).
@@ -221,9 +233,10 @@ class DcsdmConfig:
     forward_delay_s : coalescing delay before forwarding new records. Default 0.002.
     relay : ``all`` (default: every agent forwards) or ``backbone`` (only the relays of
         the coverage condition do; module docstring, "Who relays").
-    neighbour_window_s : with ``backbone``, a UAV heard within this time is a
-        neighbour. Default 0.5: UAVs speak every round (tens of milliseconds), and at
-        the model's 10 m/s two UAVs move at most 10 m apart in that time.
+    neighbour_window_s : with ``backbone``, a UAV heard within this time (or within four
+        retransmission timeouts, if longer) is a neighbour. Default 0.5: UAVs speak
+        every round (tens of milliseconds), and at the model's 10 m/s two UAVs move at
+        most 10 m apart in that time.
     pacing : jitter and pacing on a shared radio (``protocol.pacing``; module docstring,
         "When it sends"). Default: a radio of its own, nothing delayed.
 
@@ -236,7 +249,8 @@ class DcsdmConfig:
     mtu_bytes: int = 1500
     round_timeout_s: float = 1.0
     timeout_multiple: float = 4.0
-    max_round_timeout_s: float = 10.0
+    max_round_timeout_s: float = 60.0
+    patience_s: float = 10.0
     resend_interval_s: float = 0.05
     min_rto_s: float = 0.01
     max_rto_s: float = 2.0
@@ -248,7 +262,7 @@ class DcsdmConfig:
     def __post_init__(self) -> None:
         object.__setattr__(self, "variant", Variant(self.variant))
         object.__setattr__(self, "relay", Relay(self.relay))
-        timers = ("round_timeout_s", "resend_interval_s", "min_rto_s", "max_rto_s")
+        timers = ("round_timeout_s", "resend_interval_s", "min_rto_s", "max_rto_s", "patience_s")
         for name in (*timers, "neighbour_window_s"):
             value = getattr(self, name)
             if not (value >= MIN_TIMER_S and value < float("inf")):
@@ -261,6 +275,11 @@ class DcsdmConfig:
             raise ValueError(
                 f"max_round_timeout_s ({self.max_round_timeout_s}) must be >= "
                 f"round_timeout_s ({self.round_timeout_s})"
+            )
+        if not self.patience_s <= self.max_round_timeout_s:
+            raise ValueError(
+                f"patience_s ({self.patience_s}) must be <= "
+                f"max_round_timeout_s ({self.max_round_timeout_s})"
             )
         if not self.max_rto_s >= self.min_rto_s:
             raise ValueError(f"max_rto_s must be >= min_rto_s, got {self.max_rto_s}")
@@ -504,9 +523,12 @@ class DcsdmAgent:
         self._progress_s = 0.0  # last time our round gained coverage (or began)
         self._rto_armed = False
         self._longest_round_s = 0.0
+        self._started_s: dict[int, float] = {}  # round of our chain -> when we entered it
+        self._late_s = 0.0  # the latest a record of a speaker we found absent arrived
         self._heard_s: dict[int, float] = {}  # UAV -> last time a new record of it arrived
         self._relay = True  # do we forward others' records ("Who relays")
         self._relay_s = -math.inf  # when that was last decided
+        self._met_s = 0.0  # when we started, or first heard our newest neighbour
         self._listed: int | None = None  # the neighbour list we last sent, and when
         self._listed_s = -math.inf
         self.adoptions = 0
@@ -543,6 +565,7 @@ class DcsdmAgent:
         return any(n.foreign for n in self._neighbours.values())
 
     def start(self, now_s: float) -> list[Action]:
+        self._met_s = now_s
         return self._enter_round(now_s)
 
     def on_message(self, message: Message, now_s: float) -> list[Action]:
@@ -587,6 +610,7 @@ class DcsdmAgent:
         neighbour = self._neighbours.get(message.sender)
         if neighbour is None:
             neighbour = self._neighbours[message.sender] = _Neighbour()
+            self._met_s = now_s
         self._heard_s[message.sender] = now_s
         neighbour.heard_s = now_s
         if message.neighbours is not None:
@@ -669,7 +693,7 @@ class DcsdmAgent:
                 # The timeout grew since it was armed (the jitter floor follows the airtime
                 # measured meanwhile): the round has not been idle that long yet.
                 return [SetTimer("round", timeout_s - idle_s)]
-            if now_s - self._round_start_s < self.config.max_round_timeout_s and (
+            if now_s - self._round_start_s < self.config.patience_s and (
                 self._not_absent(missing, now_s, timeout_s)
             ):
                 return [SetTimer("round", timeout_s)]
@@ -743,6 +767,12 @@ class DcsdmAgent:
             ours = self._chain.get(section.round)
             if ours is not None and ours.fingerprint == section.basis:
                 self._push_rounds.add(ours.round)  # our summary grew: news for our neighbours
+                present = self._present.get(ours.round)
+                if present is not None and knowledge.covered & ours.speaker_mask & ~present:
+                    # A speaker we closed the round without had spoken: our timeout was
+                    # too short for this network. Learn from it (Eifel's spurious timeout).
+                    late_s = now_s - self._started_s[ours.round]
+                    self._late_s = max(self._late_s, late_s)
         # A non-relay forwards no one's records: what it learned is no reason to send.
         return bool(new) and is_current and self._relay, grew
 
@@ -977,6 +1007,7 @@ class DcsdmAgent:
         self._lineage_sent = {r for r in self._lineage_sent if r < state.round}
         self._repeats = {r: q for r, q in self._repeats.items() if r < state.round}
         self._pushed_s = {r: t for r, t in self._pushed_s.items() if r < state.round}
+        self._started_s = {r: t for r, t in self._started_s.items() if r < state.round}
         self._present[prev.round] = target
         self._chain[state.round] = state
         self._state = state
@@ -1000,9 +1031,8 @@ class DcsdmAgent:
         """The current round timeout (module docstring, "Rounds, timeouts, absence")."""
         c = self.config
         measured = 0.0 if self._rtt.srtt_s is None else 8.0 * self._rtt.base_s
-        learned = max(
-            c.timeout_multiple * self._longest_round_s, measured, 8.0 * self._jitter_floor_s()
-        )
+        slowest_s = max(self._longest_round_s, self._late_s)
+        learned = max(c.timeout_multiple * slowest_s, measured, 8.0 * self._jitter_floor_s())
         return min(c.max_round_timeout_s, max(c.round_timeout_s, learned))
 
     def _rto_s(self) -> float:
@@ -1014,12 +1044,12 @@ class DcsdmAgent:
         )
 
     def _jitter_floor_s(self) -> float:
-        """The longest a neighbour's answer can take on a shared radio: our jitter and
-        its own (``protocol.pacing``); 0 on a radio of our own. A round trip sampled
+        """The longest a neighbour's answer can take on a shared radio
+        (``Pacer.answer_floor_s``); 0 on a radio of our own. A round trip sampled
         under jitter varies from 0 to this, and the samples are clipped at twice their
         recent minimum (``RttEstimator.sample``), so the timers built on them are held
         at or above it: a pull sooner than an answer can come only adds traffic."""
-        return 2.0 * self._pacer.max_jitter_s(len(self._neighbours))
+        return self._pacer.answer_floor_s(len(self._neighbours))
 
     def _finish_round(self, now_s: float) -> list[Action]:
         """Advance past the current round with what it accounted for, then enter the next."""
@@ -1056,6 +1086,7 @@ class DcsdmAgent:
                 return [*actions, *self._request_send(), SetTimer("final", self._rto_s())]
             knowledge = self._current()
             self._push_rounds.add(state.round)
+            self._started_s[state.round] = now_s
             gain = self._gain if self._gains is None else self._gains(now_s)
             record = own_record(state, self.uav, gain, self._joins_heard)
             if record is not None:
@@ -1153,17 +1184,31 @@ class DcsdmAgent:
             have &= n.covered
         return have
 
+    def _neighbour_window_s(self) -> float:
+        """How recently a neighbour must have been heard to count as one: at least
+        ``neighbour_window_s``, and at least four retransmission timeouts. A neighbour
+        still deciding sends a frame at least every RTO or so (a pull while its round
+        is incomplete, its record when it enters the next), and on a shared radio the
+        RTO follows the jitter: a shorter window forgets live neighbours between their
+        frames, and an agent that forgets a neighbour may find itself covered and stop
+        relaying what only it can carry to that neighbour."""
+        return max(self.config.neighbour_window_s, 4.0 * self._rto_s())
+
     def _neighbour_list(self, now_s: float) -> int | None:
         """With backbone relaying, decide again (if due) whether we relay, and return the
         neighbour list a frame built now should carry (None: none is due)."""
         if self.config.relay is Relay.ALL:
             return None
-        window_s = self.config.neighbour_window_s
+        window_s = self._neighbour_window_s()
         mine = mask_of(k for k, n in self._neighbours.items() if now_s - n.heard_s <= window_s)
         if now_s - self._relay_s >= RELAY_REFRESH_S:
             self._relay_s = now_s
             lists = {k: self._neighbours[k].listed for k in bits(mine)}
-            self._relay = not covered_by_higher(self.uav, mine, lists)
+            # Until two RTOs have passed since the last new neighbour, others may be
+            # unheard yet: covered by the ones we know, we could be the only way to them.
+            self._relay = now_s - self._met_s < 2.0 * self._rto_s() or not covered_by_higher(
+                self.uav, mine, lists
+            )
         if mine == self._listed and now_s - self._listed_s < window_s / 2:
             return None
         return mine
@@ -1242,7 +1287,7 @@ class DcsdmAgent:
             if n.fork is not None and round_ == n.fork[0] and done:
                 n.lineage_s = now_s
                 n.lineage_gap_s = min(
-                    self.config.max_round_timeout_s, max(self._rto_s(), 2.0 * n.lineage_gap_s)
+                    self.config.patience_s, max(self._rto_s(), 2.0 * n.lineage_gap_s)
                 )
         # Our own rounds: unsent records, and what pullers in those rounds lack; the
         # current round always, for its summary.
@@ -1367,7 +1412,7 @@ class DcsdmAgent:
         of round r can move it (``_try_adopt`` needs a parent it holds), however far it
         went on alone. Its frames prompt it: a straggler keeps pulling, so it keeps being told
         until it adopts, and a lost section no longer strands it. The gaps start at a
-        retransmission timeout and double (up to ``max_round_timeout_s``): a neighbour
+        retransmission timeout and double (up to ``patience_s``): a neighbour
         that is busy with other copies of its own branch, not stranded, must not have
         its channel filled with what it does not need yet.
         """

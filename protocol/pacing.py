@@ -121,6 +121,13 @@ class Pacer:
         wanted = (neighbours + 1) * self.airtime_s / c.medium_share
         return min(max(wanted, c.min_jitter_s), c.max_jitter_s)
 
+    def answer_floor_s(self, neighbours: int) -> float:
+        """The longest a neighbour's answer to a frame of ours can take on a shared
+        radio, seconds: our jitter and then its own, ``2 * MAXJITTER`` (0 if inactive).
+        A timer that waits for an answer and fires sooner only adds traffic, or on a
+        protocol that counts unanswered frames, takes a live neighbour for gone."""
+        return 2.0 * self.max_jitter_s(neighbours)
+
     def jitter_s(self, neighbours: int) -> float:
         """A jitter drawn from ``U[0, MAXJITTER]``, seconds (0, drawing nothing, if inactive)."""
         if not self.active:

@@ -475,7 +475,9 @@ def test_a_straggler_a_finished_swarm_left_out_steps_aside_instead_of_striking_a
     assert len({a.view for a in agents[:3]}) == 1
     strikers = [run.decisions.count(j) for j in range(problem.n_targets)]
     assert all(n <= problem.required[j] for j, n in enumerate(strikers))  # nothing over-struck
-    assert agents[3].knows_disagreement
+    # Known where UAV 3's final frame arrives; UAV 3 itself, which learned from UAV 0's late
+    # record to wait longer, may finish after the swarm's last final frame.
+    assert all(a.knows_disagreement for a in agents[:3])
 
 
 def test_a_tiny_mtu_fragments_large_records_and_changes_no_decision():
