@@ -111,8 +111,8 @@ from analysis.objective import eq18_value, global_benefit, violations
 from analysis.optimum import Optimum, optimal_assignment
 from analysis.pso import pso, vpso
 from analysis.sweep import MAX_RUNS, journaled, read_journal
-from netsim.engagement import compute_engagement
 from netsim.errors import UserError
+from netsim.flight.engagement import compute_engagement
 from netsim.runner import RunConfig, run
 from protocol.problem import AllocationProblem, Assignment
 from scenarios.builtin import get_scenario

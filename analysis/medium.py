@@ -51,7 +51,7 @@ import numpy as np
 
 from analysis.mobility import summarise, write_csv
 from analysis.sweep import flatten, journaled_tasks, open_executor
-from netsim.channel import CW_COUNTINGS
+from netsim.radio.channel import CW_COUNTINGS
 from netsim.runner import RunConfig, run
 
 SIZES = (20, 50, 100, 200)

@@ -1,8 +1,8 @@
 """What delay costs the strike: the mobility study (docs/studies.md, "What delay costs the strike").
 
-The swarm flies while it talks (``netsim.mobility``), so a slow decision is a strike that
+The swarm flies while it talks (``netsim.swarm.mobility``), so a slow decision is a strike that
 starts late, from further on, over links that broke and gains that changed. This study
-measures it on the mission as flown (``netsim.outcome``), with mobility on and off.
+measures it on the mission as flown (``netsim.flight.outcome``), with mobility on and off.
 
 Parts (each resumable: a finished run is never run again)
 --------------------------------------------------------

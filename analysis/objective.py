@@ -141,7 +141,7 @@ def realised_benefit(
     """G as flown: ``sum_{j struck} V_j - c * (path the strikers flew)``.
 
     The same arithmetic as :func:`global_benefit`, on what happened instead of the plan:
-    a target pays its ``V_j`` only if its strike counted (``netsim.outcome`` decides
+    a target pays its ``V_j`` only if its strike counted (``netsim.flight.outcome`` decides
     that from the flight), and every striker pays for the path it really flew, from
     t = 0 (the straight flight while the swarm decided, any loiter, an aborted strike).
 

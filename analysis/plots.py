@@ -342,7 +342,7 @@ def latency_text(spec: str) -> str:
     Parameters
     ----------
     spec : ``const:S``, ``uniform:LO:HI``, ``exp:MEAN`` or ``lognormal:MEDIAN:SIGMA``,
-        seconds (``netsim.channel.parse_latency``).
+        seconds (``netsim.radio.channel.parse_latency``).
 
     Returns
     -------

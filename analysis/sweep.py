@@ -76,8 +76,8 @@ from typing import IO, TYPE_CHECKING, Any, Protocol, TypeVar
 if TYPE_CHECKING:
     import pyarrow as pa
 
-from netsim.channel import parse_latency
 from netsim.errors import UserError
+from netsim.radio.channel import parse_latency
 from netsim.runner import PROTOCOLS, RunConfig, check_config, check_protocol_options, run
 from scenarios.loader import read_input_file
 

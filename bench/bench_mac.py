@@ -1,4 +1,4 @@
-"""The shared medium (``netsim.mac``) against the models it must reproduce, and its cost.
+"""The shared medium (``netsim.radio.mac``) against the models it must reproduce, and its cost.
 
 Prints, in one run:
 
@@ -48,8 +48,8 @@ import numpy as np
 import simpy
 from bench_network import PERIOD_S, Ping, connected_graph, time_bare_flood, time_network
 
-from netsim.channel import ChannelConfig, ConstantLatency
-from netsim.network import Network
+from netsim.radio.channel import ChannelConfig, ConstantLatency
+from netsim.radio.network import Network
 from netsim.runner import RunConfig, run
 from protocol.base import Transmit
 
@@ -276,7 +276,7 @@ def grid_two_hop_floods(
     )
     gap_s = 10 * (8 * GRID_FRAME_BYTES / BITRATE_BPS + channel.cw_slots * channel.slot_length_s)
     # Flood u starts at (u + 1) gaps: at t = 0 a medium counts as just fallen idle
-    # (netsim.mac.Csma), so a frame sent then would back off.
+    # (netsim.radio.mac.Csma), so a frame sent then would back off.
     for uid in range(floods):
         event = env.timeout((uid + 1) * gap_s)
         event.callbacks.append(
@@ -829,7 +829,7 @@ def main() -> None:
     )
     walls = {}
     # The default paced transport: without its jitter, under plain DCF, the paper's agents
-    # (on the same timers) collide every time and do not decide (netsim.mac).
+    # (on the same timers) collide every time and do not decide (netsim.radio.mac).
     for mac in ("none", "csma"):
         config = RunConfig(
             mac=mac,

@@ -3,10 +3,10 @@
 Workload: every UAV of a random connected graph floods ``--floods`` messages, one
 every 50 ms. It runs twice on our side:
 
-* **network**: on :class:`netsim.network.Network` alone (flooding, duplicate
+* **network**: on :class:`netsim.radio.network.Network` alone (flooding, duplicate
   suppression, loss and latency draws, counters), driven exactly as the baseline
   drives its floods (:func:`time_network_alone`): the network layer by itself;
-* **hosted**: through :func:`netsim.simulation.simulate`, which adds what a run
+* **hosted**: through :func:`netsim.swarm.simulation.simulate`, which adds what a run
   needs around the network: a host per UAV, the agents' timers and callbacks,
   decision tracking and the convergence check after every event (the whole hot path
   of a run).
@@ -39,10 +39,10 @@ import networkx as nx
 import numpy as np
 import simpy
 
-from netsim.channel import ChannelConfig, ConstantLatency, ExponentialLatency
-from netsim.network import Network
-from netsim.simulation import simulate
-from netsim.topology import build_topology
+from netsim.radio.channel import ChannelConfig, ConstantLatency, ExponentialLatency
+from netsim.radio.network import Network
+from netsim.radio.topology import build_topology
+from netsim.swarm.simulation import simulate
 from protocol.base import Action, SetTimer, Transmit
 
 PERIOD_S = 0.05
@@ -108,7 +108,7 @@ def time_network(
 def time_network_alone(
     graph: nx.Graph, channel: ChannelConfig, floods: int
 ) -> tuple[float, int, int]:
-    """The flood workload on :class:`~netsim.network.Network` alone, driven as the
+    """The flood workload on :class:`~netsim.radio.network.Network` alone, driven as the
     baseline drives its floods: one ``env.timeout`` per origination calling
     ``Network.send``, and a no-op handler for each delivery, so there are no hosts,
     agents or convergence checks (``simulate``'s layer). Returns (wall seconds of

@@ -27,7 +27,7 @@ import argparse
 import networkx as nx
 import numpy as np
 
-from netsim.topology import build_topology
+from netsim.radio.topology import build_topology
 from scenarios.builtin import random_scenario
 
 

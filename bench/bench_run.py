@@ -42,7 +42,7 @@ from bench_network import (
     time_network_alone,
 )
 
-from netsim.channel import ChannelConfig, ConstantLatency
+from netsim.radio.channel import ChannelConfig, ConstantLatency
 from netsim.recording import write_recording
 from netsim.runner import RunConfig, RunResult, run
 from protocol.dcsdm import PublicState, Record, advance, bid_table, initial_state, own_record

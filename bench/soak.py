@@ -58,6 +58,7 @@ import networkx as nx
 import numpy as np
 
 from analysis.objective import violations
+from netsim.radio.topology import build_topology
 from netsim.runner import (
     PROTOCOLS,
     RunConfig,
@@ -66,7 +67,6 @@ from netsim.runner import (
     run,
     topology_spec,
 )
-from netsim.topology import build_topology
 
 TOPOLOGIES = ("default", "complete", "line", "ring", "grid", "er:0.3", "knn:3", "disk:45")
 LATENCIES = ("const:0.005", "const:0.05", "uniform:0.001:0.02", "exp:0.01", "lognormal:0.01:0.5")

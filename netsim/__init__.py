@@ -18,13 +18,9 @@ as a built-in name, a TOML path or a :class:`scenarios.model.Scenario`. ``run`` 
 stays fast.
 """
 
-from importlib.metadata import PackageNotFoundError, version
 from typing import Any
 
-try:
-    __version__ = version("uav-netsim")
-except PackageNotFoundError:  # a source tree that was never installed
-    __version__ = "0+unknown"
+from netsim.version import __version__
 
 __all__ = ["RunConfig", "RunResult", "__version__", "run"]
 

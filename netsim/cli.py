@@ -17,8 +17,8 @@ import sys
 from collections.abc import Sequence
 from typing import Any, NoReturn
 
-from netsim import __version__
 from netsim.errors import UserError
+from netsim.version import __version__
 from scenarios.loader import ScenarioError
 
 COMMANDS: tuple[str, ...] = ("scenarios", "run", "view", "compare", "sweep", "plot")
@@ -90,7 +90,7 @@ def parse(parser: _OneLineParser, argv: Sequence[str] | None) -> argparse.Namesp
     config = getattr(args, "config", None)
     if not config:
         return args
-    from netsim.runfile import load_run
+    from netsim.commands.runfile import load_run
 
     parser.commands[args.command].set_defaults(**load_run(config))
     return parser.parse_args(argv)

@@ -136,11 +136,11 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from netsim.errors import UserError
-from netsim.flight import FlightResult
-from netsim.network import TransmissionRecord
-from netsim.roots import bracketed_root
+from netsim.flight.flying import FlightResult
+from netsim.flight.roots import bracketed_root
+from netsim.radio.network import TransmissionRecord
 from netsim.runner import RunResult, collision_warning, commit_times_s
-from netsim.simulation import LogEntry
+from netsim.swarm.simulation import LogEntry
 
 APP_ID = "uav-netsim"
 TIMELINE = "sim_time"

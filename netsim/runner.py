@@ -2,26 +2,11 @@
 
 This is the ns-3 "helper" layer: it owns no model of its own. It resolves the
 scenario and the topology, builds one protocol agent per UAV, runs
-:func:`netsim.simulation.simulate`, and scores what the swarm decided against the
+:func:`netsim.swarm.simulation.simulate`, and scores what the swarm decided against the
 exact optimum and against the protocol's own perfect-information reference.
 
-What "converged" means (:func:`judge`). "Converged" is a claim about the
-decision, not the traffic. The simulator stops when every live UAV's agent is
-finished and nothing is in flight; the run *converged* only if, in addition,
-
-1. every live UAV holds the same view of the whole decision, and its own decision
-   is its entry in that view;
-2. every UAV the decision uses was alive when it committed (a UAV killed before
-   its commit cannot be in the decision; one killed after it can, and its strike
-   is lost in flight);
-3. the decision breaks no structural constraint: no target attacked by more or
-   fewer than N_j UAVs, no infeasible pair. (Eq. 7's priority is a matter of
-   quality, not of structure: it is reported among the violations but does not
-   make a decision invalid.)
-
-Every other ending has its own :class:`EndReason`. Under total loss or a partition
-each UAV still reaches a final local decision (the protocols guarantee it), but
-the swarm has not agreed: ``disagreement``.
+How a decision ended ("converged", "disagreement", ...) is judged in
+:mod:`netsim.swarm.verdict`.
 
 Every knob of a run is a field of :class:`RunConfig`, with its unit and default.
 One ``numpy.random.Generator`` seeded with ``RunConfig.seed`` makes every random
@@ -40,24 +25,32 @@ import time
 from collections import Counter
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from enum import StrEnum
 from typing import Any
 
 import networkx as nx
 import numpy as np
 
-from analysis.objective import Evaluation, evaluate, violations
+from analysis.objective import Evaluation, evaluate
 from analysis.optimum import Optimum, optimal_assignment
-from netsim import __version__
-from netsim.channel import ChannelConfig, parse_burst, parse_latency
-from netsim.engagement import Engagement, compute_engagement
 from netsim.errors import UserError
-from netsim.flight import FlightResult
-from netsim.mission import MAX_DETECTION_S, RestrikeRules, Wave, fly_mission
-from netsim.mobility import Cut, Jam, MovingLinks, SwarmMotion, jam_filter, parse_cut, parse_jam
-from netsim.outcome import Outcome
-from netsim.simulation import SimResult, commit_times_s, simulate
-from netsim.topology import build_topology
+from netsim.flight.engagement import Engagement, compute_engagement
+from netsim.flight.flying import FlightResult
+from netsim.flight.outcome import Outcome
+from netsim.radio.channel import ChannelConfig, parse_burst, parse_latency
+from netsim.radio.topology import build_topology
+from netsim.swarm.mission import MAX_DETECTION_S, RestrikeRules, Wave, fly_mission
+from netsim.swarm.mobility import (
+    Cut,
+    Jam,
+    MovingLinks,
+    SwarmMotion,
+    jam_filter,
+    parse_cut,
+    parse_jam,
+)
+from netsim.swarm.simulation import SimResult, commit_times_s, simulate
+from netsim.swarm.verdict import Decision, Verdict, decided_assignment, judge, views_per_component
+from netsim.version import __version__
 from protocol.base import Agent
 from protocol.cbaa import CbaaAgent, CbaaConfig, filled_assignment, sequential_greedy, slot_targets
 from protocol.dcsdm import Rules, Variant, solve_reference
@@ -89,25 +82,6 @@ ONE_HOP_PROTOCOLS = PROTOCOLS
 TTL and routing never touch their traffic, so a run refuses those options for them."""
 
 
-class EndReason(StrEnum):
-    """Why a run ended, judged on its decision (module docstring)."""
-
-    CONVERGED = "converged"
-    """Agreed, consistent, alive at commit and structurally valid."""
-    DISAGREEMENT = "disagreement"
-    """Every live agent finished, but their views differ, or a UAV's own decision is
-    not its entry in the common view."""
-    INVALID_DECISION = "invalid_decision"
-    """Agreed, but the decision breaks a structural constraint or uses a UAV that died
-    before it committed."""
-    TIME_BOUND = "time_bound"
-    """``until_s`` was reached while some live agent was still deciding."""
-    STALLED = "stalled"
-    """Nothing was left to happen, yet some live agent was unfinished."""
-    NO_UAV_ALIVE = "no_uav_alive"
-    """Every UAV was killed."""
-
-
 @dataclass(frozen=True)
 class RunConfig:
     """Every knob of one run.
@@ -129,7 +103,7 @@ class RunConfig:
     seed : seed of the run's one random generator.
     until_s : simulated-time bound of the decision phase, seconds (default 300).
     kills : ((UAV id, time s), ...): UAVs that die, by their 1-based scenario id.
-    mtu_bytes : largest frame, bytes (default 1500, see ``netsim.channel``).
+    mtu_bytes : largest frame, bytes (default 1500, see ``netsim.radio.channel``).
     round_timeout_s, resend_interval_s : DCSDM agent timing (see ``DcsdmConfig``).
     relay : which DCSDM agents forward others' records: ``all`` (default) or
         ``backbone`` (``protocol.dcsdm_agent``, "Who relays"). DCSDM only.
@@ -137,28 +111,28 @@ class RunConfig:
         RFC 5148 jitter and a share of the medium, ``protocol.pacing``) or ``flood`` (at
         once, in lockstep with the neighbours, as before). Without a MAC both are the same.
     log_transmissions : keep every frame (for recordings).
-    fly : fly the decision afterwards (``netsim.flight``), default True.
+    fly : fly the decision afterwards (``netsim.flight.flying``), default True.
     static_topology : keep a range topology's links of t = 0 while the UAVs fly
-        (default False: ``disk:R`` and ``knn:K`` follow the positions, ``netsim.mobility``).
+        (default False: ``disk:R`` and ``knn:K`` follow the positions, ``netsim.swarm.mobility``).
     stale_information : each UAV computes what it publishes from its t = 0 position, as
         before the UAVs moved (default False: from where it is when it publishes). DCSDM
         only: CBAA always bids with the gains of t = 0 (``protocol.cbaa``).
     cuts : ``A-B@T1[:T2]`` specs, links down for a while (1-based UAV ids, seconds).
     jams : ``X,Y,R@T1[:T2]`` specs, circles (metres) in which receptions are lost.
     restrike : survivors re-decide when a striker is lost in flight (default True,
-        ``netsim.mission``).
+        ``netsim.swarm.mission``).
     restrike_detection_s : how long a team takes to notice a lost member, seconds
         (default 0.5: a few missed 0.1 s heartbeats).
     mac, slot_s, difs_s, cw_slots, sifs_s, ack_bytes, retry_limit, cw_max_slots : medium
         access (``none`` (default), ``aloha``, ``slotted-aloha``, ``csma``), its slot, DIFS
         and contention window, and CSMA's unicast ACK: SIFS, ACK size, retry limit and
-        largest window (``netsim.channel``, ``netsim.mac``).
+        largest window (``netsim.radio.channel``, ``netsim.radio.mac``).
     cw_counting : how CSMA's backoff counts down: ``dcf`` (default, plain 802.11 DCF) or
         ``bianchi`` (the busy stretch counts a slot, and a frame that finds the medium
         idle goes at once).
     reception, tx_power_dbm, reference_loss_db, path_loss_exponent, noise_dbm,
         sinr_threshold_db, fading : the reception model (``disk`` (default) or
-        ``logdistance``, ``netsim.reception``) and its knobs.
+        ``logdistance``, ``netsim.radio.reception``) and its knobs.
     sensing_range_m : carrier-sense and interference range of a shared medium, metres
         (default None: the graph neighbours).
     capture : the disk model's rule for overlapping receptions on a shared medium:
@@ -275,18 +249,6 @@ class PartitionReport:
 
 
 @dataclass(frozen=True)
-class Verdict:
-    """How a run ended (:func:`judge`): the reason, and what is wrong, in words."""
-
-    end_reason: EndReason
-    problems: tuple[str, ...]
-
-    @property
-    def converged(self) -> bool:
-        return self.end_reason is EndReason.CONVERGED
-
-
-@dataclass(frozen=True)
 class RunResult:
     """Everything one run produced (see :func:`run`).
 
@@ -299,10 +261,10 @@ class RunResult:
     :attr:`teams` and :meth:`to_json` give the scenario's ids, as the CLI prints them
     (``problem.uav_ids[k]`` maps one to the other).
 
-    ``flight`` is the mission as flown (restrike waves included, ``netsim.mission``),
-    ``outcome`` scores it (``netsim.outcome``), ``waves`` are the restrike waves and
+    ``flight`` is the mission as flown (restrike waves included, ``netsim.swarm.mission``),
+    ``outcome`` scores it (``netsim.flight.outcome``), ``waves`` are the restrike waves and
     ``lives`` how each UAV's process ended (all None or empty unless flown); ``motion``
-    is where the UAVs were while they made the first decision (``netsim.mobility``).
+    is where the UAVs were while they made the first decision (``netsim.swarm.mobility``).
     """
 
     config: RunConfig
@@ -494,7 +456,7 @@ def check_protocol_options(config: RunConfig, protocols: Sequence[str]) -> None:
 
 def topology_spec(config: RunConfig, scenario: Scenario) -> str:
     """The run's topology spec: ``--topology`` or the scenario's own, with ``radio`` read
-    as the unit disk of the log-distance model's range (``netsim.reception``)."""
+    as the unit disk of the log-distance model's range (``netsim.radio.reception``)."""
     spec = config.topology or scenario.topology
     if spec != "radio":
         return spec
@@ -541,7 +503,7 @@ def build_agents(
     """One agent per UAV for ``protocol`` (one of :data:`PROTOCOLS`).
 
     ``gains(k, t_s)`` is UAV k's gain row at time t (fresh information,
-    :meth:`netsim.mobility.SwarmMotion.gain_row`); None: the rows of ``problem``.
+    :meth:`netsim.swarm.mobility.SwarmMotion.gain_row`); None: the rows of ``problem``.
     DCSDM reads it for every record it publishes; CBAA bids with the rows of its start
     whatever ``gains`` is (``protocol.cbaa``, "Scores are those of the auction's start").
     ``rng``: the decision's generator; when the agents jitter (:func:`pacing_config`),
@@ -582,21 +544,6 @@ def reference_assignment(protocol: str, problem: AllocationProblem) -> Assignmen
         return solve_reference(problem, Rules(variant=variant)).assignment
     winners = sequential_greedy(problem)
     return filled_assignment(winners, slot_targets(problem.required), problem.n_uavs)
-
-
-@dataclass(frozen=True, eq=False)
-class Decision:
-    """One decision of a swarm (:func:`decide`): the run's first, or a restrike wave's.
-
-    ``assignment`` is :func:`decided_assignment`'s; ``motion`` is where the UAVs were
-    while they decided, and the source of their fresh gains.
-    """
-
-    motion: SwarmMotion
-    agents: list[Agent]
-    sim: SimResult
-    verdict: Verdict
-    assignment: Assignment
 
 
 def decide(
@@ -719,89 +666,6 @@ def run(config: RunConfig) -> RunResult:
         motion=first.motion,
         wall_s=time.perf_counter() - start,
     )
-
-
-def judge(problem: AllocationProblem, agents: Sequence[Agent], sim: SimResult) -> Verdict:
-    """Decide how a run ended, on its decision (module docstring, "What converged means").
-
-    Parameters
-    ----------
-    problem : the allocation problem.
-    agents : the run's agents, by UAV index, in their final state.
-    sim : the simulation result.
-
-    Returns
-    -------
-    A :class:`Verdict`; ``problems`` says in words what is wrong (ids 1-based).
-    """
-    uid, tid = problem.uav_ids, problem.target_ids
-    live = [k for k, alive in enumerate(sim.alive) if alive]
-    if not live:
-        return Verdict(EndReason.NO_UAV_ALIVE, ("every UAV was killed",))
-    if not sim.converged:
-        reason = EndReason(str(sim.end_reason))
-        return Verdict(reason, (f"the decision phase ended at the {reason} with UAVs deciding",))
-    views = {agents[k].view for k in live}
-    if len(views) > 1:
-        problem_text = f"{len(views)} different views of the decision"
-        within = views_per_component(agents, sim)
-        if len(within) > 1 and max(within) <= 1:
-            # A split network cannot agree; say that each side did, where it did.
-            problem_text += f"; each of the {len(within)} components of t = 0 agreed in itself"
-        return Verdict(EndReason.DISAGREEMENT, (problem_text,))
-    (view,) = views
-    inconsistent = [k for k in live if agents[k].decision != view[k]]
-    if inconsistent:
-        names = ", ".join(f"UAV {uid[k]}" for k in inconsistent)
-        return Verdict(
-            EndReason.DISAGREEMENT, (f"{names} committed to other targets than the common view",)
-        )
-    problems = []
-    committed_at_death = sim.decisions
-    for k, alive in enumerate(sim.alive):
-        if not alive and view[k] is not None and committed_at_death[k] != view[k]:
-            problems.append(
-                f"UAV {uid[k]} is in the decision for target {tid[view[k]]} but was killed "
-                "before it committed"
-            )
-    problems += violations(problem, view, priority=False)
-    if problems:
-        return Verdict(EndReason.INVALID_DECISION, tuple(problems))
-    return Verdict(EndReason.CONVERGED, ())
-
-
-def views_per_component(agents: Sequence[Agent], sim: SimResult) -> tuple[int, ...]:
-    """The number of distinct views among the live UAVs of each component of t = 0.
-
-    Parameters
-    ----------
-    agents : the run's agents, by UAV index, in their final state.
-    sim : the simulation result (its network's components, and who is alive).
-
-    Returns
-    -------
-    One count per component of ``sim.network.components``, in that order (0 where no
-    member is alive).
-    """
-    return tuple(
-        len({agents[k].view for k in members if sim.alive[k]}) for members in sim.network.components
-    )
-
-
-def decided_assignment(agents: Sequence[Agent], sim: SimResult, verdict: Verdict) -> Assignment:
-    """The decision a run reports (``RunResult.assignment``), by UAV index.
-
-    Converged: the swarm's common view. A UAV killed after committing keeps its entry
-    when the swarm still counts it (``judge`` checked that its commitment is the view's),
-    and drops out when the swarm released its team after it died: its promise was never
-    carried out (a UAV promises in the CONFIRM round, before it can know that every
-    teammate did). Otherwise there is no common decision, and each UAV's own last
-    commitment is reported (what each would fly).
-    """
-    if verdict.converged:
-        live = next(k for k, alive in enumerate(sim.alive) if alive)
-        return agents[live].view
-    return sim.decisions
 
 
 def _partition_report(

@@ -3,7 +3,7 @@
 An agent is a pure state machine: it is *called* with a message or a timer and
 *returns* actions. It never sleeps, never reads a clock it was not given, never
 touches SimPy, networkx or the kinematics. The same agent object therefore runs
-inside the network simulator (``netsim.simulation``), the loopback driver
+inside the network simulator (``netsim.swarm.simulation``), the loopback driver
 (``protocol.loopback``) and plain unit tests.
 
 Actions

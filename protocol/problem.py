@@ -1,6 +1,6 @@
 """The allocation problem every decision method solves, as plain arrays.
 
-An :class:`AllocationProblem` is what the engagement model (``netsim.engagement``)
+An :class:`AllocationProblem` is what the engagement model (``netsim.flight.engagement``)
 hands to the protocols and to the solvers in ``analysis``: no geometry, no time,
 only who can strike what and what it is worth. Rows are UAVs, columns are targets,
 both by index (index order is UAV/target number order, so "lower index wins a tie"

@@ -20,7 +20,7 @@ defaults.
     the text; ours is a line abreast south of the targets: UAV i at
     x = 10 (i - 1) m, y = 0, so UAVs 1..20 span x = 0..190 m west to east, covering the
     targets' x range (23..160 m), and the nearest target (T2, y = 61 m) lies 61 m ahead;
-    every one of the 100 pairs is feasible (measured with ``netsim.engagement``).
+    every one of the 100 pairs is feasible (measured with ``netsim.flight.engagement``).
     Default topology ``disk:25``: with 10 m spacing each UAV hears the two nearest on
     either side, the graph is connected and its diameter is 10 hops, so the decision
     really is multi-hop. (25 m sits between the 20 m and 30 m spacings, so no link
@@ -53,7 +53,7 @@ defaults.
        what differs between pairs is mostly path length, hence gain; but the front
        UAVs find the nearest targets too close to dive on from 50 m (Eq. 17 needs a
        horizontal leg of about 57 m with the default limits), so A_ij is not trivial.
-       Measured with ``netsim.engagement`` over seeds 0-19: 95 % of pairs feasible
+       Measured with ``netsim.flight.engagement`` over seeds 0-19: 95 % of pairs feasible
        at 20x10 (worst seed 88 %), 96 % at 30x10, 98 % at 50x15, 99 % at 200x20, and
        every target feasible for some UAV. (With the field 60 m further north, as in
        Table 1, every pair was feasible and A_ij played no part.)
@@ -61,7 +61,7 @@ defaults.
     Positions are rounded to 0.1 m so that ``netsim scenarios show`` prints readable
     files; that is far below every length of the model. Default topology
     ``disk:R`` with R = ceil(sqrt(UAV_AREA_M2 * (ln NU + 11) / pi)) m, i.e. about
-    ln NU + 11 neighbours on average. Measured with ``netsim.topology`` over seeds
+    ln NU + 11 neighbours on average. Measured with ``netsim.radio.topology`` over seeds
     0-199: the start graph is connected in 97-99 % of draws for NU = 6, 20, 30, 50,
     200 (R = 41-46 m), with a mean diameter of 2, 3, 4, 5 and 10 hops. A plain Penrose
     threshold (ln NU + c with small c) under-connects these small swarms because of
@@ -80,7 +80,7 @@ defaults.
     centred on the UAV block instead of north of it, so targets lie ahead of, among
     and behind the UAVs, and the attack constraints A_ij (Eq. 16-17: turning circle,
     Eq. 13 leg, and the dive from 50 m) rule out every pair whose target is within
-    about 60 m. Measured with ``netsim.engagement`` over seeds 0-49 (the seeds of
+    about 60 m. Measured with ``netsim.flight.engagement`` over seeds 0-49 (the seeds of
     ``netsim compare``): 35 % of the pairs infeasible at 20x10 (per seed 17-61 %), 34 %
     at 30x10 (20-55 %), 23 % at 50x15 (13-33 %), and 14 % at 200x20, where the block
     outgrows the ~60 m zone; the stated band at the study's sizes is a mean of 20-40 %

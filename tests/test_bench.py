@@ -20,7 +20,7 @@ from bench_network import (
     time_network_alone,
 )
 
-from netsim.channel import ChannelConfig, ConstantLatency, ExponentialLatency
+from netsim.radio.channel import ChannelConfig, ConstantLatency, ExponentialLatency
 
 
 @pytest.mark.parametrize(

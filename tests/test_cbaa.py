@@ -10,7 +10,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from netsim.runner import EndReason, RunConfig, run
+from netsim.runner import RunConfig, run
+from netsim.swarm.verdict import EndReason
 from protocol.base import Agent, Note, SetTimer, Transmit
 from protocol.cbaa import (
     SEND_TIMER,

@@ -7,7 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from netsim.channel import (
+from netsim.errors import UserError
+from netsim.radio.channel import (
     ChannelConfig,
     ChannelError,
     ConstantLatency,
@@ -18,7 +19,6 @@ from netsim.channel import (
     parse_burst,
     parse_latency,
 )
-from netsim.errors import UserError
 
 
 @pytest.mark.parametrize(

@@ -41,8 +41,8 @@ from analysis.pso import pso, vpso
 from analysis.sweep import open_executor
 from netsim.cli import main as cli_main
 from netsim.commands import compare as compare_cmd
-from netsim.engagement import compute_engagement
 from netsim.errors import UserError
+from netsim.flight.engagement import compute_engagement
 from protocol.problem import AllocationProblem
 from scenarios.builtin import get_scenario
 

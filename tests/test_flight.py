@@ -18,9 +18,9 @@ import numpy as np
 import pytest
 
 from analysis.optimum import optimal_assignment
-from netsim import kinematics as kin
-from netsim.engagement import compute_engagement
-from netsim.flight import (
+from netsim.flight import kinematics as kin
+from netsim.flight.engagement import compute_engagement
+from netsim.flight.flying import (
     TRAJECTORY_COLUMNS,
     arrival_margin_s,
     dive_path_m,

@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from netsim import kinematics as kin
+from netsim.flight import kinematics as kin
 from scenarios.model import KinematicLimits, UAVState
 
 LIMITS = KinematicLimits()

@@ -1,4 +1,4 @@
-"""The shared medium (``netsim.mac``): ALOHA and CSMA against their models, hidden terminals,
+"""The shared medium (``netsim.radio.mac``): ALOHA and CSMA against their models, hidden terminals,
 half duplex, and a protocol run over it."""
 
 from __future__ import annotations
@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 import simpy
 
-from netsim.channel import ChannelConfig, ChannelError, ConstantLatency, parse_latency
-from netsim.network import Network
+from netsim.radio.channel import ChannelConfig, ChannelError, ConstantLatency, parse_latency
+from netsim.radio.network import Network
 from netsim.runner import RunConfig, run
 from protocol.base import Transmit
 
@@ -39,8 +39,8 @@ from bench_mac import (
     offered_load,
 )
 
-from netsim.mac import Medium
-from netsim.reception import ReceptionModel
+from netsim.radio.mac import Medium
+from netsim.radio.reception import ReceptionModel
 
 
 @pytest.mark.parametrize("load", [0.5, 1.0])

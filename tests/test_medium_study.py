@@ -8,7 +8,7 @@ import json
 import pytest
 
 from analysis import medium
-from netsim.channel import ChannelConfig
+from netsim.radio.channel import ChannelConfig
 
 
 @pytest.mark.parametrize("range_m", medium.RANGES_M)
@@ -62,7 +62,7 @@ def test_the_world_where_a_straggler_lost_its_only_lineage_converges():
     from netsim.runner import run
 
     # Bianchi's counting, the study's rule then: under plain DCF, without a send jitter of
-    # its own, DCSDM's agents collide in lockstep and decide alone (netsim.mac).
+    # its own, DCSDM's agents collide in lockstep and decide alone (netsim.radio.mac).
     result = run(medium.MediumTask("dcsdm", 100, 50.0, 0, "bianchi").config())
     assert result.converged, result.end_reason
     assert result.sim.decision_time_s < 10.0

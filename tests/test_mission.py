@@ -1,4 +1,5 @@
-"""The mission (``netsim.mission``): UAV lives, restrike waves, the flight as one, the outcome."""
+"""The mission (``netsim.swarm.mission``): UAV lives, restrike waves, the flight as one, the
+outcome."""
 
 from __future__ import annotations
 
@@ -8,9 +9,9 @@ import json
 import numpy as np
 import pytest
 
-from netsim.mission import SAMPLE_S
-from netsim.outcome import DROPPED, OUT_OF_REACH, STRIKER_KILLED, StrikeRules, strike_outcome
+from netsim.flight.outcome import DROPPED, OUT_OF_REACH, STRIKER_KILLED, StrikeRules, strike_outcome
 from netsim.runner import RunConfig, run
+from netsim.swarm.mission import SAMPLE_S
 
 # paper on a complete graph: UAV 2 (a T1 striker) is shot down in flight at 5 s.
 KILLED = RunConfig(topology="complete", kills=((2, 5.0),))

@@ -1,4 +1,4 @@
-"""The swarm moves while it talks (``netsim.mobility``): links, link faults, fresh gains."""
+"""The swarm moves while it talks (``netsim.swarm.mobility``): links, link faults, fresh gains."""
 
 from __future__ import annotations
 
@@ -8,10 +8,10 @@ import math
 import numpy as np
 import pytest
 
-from netsim.engagement import compute_engagement
-from netsim.mobility import LINK_STEP_S, SwarmMotion
+from netsim.flight.engagement import compute_engagement
+from netsim.radio.topology import range_edges
 from netsim.runner import RunConfig, run
-from netsim.topology import range_edges
+from netsim.swarm.mobility import LINK_STEP_S, SwarmMotion
 from scenarios.builtin import get_scenario
 
 

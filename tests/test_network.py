@@ -13,8 +13,8 @@ import simpy
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from netsim.channel import ChannelConfig, ConstantLatency, ExponentialLatency, UniformLatency
-from netsim.network import Network, TrafficCounters
+from netsim.radio.channel import ChannelConfig, ConstantLatency, ExponentialLatency, UniformLatency
+from netsim.radio.network import Network, TrafficCounters
 from protocol.base import Transmit
 
 SETTINGS = settings(max_examples=30, deadline=None)

@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 from analysis import optimum
 from analysis.objective import global_benefit, violations
 from analysis.optimum import brute_force_optimum, optimal_assignment
-from netsim.engagement import compute_engagement
+from netsim.flight.engagement import compute_engagement
 from protocol.problem import AllocationProblem
 from scenarios.builtin import get_scenario
 
@@ -186,7 +186,7 @@ def test_small_problem_imports_no_scipy():
     code = (
         "import sys\n"
         "from analysis.optimum import optimal_assignment\n"
-        "from netsim.engagement import compute_engagement\n"
+        "from netsim.flight.engagement import compute_engagement\n"
         "from scenarios.builtin import get_scenario\n"
         "opt = optimal_assignment(compute_engagement(get_scenario('paper')).problem)\n"
         "assert round(opt.G, 2) == 689.96, opt.G\n"

@@ -1,4 +1,4 @@
-"""Reception against distance (``netsim.reception``): path loss, fading, SINR and capture."""
+"""Reception against distance (``netsim.radio.reception``): path loss, fading, SINR and capture."""
 
 from __future__ import annotations
 
@@ -12,9 +12,9 @@ import pytest
 import simpy
 from scipy.special import gammaincc
 
-from netsim.channel import ChannelConfig, ChannelError, ConstantLatency
-from netsim.network import Network
-from netsim.reception import ReceptionModel, dbm_to_mw
+from netsim.radio.channel import ChannelConfig, ChannelError, ConstantLatency
+from netsim.radio.network import Network
+from netsim.radio.reception import ReceptionModel, dbm_to_mw
 from netsim.runner import RunConfig, run
 from protocol.base import Transmit
 

@@ -24,7 +24,7 @@ from scipy.spatial.distance import cdist, pdist
 import netsim.commands.view as view
 import netsim.recording as recording
 from netsim.errors import UserError
-from netsim.flight import FlightResult
+from netsim.flight.flying import FlightResult
 from netsim.recording import (
     RecordingStats,
     graph_layout,

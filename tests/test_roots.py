@@ -1,4 +1,4 @@
-"""Brent's method (netsim.roots) against scipy's brentq, which it replaces.
+"""Brent's method (netsim.flight.roots) against scipy's brentq, which it replaces.
 
 Both implement the same algorithm with the same tolerances, so on a function with one
 root in the bracket they must return points within the tolerance of each other and
@@ -16,7 +16,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from scipy.optimize import brentq
 
-from netsim.roots import DEFAULT_RTOL, DEFAULT_XTOL, bracketed_root
+from netsim.flight.roots import DEFAULT_RTOL, DEFAULT_XTOL, bracketed_root
 
 
 class Counted:

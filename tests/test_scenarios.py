@@ -62,7 +62,8 @@ def matrix_edges(rows: list[str]) -> set[tuple[int, int]]:
 
 
 def disk_graph(scenario: Scenario, radius_m: float) -> nx.Graph:
-    """Unit-disk graph on UAV ids, computed here from the positions (not by netsim.topology)."""
+    """Unit-disk graph on UAV ids, computed from the positions here (not by
+    netsim.radio.topology)."""
     g = nx.Graph()
     g.add_nodes_from(u.id for u in scenario.uavs)
     for a in scenario.uavs:
@@ -177,7 +178,7 @@ def test_random_default_disk_keeps_the_swarm_connected_most_of_the_time():
 
 
 def test_random_pairs_are_mostly_but_not_all_feasible():
-    from netsim.engagement import compute_engagement
+    from netsim.flight.engagement import compute_engagement
 
     feasible = np.concatenate(
         [compute_engagement(random_scenario(20, 10, seed)).feasible for seed in range(5)]

@@ -10,8 +10,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from netsim.channel import ChannelConfig, ConstantLatency, ExponentialLatency
-from netsim.simulation import DecisionChange, EndReason, LogEntry, simulate
+from netsim.radio.channel import ChannelConfig, ConstantLatency, ExponentialLatency
+from netsim.swarm.simulation import DecisionChange, EndReason, LogEntry, simulate
 from protocol.base import Action, Note, SetTimer, Transmit
 
 LATENCY_S = 0.005

@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from netsim.errors import UserError
-from netsim.topology import TopologyError, build_topology, describe_network, range_edges
+from netsim.radio.topology import TopologyError, build_topology, describe_network, range_edges
 
 SETTINGS = settings(max_examples=40, deadline=None)
 

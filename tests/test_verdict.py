@@ -7,9 +7,10 @@ import numpy as np
 import pytest
 
 from analysis.objective import violations
-from netsim.channel import ChannelConfig
-from netsim.runner import EndReason, RunConfig, judge, run
-from netsim.simulation import simulate
+from netsim.radio.channel import ChannelConfig
+from netsim.runner import RunConfig, run
+from netsim.swarm.simulation import simulate
+from netsim.swarm.verdict import EndReason, judge
 from protocol.base import Action, Message, SetTimer
 from protocol.problem import AllocationProblem
 

@@ -9,8 +9,8 @@ import pytest
 from test_scenarios import assert_random_layout
 
 from netsim.cli import main
-from netsim.engagement import compute_engagement
-from netsim.kinematics import REASONS
+from netsim.flight.engagement import compute_engagement
+from netsim.flight.kinematics import REASONS
 from scenarios.builtin import (
     CONSTRAINED_DEMAND,
     SCARCE_DEMAND,

@@ -202,7 +202,7 @@ def study_settings(
     The package version is part of it, so rows of another release are never mixed in
     on resume (within one release the code is assumed not to change under a study).
     """
-    from netsim import __version__
+    from netsim.version import __version__
 
     return {
         "netsim_version": __version__,

@@ -11,7 +11,9 @@ import argparse
 import math
 from typing import Any
 
-from netsim.channel import (
+from netsim.commands.values import nonempty
+from netsim.errors import UserError
+from netsim.radio.channel import (
     CAPTURES,
     CW_COUNTINGS,
     MACS,
@@ -21,8 +23,6 @@ from netsim.channel import (
     MAX_TTL,
     RECEPTIONS,
 )
-from netsim.commands.values import nonempty
-from netsim.errors import UserError
 from netsim.runner import RELAYS, TRANSPORTS, RunConfig
 from protocol.base import MIN_MTU_BYTES
 from protocol.dcsdm_agent import MIN_TIMER_S

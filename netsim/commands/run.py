@@ -26,10 +26,10 @@ from pathlib import Path
 from typing import Any
 
 from netsim.commands.options import add_fixed_options, fixed_options
+from netsim.commands.runfile import dump_run
 from netsim.commands.values import nonempty
 from netsim.errors import UserError
-from netsim.outcome import NOT_CHOSEN
-from netsim.runfile import dump_run
+from netsim.flight.outcome import NOT_CHOSEN
 from netsim.runner import (
     PROTOCOLS,
     RunConfig,

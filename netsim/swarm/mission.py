@@ -11,7 +11,7 @@ The life of a UAV (:func:`uav_life`)
 One SimPy process per UAV, in one mission environment whose clock is the run's:
 
 1. it flies its part of the current wave (straight and level while its swarm decides,
-   then its strike, :mod:`netsim.flight`), until that part ends: it arrives, it dies,
+   then its strike, :mod:`netsim.flight.flying`), until that part ends: it arrives, it dies,
    or (a reserve) the mission ends;
 2. if it dies as a striker before its team's strike, its teammates notice after
    :attr:`RestrikeRules.detection_s` (missed heartbeats) and call a restrike wave;
@@ -20,7 +20,7 @@ One SimPy process per UAV, in one mission environment whose clock is the run's:
 
 A user who wants a UAV to behave otherwise (say, to abort on low fuel) edits that one
 generator. The decision of a wave runs in its own event loop
-(:func:`netsim.simulation.simulate`, where messages travel on the network's callback
+(:func:`netsim.swarm.simulation.simulate`, where messages travel on the network's callback
 path); the mission's processes see its outcome as the commits and flights it produced.
 
 Restrike waves (:meth:`Mission.restrike`)
@@ -47,7 +47,7 @@ always ends.
 
 The mission as flown (:attr:`MissionResult.flight`)
 ---------------------------------------------------
-One :class:`~netsim.flight.FlightResult` on one grid: each UAV's samples come from the
+One :class:`~netsim.flight.flying.FlightResult` on one grid: each UAV's samples come from the
 wave it was flying at each instant; its per-UAV figures (assignment, outcome, times of
 the strike) are those of the last wave it took part in, on the mission clock; ``path_m``
 adds up what it flew in every wave (up to the instant it left each one, 50 ms chords
@@ -61,23 +61,21 @@ import dataclasses
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, NamedTuple
+from typing import NamedTuple
 
 import networkx as nx
 import numpy as np
 import simpy
 
-from netsim import kinematics as kin
-from netsim.engagement import Engagement, compute_engagement
-from netsim.flight import FlightResult, TargetFlight, fly_decision
-from netsim.mobility import Cut, Jam
-from netsim.outcome import Outcome, StrikeRules, attack_counts, strike_outcome
-from netsim.simulation import commit_times_s
-from netsim.topology import RANGE_TOPOLOGIES, build_topology
+from netsim.flight import kinematics as kin
+from netsim.flight.engagement import Engagement, compute_engagement
+from netsim.flight.flying import FlightResult, TargetFlight, fly_decision
+from netsim.flight.outcome import Outcome, StrikeRules, attack_counts, strike_outcome
+from netsim.radio.topology import RANGE_TOPOLOGIES, build_topology
+from netsim.swarm.mobility import Cut, Jam
+from netsim.swarm.simulation import commit_times_s
+from netsim.swarm.verdict import Decision
 from scenarios.model import Scenario, UAVState
-
-if TYPE_CHECKING:
-    from netsim.runner import Decision
 
 SAMPLE_S = 0.05
 """The flight's sample step, seconds: waves start on this grid."""
@@ -87,7 +85,7 @@ MAX_DETECTION_S = 60.0
 on how long a mission's flight can run on after its last strike."""
 
 Decide = Callable[
-    [Scenario, Engagement, nx.Graph, np.random.Generator, dict, tuple, tuple], "Decision"
+    [Scenario, Engagement, nx.Graph, np.random.Generator, dict, tuple, tuple], Decision
 ]
 """``decide(scenario, engagement, graph, rng, kills, cuts, jams)``: one decision of the
 swarm of ``scenario`` (``netsim.runner.decide`` with the run's config)."""
@@ -115,7 +113,7 @@ class Wave:
 
     cause : what called it, in words; start_s : when it started.
     uavs, targets : who took part, and what was offered.
-    end_reason : how its decision ended (``netsim.runner.EndReason``'s values).
+    end_reason : how its decision ended (``netsim.swarm.verdict.EndReason``'s values).
     decision_time_s : when its last decision change happened (None: nobody decided).
     assignment : (UAV, target) for every UAV that committed in it.
     transmissions, bytes_sent : its decision's traffic.
@@ -198,7 +196,7 @@ class MissionResult:
 def fly_decision_of(
     scenario: Scenario, engagement: Engagement, decision: Decision, kills: Mapping[int, float]
 ) -> FlightResult:
-    """Fly ``decision.assignment`` (``netsim.runner.decided_assignment``: the common view
+    """Fly ``decision.assignment`` (``netsim.swarm.verdict.decided_assignment``: the common view
     when the swarm agreed, which leaves out a dead UAV's promise the swarm released, else
     each UAV's own commitment), each UAV from its own commit; kills too."""
     sim = decision.sim
@@ -639,8 +637,8 @@ def fly_mission(
     kills : UAV index -> kill time (s); cuts, jams : link faults (absolute times).
     decide : how a restrike wave decides (:data:`Decide`).
     rules : restrike rules; seed : the run's seed.
-    planned : the targets of the method's reference decision (``netsim.outcome``).
-    strike_rules : when a strike counts (default :class:`~netsim.outcome.StrikeRules`).
+    planned : the targets of the method's reference decision (``netsim.flight.outcome``).
+    strike_rules : when a strike counts (default :class:`~netsim.flight.outcome.StrikeRules`).
 
     Returns
     -------

@@ -78,12 +78,12 @@ phi_max (Eq. 14-16) versus the direct check
 --------------------------------------------
 Both criteria reduce to one number, the horizontal straight leg ``l`` that the plan needs
 (:func:`required_leg_m`: Eq. 13 distance, pitch-over and dive). :func:`phi_max_rad` solves
-the paper's triangle O-A-B (Eq. 14-15, with the chord ``|OA| = 2 r sin(theta/2)``; the paper
-prints ``2 r sin(theta)``) for the turn angle by Brent's method (netsim.roots) and returns the
-bearing offset at which the leg is exactly ``l``. For a target at horizontal distance ``D``
-and bearing offset ``psi`` the horizontal leg is ``sqrt(D^2 - 2 D r |sin psi|)``, which is
-symmetric about ``|psi| = pi/2``. Hence the direct check accepts ``|psi| <= phi_max`` *and*
-the mirror lobe ``|psi| >= pi - phi_max``: a target behind at moderate range is reached by
+the paper's triangle O-A-B (Eq. 14-15, with the chord ``|OA| = 2 r sin(theta/2)``; the
+paper prints ``2 r sin(theta)``) for the turn angle by Brent's method (netsim.flight.roots)
+and returns the bearing offset at which the leg is exactly ``l``. For a target at horizontal
+distance ``D`` and bearing offset ``psi`` the horizontal leg is ``sqrt(D^2 - 2 D r |sin psi|)``,
+which is symmetric about ``|psi| = pi/2``. Hence the direct check accepts ``|psi| <= phi_max``
+*and* the mirror lobe ``|psi| >= pi - phi_max``: a target behind at moderate range is reached by
 turning more than half a circle, after which the leg is long enough. The paper's Eq. 16
 keeps only the forward lobe. The two agree everywhere in the forward half-plane (the tests
 check thousands of random geometries); in the rear they legitimately differ, and A_ij is
@@ -104,7 +104,7 @@ argument assumes), and the acceleration comes from a pluggable :class:`SpeedSche
 altitude) or at the closest approach, whichever comes first; the final partial step is
 integrated to that instant exactly, so the last sample is off the fixed time grid.
 
-The pieces of that loop are public so that :mod:`netsim.flight` flies the same guidance
+The pieces of that loop are public so that :mod:`netsim.flight.flying` flies the same guidance
 with its own phases (waiting for the decision, loitering) and speed law:
 :func:`guidance_controls` (one step's clamped controls), :func:`advance` (Eq. 8 with the
 controls held) and :func:`step_arrivals` (who strikes within a step, and when).
@@ -120,7 +120,7 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import ArrayLike
 
-from netsim.roots import bracketed_root
+from netsim.flight.roots import bracketed_root
 from scenarios.model import KinematicLimits, UAVState, Vec3
 
 TWO_PI = 2.0 * math.pi

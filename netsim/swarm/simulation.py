@@ -12,7 +12,7 @@ Choices
   state machine, so a process per UAV would only add an inbox and two context
   switches per message; as callbacks, one delivered message costs exactly the one
   reception event the network already schedules. (A UAV's life -- fly, commit,
-  strike or die -- is a SimPy process, in ``netsim.mission``; it sees a decision
+  strike or die -- is a SimPy process, in ``netsim.swarm.mission``; it sees a decision
   through the commits this loop produces.)
 - **Timers** are ``simpy.Timeout`` events, at most one queued per key. Re-arming a
   key to a later time only moves its deadline: when the queued event fires early it
@@ -38,7 +38,7 @@ Choices
   stops at ``until_s`` (events at exactly ``until_s`` still run) if it has not, and
   reports ``stalled`` if nothing at all is left to happen before then, e.g. agents
   waiting for messages that were lost and will never be re-sent.
-- **Moving links.** With a ``links`` schedule (``netsim.mobility.MovingLinks``) the run
+- **Moving links.** With a ``links`` schedule (``netsim.swarm.mobility.MovingLinks``) the run
   loop sets the network's links to ``links.edges_at(t)`` at every instant of its grid
   (``links.step_s``) before it runs any event after that instant; the grid has no event
   of its own, so a run with nothing left to happen still stalls, and a run that
@@ -61,9 +61,9 @@ import networkx as nx
 import numpy as np
 import simpy
 
-from netsim.channel import ChannelConfig
-from netsim.network import Jammed, Network, Positions, TrafficCounters, TransmissionRecord
-from netsim.topology import NetworkSummary, describe_network
+from netsim.radio.channel import ChannelConfig
+from netsim.radio.network import Jammed, Network, Positions, TrafficCounters, TransmissionRecord
+from netsim.radio.topology import NetworkSummary, describe_network
 from protocol.base import Action, Agent, Message, Note, SetTimer, Transmit
 
 
@@ -108,7 +108,7 @@ class LinkChange:
 
 
 class LinkSchedule(Protocol):
-    """Links that change over time (``netsim.mobility.MovingLinks``)."""
+    """Links that change over time (``netsim.swarm.mobility.MovingLinks``)."""
 
     step_s: float
     """Grid of link updates, seconds."""
@@ -146,7 +146,7 @@ class SimResult:
     dead_timer_events : timer expiries that found their timer superseded.
     network : summary of the communication graph at t = 0.
     link_changes : every link that came up or broke (moving links only), in time order.
-    busy_share : with a shared medium (``netsim.mac``), the mean share of the run a node's
+    busy_share : with a shared medium (``netsim.radio.mac``), the mean share of the run a node's
         medium was busy; None without.
     """
 
@@ -342,10 +342,10 @@ def simulate(
     kills : UAV index -> time in seconds at which that UAV dies.
     log_transmissions : keep a per-frame log in ``SimResult.transmissions``.
     links : links that change over time (module docstring); None: ``graph`` throughout.
-    jammed : reception filter of jammers (``netsim.network``); None: no jammer.
-    decided : called at every change of a UAV's ``decision`` (``netsim.mobility`` flies
+    jammed : reception filter of jammers (``netsim.radio.network``); None: no jammer.
+    decided : called at every change of a UAV's ``decision`` (``netsim.swarm.mobility`` flies
         a team once it is complete).
-    positions : where the UAVs are (``netsim.network.Positions``), for the log-distance
+    positions : where the UAVs are (``netsim.radio.network.Positions``), for the log-distance
         reception model.
 
     Returns

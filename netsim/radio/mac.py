@@ -27,7 +27,7 @@ one frame at a time (preamble capture):
   ns-3 802.11b reference does (``bench/bench_mac.py`` quotes it). ``capture = "none"``:
   overlapping receptions are all lost (the textbook ALOHA and hidden-terminal models, and
   this module's rule before).
-- the log-distance model (:mod:`netsim.reception`): a frame is decoded when its SINR over
+- the log-distance model (:mod:`netsim.radio.reception`): a frame is decoded when its SINR over
   every reception that overlaps it clears the threshold, so a locked frame survives a
   later one as long as it stays that far above it, and a near sender can capture the
   receiver from a far one. A later frame that clears the threshold over the locked one
@@ -95,10 +95,10 @@ queue goes on the air, and the next one waits until it has left.
   within 20 % of the model's (with ``cw_counting = "bianchi"``, the model's rule).
 
 Every draw (the backoffs) comes from the run's generator, in event order: uniform
-draws taken a block at a time (``netsim.channel.DrawBuffer``), a backoff from a window
+draws taken a block at a time (``netsim.radio.channel.DrawBuffer``), a backoff from a window
 of W slots being ``floor(u * W)``, which is below W for every u < 1.
 
-Counters (per node, summed in :class:`~netsim.network.TrafficCounters`): ``collisions``
+Counters (per node, summed in :class:`~netsim.radio.network.TrafficCounters`): ``collisions``
 (receptions lost to overlap), ``deferrals`` (times CSMA found the medium busy or froze its
 backoff), ``backoff_s`` (time spent counting down), ``acks``, ``retries`` and ``unacked``
 (CSMA's unicasts), and the time the medium was busy at each node
@@ -115,8 +115,8 @@ from itertools import repeat
 import numpy as np
 import simpy
 
-from netsim.channel import ChannelConfig, DrawBuffer
-from netsim.reception import ReceptionModel
+from netsim.radio.channel import ChannelConfig, DrawBuffer
+from netsim.radio.reception import ReceptionModel
 
 TOUCH_S = 1e-12
 """Times this close are one instant (round-off of slot boundaries and airtimes)."""

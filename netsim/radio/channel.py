@@ -1,7 +1,7 @@
 """The radio channel: what one hop costs in time and how often it fails.
 
 Every knob lives in one frozen :class:`ChannelConfig`; the network layer
-(``netsim.network``) turns it into per-run random processes. The paper gives no
+(``netsim.radio.network``) turns it into per-run random processes. The paper gives no
 channel at all (its section 1 only motivates that communication load costs time),
 so the whole model below is ours.
 
@@ -51,7 +51,7 @@ One hop, from a node deciding to transmit until a neighbour holds the message::
 
 - **Medium access** (``mac``, default ``"none"``): with ``"none"`` every UAV owns a
   collision-free transmitter (the model above). ``"aloha"``, ``"slotted-aloha"`` and
-  ``"csma"`` make the radio a shared medium (:mod:`netsim.mac`): transmissions that
+  ``"csma"`` make the radio a shared medium (:mod:`netsim.radio.mac`): transmissions that
   overlap at a receiver collide there (hidden terminals included), a UAV cannot receive
   while it transmits, and the MAC decides when a frame goes on the air. They need a
   finite ``bitrate_bps`` (a frame that takes no time cannot collide), and ``latency``
@@ -59,7 +59,7 @@ One hop, from a node deciding to transmit until a neighbour holds the message::
   ``slot_s`` is slotted ALOHA's slot (default: the airtime of an MTU frame) and CSMA's
   backoff slot (default 20 us, 802.11b); ``difs_s`` (default 50 us) and ``cw_slots``
   (default 32: backoff of 0-31 slots, 802.11's CWmin) are CSMA's. ``cw_counting`` says
-  how a backoff counts down (:mod:`netsim.mac`): ``"dcf"`` (default), plain 802.11 DCF,
+  how a backoff counts down (:mod:`netsim.radio.mac`): ``"dcf"`` (default), plain 802.11 DCF,
   one slot per idle slot after DIFS, and a frame that arrives to an idle medium goes
   DIFS later; ``"bianchi"``, the busy stretch counts one slot (Bianchi's model, and
   EDCA's rule), and such a frame goes at once. Broadcasts are not
@@ -76,14 +76,14 @@ One hop, from a node deciding to transmit until a neighbour holds the message::
 
 - **Reception** (``reception``, default ``"disk"``): a graph neighbour hears a frame unless
   the loss draw says otherwise. ``"logdistance"`` adds log-distance path loss, fading and an
-  SINR threshold (:mod:`netsim.reception`; ``tx_power_dbm`` 20, ``reference_loss_db`` 40 at
+  SINR threshold (:mod:`netsim.radio.reception`; ``tx_power_dbm`` 20, ``reference_loss_db`` 40 at
   1 m, ``path_loss_exponent`` 2.7, ``noise_dbm`` -95, ``sinr_threshold_db`` 10, ``fading``
   ``none`` / ``rayleigh`` / ``nakagami:M``), and the topology ``radio`` is the unit disk of
   its range (:attr:`ChannelConfig.radio_range_m`). On a shared medium a receiver decodes one
   frame at a time. ``capture`` is the disk model's rule for overlapping receptions:
   ``"first"`` (default) the receiver keeps the frame it locked on first (802.11's preamble
   lock) and loses those that reach it meanwhile, ``"none"`` all overlapping receptions are
-  lost. The log-distance model has its own rule, by SINR (:mod:`netsim.mac`), and takes
+  lost. The log-distance model has its own rule, by SINR (:mod:`netsim.radio.mac`), and takes
   only the default.
 
 Without a shared medium there is no link-layer retransmission, and with one only a
@@ -310,7 +310,7 @@ class ChannelConfig:
     cw_max_slots : CSMA's largest contention window, slots (default 1024; >= cw_slots).
     cw_counting : how CSMA's backoff counts down, one of :data:`CW_COUNTINGS` (default
         ``"dcf"``).
-    reception : ``"disk"`` (default) or ``"logdistance"`` (``netsim.reception``).
+    reception : ``"disk"`` (default) or ``"logdistance"`` (``netsim.radio.reception``).
     tx_power_dbm, reference_loss_db, path_loss_exponent, noise_dbm, sinr_threshold_db,
     fading : the log-distance model's transmit power (dBm, default 20), loss at 1 m (dB,
         40), exponent (2.7), noise floor (dBm, -95), SINR threshold (dB, 10) and fading

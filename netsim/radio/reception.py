@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from netsim.channel import ChannelConfig, DrawBuffer
+from netsim.radio.channel import ChannelConfig, DrawBuffer
 
 
 def dbm_to_mw(dbm: float | np.ndarray) -> float | np.ndarray:

@@ -7,8 +7,8 @@ UAVs fly while they decide, and three things follow from where they are.
 Motion (:class:`SwarmMotion`)
 -----------------------------
 - A UAV that has not committed flies straight and level at its speed v0 and heading, as
-  :mod:`netsim.flight` has it fly before its commit.
-- A team's strike is flown (:func:`netsim.flight.fly_decision`, the same integrator and
+  :mod:`netsim.flight.flying` has it fly before its commit.
+- A team's strike is flown (:func:`netsim.flight.flying.fly_decision`, the same integrator and
   the same rule as the flight after the decision) from the instant the team becomes
   complete, that is when the last of its N_j members commits; from then on its members
   are wherever that flight has them (linear between its 10 ms samples). The flight is
@@ -64,12 +64,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from netsim import kinematics as kin
-from netsim.engagement import Engagement, compute_engagement
 from netsim.errors import UserError
-from netsim.flight import fly_decision
-from netsim.network import Jammed
-from netsim.topology import RANGE_TOPOLOGIES, range_edges
+from netsim.flight import kinematics as kin
+from netsim.flight.engagement import Engagement, compute_engagement
+from netsim.flight.flying import fly_decision
+from netsim.radio.network import Jammed
+from netsim.radio.topology import RANGE_TOPOLOGIES, range_edges
 from scenarios.model import Scenario
 
 LINK_STEP_S = 0.01

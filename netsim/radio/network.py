@@ -3,7 +3,7 @@
 The model
 ---------
 - **Broadcast medium.** A transmission reaches every live neighbour of the sender in
-  the graph; each reception is lost or delayed on its own (``netsim.channel``).
+  the graph; each reception is lost or delayed on its own (``netsim.radio.channel``).
 - **Flooding.** Every message an agent originates gets a key (origin, sequence
   number). A node handles a key once: the first copy is delivered to its agent
   and re-broadcast if its hop count is below the limit; later copies are counted as
@@ -22,10 +22,10 @@ The model
 - **Dead nodes** (``kill``) neither receive, deliver, relay nor transmit; frames they
   had queued but not yet put on the air are discarded, and receptions still on their
   way to them are ignored (counted nowhere).
-- **Links that change** (``set_links``, from ``netsim.mobility``): a frame goes to the
+- **Links that change** (``set_links``, from ``netsim.swarm.mobility``): a frame goes to the
   sender's neighbours at the instant it goes on the air; receptions already on their way
   when a link breaks still arrive. Shortest-path routes are recomputed on the new graph.
-- **A shared medium** (``channel.mac`` other than ``"none"``, :mod:`netsim.mac`): a
+- **A shared medium** (``channel.mac`` other than ``"none"``, :mod:`netsim.radio.mac`): a
   node's frames wait in one queue and the MAC puts the head on the air; receptions that
   overlap at a receiver collide (with the disk model's capture, only those that began
   after the one it locked on), and a transmitting node hears nothing.
@@ -64,7 +64,7 @@ relays included), ``relays`` (transmissions by a node other than the origin),
 (receptions lost by the channel), ``jammed`` (receptions lost to a jammer),
 ``collisions`` (receptions lost to overlapping transmissions, with a MAC), ``faded``
 (receptions too weak to decode, with a reception model), ``deferrals``
-and ``backoff_s`` (CSMA's, :mod:`netsim.mac`), ``acks`` (ACK frames sent), ``retries``
+and ``backoff_s`` (CSMA's, :mod:`netsim.radio.mac`), ``acks`` (ACK frames sent), ``retries``
 (retransmissions of unacknowledged unicasts, counted in ``transmissions`` too) and
 ``unacked`` (unicasts given up after the retry limit) (CSMA's unicasts), ``unroutable``,
 ``bytes_sent`` and
@@ -88,9 +88,9 @@ import networkx as nx
 import numpy as np
 import simpy
 
-from netsim.channel import ChannelConfig, ConstantLatency, DrawBuffer
-from netsim.mac import Mac, Medium, make_mac
-from netsim.reception import ReceptionModel
+from netsim.radio.channel import ChannelConfig, ConstantLatency, DrawBuffer
+from netsim.radio.mac import Mac, Medium, make_mac
+from netsim.radio.reception import ReceptionModel
 from protocol.base import Message, Transmit
 
 Deliver = Callable[[int, Message], None]
@@ -178,7 +178,7 @@ class _Packet(NamedTuple):
 
 
 class _Unicast(NamedTuple):
-    """A CSMA unicast on the air or waiting for its ACK (``netsim.mac``)."""
+    """A CSMA unicast on the air or waiting for its ACK (``netsim.radio.mac``)."""
 
     packet: _Packet
     hop: int
@@ -217,7 +217,7 @@ class Network:
         has left its transmitter (None: no such signal, and no event for it).
     jammed : reception filter of jammers (module docstring); None: no jammer.
     positions : ``positions(t_s, nodes)``, (len(nodes), 3) positions in metres; needed by
-        the log-distance reception model (``netsim.reception``).
+        the log-distance reception model (``netsim.radio.reception``).
     """
 
     def __init__(
@@ -269,7 +269,7 @@ class Network:
             self._queues: list[deque] = [deque() for _ in range(n)]
             self._sending = [False] * n
             self._frames = 0
-            # CSMA acknowledges link-layer unicasts (netsim.mac): per node, the unicast
+            # CSMA acknowledges link-layer unicasts (netsim.radio.mac): per node, the unicast
             # on the air or waiting for its ACK, and per receiver the last unicast it
             # decoded from each sender (to drop a retransmission's copy).
             self._acknowledged = channel.mac == "csma"

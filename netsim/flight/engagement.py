@@ -1,6 +1,6 @@
 """The engagement table: what every UAV could do to every target, and what it is worth.
 
-For each (UAV i, target j) pair the arc-tangent plan (:mod:`netsim.kinematics`) gives the
+For each (UAV i, target j) pair the arc-tangent plan (:mod:`netsim.flight.kinematics`) gives the
 feasibility A_ij (Eq. 16-17 made precise), the planned path length L_ij and the minimum
 arrival time t_min_ij; the per-pair net gain is
 
@@ -22,7 +22,7 @@ from functools import cached_property
 
 import numpy as np
 
-from netsim.kinematics import REASONS, ArcTangentPlan, PlanTable, plan_table
+from netsim.flight.kinematics import REASONS, ArcTangentPlan, PlanTable, plan_table
 from protocol.problem import AllocationProblem
 from scenarios.model import Scenario
 

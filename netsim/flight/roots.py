@@ -1,7 +1,7 @@
 """A root of a smooth function in a bracket, by Brent's method.
 
 The kinematics solve two kinds of scalar equations: the turn angle of the paper's
-triangle O-A-B (:func:`netsim.kinematics.phi_max_rad`) and the instant within an
+triangle O-A-B (:func:`netsim.flight.kinematics.phi_max_rad`) and the instant within an
 integrator step at which a UAV touches the ground or passes its closest approach. Both
 come with a bracket ``[a, b]`` whose ends have ``f`` of opposite sign, and both
 functions are smooth there. This module finds such roots without importing scipy,

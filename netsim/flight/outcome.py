@@ -2,7 +2,7 @@
 
 The benefit G (Eq. 18, ``analysis.objective``) scores a decision on the t = 0 plans: it
 does not see that the swarm flew on while it talked. The outcome scores the flight
-(:class:`netsim.flight.FlightResult`) instead.
+(:class:`netsim.flight.flying.FlightResult`) instead.
 
 A target is **struck** when at least N_j of its strikers arrived, each with an impact
 speed of at least Eq. 4's ``b v0`` and within :attr:`StrikeRules.miss_m` of the target,
@@ -44,8 +44,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from analysis.objective import realised_benefit
-from netsim.engagement import Engagement
-from netsim.flight import FlightResult
+from netsim.flight.engagement import Engagement
+from netsim.flight.flying import FlightResult
 
 NOT_CHOSEN = "not chosen"
 OUT_OF_REACH = "out of reach"
@@ -164,11 +164,12 @@ class Outcome:
 
 
 StrikerPaths = tuple[np.ndarray, np.ndarray, np.ndarray]
-"""(charged, deciding, loitering) path of every UAV as a striker, metres (``netsim.mission``)."""
+"""(charged, deciding, loitering) path of every UAV as a striker, metres
+(``netsim.swarm.mission``)."""
 
 Attack = tuple[int, tuple[int, ...], tuple[int, ...]]
 """(target, members, flown): a team sent at a target, and those of its members that flew
-their part to its end (the others left it for a restrike wave, ``netsim.mission``)."""
+their part to its end (the others left it for a restrike wave, ``netsim.swarm.mission``)."""
 
 
 def attack_counts(
@@ -221,7 +222,7 @@ def strike_outcome(
         were when the first decision ended (``out of reach``).
     planned : the targets of the method's reference decision (``dropped`` against
         ``not chosen``).
-    paths : what each UAV flew as a striker (``netsim.mission.Paths``): its charged path
+    paths : what each UAV flew as a striker (``netsim.swarm.mission.Paths``): its charged path
         and the deciding and loitering parts of it, metres by UAV index.
     speeds_mps : (N_u,) each UAV's speed v0 (Eq. 4's ``b v0``).
     detonation_multiple : b of Eq. 4.

@@ -2,7 +2,7 @@
 
 The decision (an assignment, and the instant each UAV committed to it) becomes flown
 trajectories of the Eq. 8 point mass, integrated for every UAV at once with the guidance
-of :mod:`netsim.kinematics`. Nothing is drawn from the planned geometry: positions,
+of :mod:`netsim.flight.kinematics`. Nothing is drawn from the planned geometry: positions,
 arrival times, impact speeds and misses are what the integrator produced.
 
 The timeline of one UAV
@@ -18,7 +18,7 @@ The timeline of one UAV
    ``b v0`` or to pitch over into the dive). The UAV then holds its heading until the first
    step at which the plan is feasible again. That always happens: once the horizontal
    distance reaches ``r + hypot(r, l)`` (``r`` the turning radius, ``l`` the required
-   leg of :func:`netsim.kinematics.required_leg_m`), every bearing is feasible, which
+   leg of :func:`netsim.flight.kinematics.required_leg_m`), every bearing is feasible, which
    bounds the search. The overflight is reported as the gap between ``commit_time_s`` and
    ``start_time_s``. (The engagement, computed at t = 0, only serves to refuse pairs that
    were never feasible.)
@@ -30,7 +30,7 @@ The timeline of one UAV
    (radius at most ``2 r``). A full circle takes at least ``2 pi / omega_max`` (5.7 s
    with Table 2's 1.1 rad/s): a loiter is either absent or at least that long.
 4. **Arc** at constant speed and the maximum turn rate, exactly as in
-   :func:`netsim.kinematics.fly` (the planned turning radius holds).
+   :func:`netsim.flight.kinematics.fly` (the planned turning radius holds).
 5. **Straight leg** with pursuit guidance and the *arrival-time controller* below, until
    ground contact or closest approach (the exact instant is found within the step).
 
@@ -44,7 +44,7 @@ On a straight leg of length ``S`` entered at speed ``v0``, any arrival between t
 can be flown with an impact speed of at least ``V``:
 
 * fastest: full acceleration ``a_p`` from the start, capped at ``v_max``
-  (:func:`netsim.kinematics.full_acceleration_time_s`; this is the plan's ``t_min``);
+  (:func:`netsim.flight.kinematics.full_acceleration_time_s`; this is the plan's ``t_min``);
 * slowest (:func:`slowest_time_s`): the time is the integral of ``ds / v(s)``, so the
   slowest profile is the pointwise lowest speed allowed, the largest of three bounds:
   ``v_min``, the deceleration curve ``v^2 = v0^2 - 2 |a_n| s`` (slowing at most at
@@ -93,7 +93,7 @@ The margin ``m_k`` is the flown excess over ``t_min``, bounded as follows. At th
 tangent point the UAV is level; it pitches down at ``mu_max`` until its velocity points
 at the target, so its path curves at least as tightly as a circle of radius
 ``R = v_po / mu_max``, with ``v_po`` the largest speed during the pitch-over (the bound of
-:mod:`netsim.kinematics`). The arc-plus-tangent path is longer the larger its radius, so
+:mod:`netsim.flight.kinematics`). The arc-plus-tangent path is longer the larger its radius, so
 the flown straight leg is at most ``S + E_k`` with ``E_k = dive_path_m(S, dive, R) - S``;
 speed grows with distance along the path at full acceleration exactly as in the plan, so
 the extra length costs ``T_fast(v0, S + E_k) - T_fast(v0, S)`` seconds. The arc's last
@@ -139,8 +139,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from netsim import kinematics as kin
-from netsim.engagement import Engagement
+from netsim.flight import kinematics as kin
+from netsim.flight.engagement import Engagement
 from protocol.problem import Assignment
 from scenarios.model import KinematicLimits, Scenario, UAVState
 
@@ -364,7 +364,7 @@ class FlightResult:
     loiter_s : time spent loitering (s); 0 for reserves.
     planned_arrival_s : T_j of its target (s); NaN for reserves.
     end_time_s : time of its last state (arrival, death or window end), s.
-    final : its state at ``end_time_s`` (a :class:`~netsim.kinematics.PointMass`).
+    final : its state at ``end_time_s`` (a :class:`~netsim.flight.kinematics.PointMass`).
     arrival_time_s, impact_speed_mps : flown arrival (s) and impact speed (m/s); NaN
         unless it arrived.
     miss_m : distance from its last state to its target (m); NaN for reserves.
@@ -688,7 +688,7 @@ def fly_decision(
     sample_dt_s : sampling step of the output trajectories (s), a multiple of ``dt_s``.
     tail_s : how long the window runs past the last target time T_j (s).
     horizon_s : stop the window there (s) if it would end later: the first part of the
-        same flight (``netsim.mobility`` needs a team's positions only while the swarm
+        same flight (``netsim.swarm.mobility`` needs a team's positions only while the swarm
         still talks); UAVs still flying then end as "time limit".
 
     Returns

@@ -124,7 +124,7 @@ def build_topology(spec: str, positions_m: np.ndarray, rng: np.random.Generator)
 
 
 RANGE_TOPOLOGIES = ("disk", "knn")
-"""Spec names whose links follow the UAVs' positions (``netsim.mobility`` moves them)."""
+"""Spec names whose links follow the UAVs' positions (``netsim.swarm.mobility`` moves them)."""
 
 
 def range_edges(spec: str, positions_m: np.ndarray) -> list[tuple[int, int]]:
