@@ -78,7 +78,9 @@ if TYPE_CHECKING:
 
 from netsim.errors import UserError
 from netsim.radio.channel import parse_latency
-from netsim.runner import PROTOCOLS, RunConfig, check_config, check_protocol_options, run
+from netsim.runner import RunConfig, run
+from netsim.runner.checks import check_config, check_protocol_options
+from netsim.runner.config import PROTOCOLS
 from scenarios.loader import read_input_file
 
 AXES = ("scenario", "topology", "protocol", "bitrate_bps", "latency", "loss", "seed")
@@ -768,7 +770,7 @@ def check_points(points: Sequence[GridPoint], base: RunConfig) -> None:
     """Validate every run of a grid before any is started or any output is written.
 
     Each distinct run, seeds aside (a seed cannot make a run invalid, except through
-    the scenario it names), goes through :func:`netsim.runner.check_config`, so a bad
+    the scenario it names), goes through :func:`netsim.runner.checks.check_config`, so a bad
     value anywhere in any axis fails here with one line, not hours into the sweep.
 
     Raises

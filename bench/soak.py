@@ -59,14 +59,10 @@ import numpy as np
 
 from analysis.objective import violations
 from netsim.radio.topology import build_topology
-from netsim.runner import (
-    PROTOCOLS,
-    RunConfig,
-    check_config,
-    commit_times_s,
-    run,
-    topology_spec,
-)
+from netsim.runner import RunConfig, run
+from netsim.runner.checks import check_config
+from netsim.runner.config import PROTOCOLS, topology_spec
+from netsim.swarm.simulation import commit_times_s
 
 TOPOLOGIES = ("default", "complete", "line", "ring", "grid", "er:0.3", "knn:3", "disk:45")
 LATENCIES = ("const:0.005", "const:0.05", "uniform:0.001:0.02", "exp:0.01", "lognormal:0.01:0.5")

@@ -139,8 +139,9 @@ from netsim.errors import UserError
 from netsim.flight.flying import FlightResult
 from netsim.flight.roots import bracketed_root
 from netsim.radio.network import TransmissionRecord
-from netsim.runner import RunResult, collision_warning, commit_times_s
-from netsim.swarm.simulation import LogEntry
+from netsim.runner import RunResult
+from netsim.runner.report import collision_warning
+from netsim.swarm.simulation import LogEntry, commit_times_s
 
 APP_ID = "uav-netsim"
 TIMELINE = "sim_time"

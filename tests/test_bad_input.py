@@ -339,7 +339,7 @@ def test_the_size_bound_holds_the_largest_scenario_ten_times():
 
 
 def test_sweep_refuses_what_run_refuses(world, capsys):
-    """One shared check (``netsim.runner.check_protocol_options``): an option no protocol
+    """One shared check (``netsim.runner.checks.check_protocol_options``): an option no protocol
     of the sweep reads is refused with run's message; one some protocol reads is taken."""
     refused = ["--protocol", "cbaa", "--relay", "backbone"]
     assert main(["run", *refused]) == 2

@@ -34,7 +34,8 @@ from netsim.recording import (
     uav_path,
     write_recording,
 )
-from netsim.runner import RunConfig, RunResult, commit_times_s, run
+from netsim.runner import RunConfig, RunResult, run
+from netsim.swarm.simulation import commit_times_s
 
 RERUN = view.rerun_binary()
 

@@ -15,7 +15,8 @@ import rerun_cli
 import netsim
 from netsim.cli import main
 from netsim.commands.run import summary
-from netsim.runner import RunConfig, resolve_scenario, run
+from netsim.runner import RunConfig, run
+from netsim.runner.config import resolve_scenario
 from protocol.dcsdm import solve_reference
 from protocol.problem import AllocationProblem
 from scenarios.builtin import get_scenario

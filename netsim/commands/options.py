@@ -23,7 +23,8 @@ from netsim.radio.channel import (
     MAX_TTL,
     RECEPTIONS,
 )
-from netsim.runner import RELAYS, TRANSPORTS, RunConfig
+from netsim.runner import RunConfig
+from netsim.runner.config import RELAYS, TRANSPORTS
 from protocol.base import MIN_MTU_BYTES
 from protocol.dcsdm_agent import MIN_TIMER_S
 

@@ -2,7 +2,7 @@
 
 Outputs are never overwritten by surprise: the default recording is named by the
 run's scenario, protocol, seed and digest (every option and the scenario's content,
-:func:`netsim.runner.run_digest`), so two different runs never share a file and the
+:func:`netsim.runner.config.run_digest`), so two different runs never share a file and the
 same run replaces its own (saying so); ``--record FILE`` and ``--export DIR`` refuse
 an existing target unless ``--force``. Every output is checked before the run starts,
 so an unwritable path costs a line, not a whole simulation.
@@ -30,16 +30,10 @@ from netsim.commands.runfile import dump_run
 from netsim.commands.values import nonempty
 from netsim.errors import UserError
 from netsim.flight.outcome import NOT_CHOSEN
-from netsim.runner import (
-    PROTOCOLS,
-    RunConfig,
-    RunResult,
-    check_config,
-    collision_warning,
-    parse_kill,
-    run,
-    run_digest,
-)
+from netsim.runner import RunConfig, RunResult, run
+from netsim.runner.checks import check_config, parse_kill
+from netsim.runner.config import PROTOCOLS, run_digest
+from netsim.runner.report import collision_warning
 from scenarios.builtin import get_scenario
 from scenarios.loader import dump_scenario, scenario_warnings
 

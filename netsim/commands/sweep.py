@@ -27,7 +27,8 @@ from analysis.sweep import (
 from netsim.commands.options import add_fixed_options, fixed_options
 from netsim.commands.values import nonempty
 from netsim.errors import UserError
-from netsim.runner import PROTOCOLS, RunConfig
+from netsim.runner import RunConfig
+from netsim.runner.config import PROTOCOLS
 
 _UNLIMITED = ("inf", "none", "unlimited")
 

@@ -88,7 +88,7 @@ Decide = Callable[
     [Scenario, Engagement, nx.Graph, np.random.Generator, dict, tuple, tuple], Decision
 ]
 """``decide(scenario, engagement, graph, rng, kills, cuts, jams)``: one decision of the
-swarm of ``scenario`` (``netsim.runner.decide`` with the run's config)."""
+swarm of ``scenario`` (``netsim.runner.wiring.decide`` with the run's config)."""
 
 
 @dataclass(frozen=True)
@@ -631,7 +631,7 @@ def fly_mission(
     Parameters
     ----------
     scenario, engagement : the world at t = 0 and its gains.
-    first : the first decision (``netsim.runner.decide``).
+    first : the first decision (``netsim.runner.wiring.decide``).
     graph, spec : its communication graph at t = 0, and the topology spec.
     static : the links stay those of t = 0 (``--static-topology``), in every wave too.
     kills : UAV index -> kill time (s); cuts, jams : link faults (absolute times).
