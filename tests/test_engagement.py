@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from netsim.flight.engagement import compute_engagement
-from netsim.flight.kinematics import REASONS, plan_arc_tangent
+from netsim.flight.plan import REASONS, plan_arc_tangent
 from protocol.problem import AllocationProblem
 from scenarios.model import Scenario, Target, UAVState
 

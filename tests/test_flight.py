@@ -28,6 +28,8 @@ from netsim.flight.flying import (
     fly_decision,
     slowest_time_s,
 )
+from netsim.flight.guidance import fly
+from netsim.flight.plan import plan_arc_tangent
 from scenarios.builtin import get_scenario
 from scenarios.model import KinematicLimits, Scenario, Target, UAVState
 
@@ -185,11 +187,11 @@ def test_margin_bounds_the_flown_excess_of_full_acceleration():
             yaw_rad=rng.uniform(0, 2 * math.pi),
         )
         goal = (rng.uniform(-150, 150), rng.uniform(-150, 150), 0.0)
-        plan = kin.plan_arc_tangent(uav, goal, LIMITS, 2.0)
+        plan = plan_arc_tangent(uav, goal, LIMITS, 2.0)
         if plan.feasible:
             uavs.append(uav)
             plans.append(plan)
-    for uav, plan, traj in zip(uavs, plans, kin.fly(uavs, plans, LIMITS), strict=True):
+    for uav, plan, traj in zip(uavs, plans, fly(uavs, plans, LIMITS), strict=True):
         margin = arrival_margin_s(
             uav.speed_mps, plan.straight_length_m, plan.dive_rad, LIMITS, 0.01
         )
@@ -296,7 +298,7 @@ def test_later_commit_moves_the_target_time():
         check_physics(scenario, result)
     # The late UAV starts 30 m further north; T_1 is its own t_min from there, plus margin.
     moved = north(2, 40.0, 30.0)
-    t_min = kin.plan_arc_tangent(moved, (20.0, 150.0, 0.0), LIMITS, 2.0).t_min_s
+    t_min = plan_arc_tangent(moved, (20.0, 150.0, 0.0), LIMITS, 2.0).t_min_s
     t_late = late.targets[0].arrival_time_s
     assert 3.0 + t_min < t_late < 3.0 + t_min + 0.1
     assert t_late > together.targets[0].arrival_time_s + 0.5
@@ -393,7 +395,7 @@ def test_late_commit_overflies_until_the_target_is_strikable_again():
     assert start > 2.5
 
     def plan_after(t_s):
-        return kin.plan_arc_tangent(north(1, 0.0, 10.0 * t_s), (0.0, 70.0, 0.0), LIMITS, 2.0)
+        return plan_arc_tangent(north(1, 0.0, 10.0 * t_s), (0.0, 70.0, 0.0), LIMITS, 2.0)
 
     assert plan_after(start).feasible and not plan_after(start - 0.01).feasible
     check_strikes(scenario, result)

@@ -13,6 +13,8 @@ import numpy as np
 import pytest
 
 from netsim.flight import kinematics as kin
+from netsim.flight.guidance import ConstantAcceleration, fly
+from netsim.flight.plan import REASONS, plan_arc_tangent, plan_table
 from scenarios.model import KinematicLimits, UAVState
 
 LIMITS = KinematicLimits()
@@ -161,8 +163,8 @@ def test_plan_geometry_satisfies_eq11_eq12_and_tangency():
         x, y, z = uav.position_m
         phi, r = uav.yaw_rad, uav.speed_mps / LIMITS.max_turn_rate_radps
         for target in random_targets(rng, uav, 10):
-            plan = kin.plan_arc_tangent(uav, target, LIMITS, B)
-            if plan.reason == kin.REASONS[2]:
+            plan = plan_arc_tangent(uav, target, LIMITS, B)
+            if plan.reason == REASONS[2]:
                 continue
             d, theta = plan.turn_direction, plan.turn_angle_rad
             checked[d] += 1
@@ -214,7 +216,7 @@ def test_turn_angle_and_side_match_brute_force():
         uav = random_uav(rng, k + 1)
         target = random_targets(rng, uav, 1, reach_m=60.0)[0]
         r = uav.speed_mps / LIMITS.max_turn_rate_radps
-        plan = kin.plan_arc_tangent(uav, target, LIMITS, B)
+        plan = plan_arc_tangent(uav, target, LIMITS, B)
         x, y, _ = uav.position_m
         centres = [
             (
@@ -235,34 +237,34 @@ def test_turn_angle_and_side_match_brute_force():
 
 def test_dead_ahead_and_dead_behind_go_left():
     uav = UAVState(id=1, position_m=(0.0, 0.0, 50.0), yaw_rad=0.0)
-    ahead = kin.plan_arc_tangent(uav, (200.0, 0.0, 0.0), LIMITS, B)
+    ahead = plan_arc_tangent(uav, (200.0, 0.0, 0.0), LIMITS, B)
     assert (ahead.turn_direction, ahead.turn_angle_rad, ahead.feasible) == (1, 0.0, True)
     assert ahead.tangent_point_m == pytest.approx((0.0, 0.0, 50.0))
-    behind = kin.plan_arc_tangent(uav, (-200.0, 0.0, 0.0), LIMITS, B)
+    behind = plan_arc_tangent(uav, (-200.0, 0.0, 0.0), LIMITS, B)
     assert behind.turn_direction == 1
     assert behind.turn_angle_rad > math.pi
 
 
 def test_infeasibility_reasons():
     uav = UAVState(id=1, position_m=(0.0, 0.0, 50.0))  # heading north, 10 m/s, r = 9.09 m
-    inside = kin.plan_arc_tangent(uav, (-8.0, 2.0, 0.0), LIMITS, B)
-    assert (inside.feasible, inside.reason) == (False, kin.REASONS[2])
+    inside = plan_arc_tangent(uav, (-8.0, 2.0, 0.0), LIMITS, B)
+    assert (inside.feasible, inside.reason) == (False, REASONS[2])
     assert math.isnan(inside.path_length_m)
-    steep = kin.plan_arc_tangent(uav, (0.0, 55.0, 0.0), LIMITS, B)
-    assert (steep.feasible, steep.reason) == (False, kin.REASONS[4])
+    steep = plan_arc_tangent(uav, (0.0, 55.0, 0.0), LIMITS, B)
+    assert (steep.feasible, steep.reason) == (False, REASONS[4])
     assert steep.dive_rad < LIMITS.max_dive_rad  # the straight line alone would pass Eq. 17
     low = UAVState(id=2, position_m=(0.0, 0.0, 0.0))  # level with the target: Eq. 13 binds
-    short = kin.plan_arc_tangent(low, (0.0, 14.0, 0.0), LIMITS, B)
-    assert (short.feasible, short.reason) == (False, kin.REASONS[3])
-    assert kin.plan_arc_tangent(low, (0.0, 16.0, 0.0), LIMITS, B).feasible
+    short = plan_arc_tangent(low, (0.0, 14.0, 0.0), LIMITS, B)
+    assert (short.feasible, short.reason) == (False, REASONS[3])
+    assert plan_arc_tangent(low, (0.0, 16.0, 0.0), LIMITS, B).feasible
     fast = UAVState(id=3, position_m=(0.0, 0.0, 50.0), speed_mps=20.0)
-    too_fast = kin.plan_arc_tangent(fast, (0.0, 500.0, 0.0), LIMITS, B)
-    assert (too_fast.feasible, too_fast.reason) == (False, kin.REASONS[1])
+    too_fast = plan_arc_tangent(fast, (0.0, 500.0, 0.0), LIMITS, B)
+    assert (too_fast.feasible, too_fast.reason) == (False, REASONS[1])
 
 
 def test_t_min_matches_kinematics_of_the_legs():
     uav = UAVState(id=1, position_m=(0.0, 0.0, 50.0))
-    plan = kin.plan_arc_tangent(uav, (150.0, 120.0, 0.0), LIMITS, B)
+    plan = plan_arc_tangent(uav, (150.0, 120.0, 0.0), LIMITS, B)
     s = plan.straight_length_m
     t_to_vmax, d_to_vmax = 2.0, 10 * 2 + 0.5 * 10 * 4  # 10 -> 30 m/s at 10 m/s^2
     assert s > d_to_vmax
@@ -281,17 +283,17 @@ def test_t_min_matches_kinematics_of_the_legs():
 def test_plan_rejects_bad_uav_state(field, value, needle):
     uav = UAVState(id=7, position_m=(0.0, 0.0, 50.0), **{field: value})
     with pytest.raises(ValueError, match=needle):
-        kin.plan_arc_tangent(uav, (0.0, 100.0, 0.0), LIMITS, B)
+        plan_arc_tangent(uav, (0.0, 100.0, 0.0), LIMITS, B)
 
 
 def test_plan_rejects_bad_parameters():
     uav = UAVState(id=1, position_m=(0.0, 0.0, 50.0))
     with pytest.raises(ValueError, match="detonation_multiple"):
-        kin.plan_arc_tangent(uav, (0.0, 100.0, 0.0), LIMITS, 0.5)
+        plan_arc_tangent(uav, (0.0, 100.0, 0.0), LIMITS, 0.5)
     with pytest.raises(ValueError, match="max_turn_rate_radps"):
-        kin.plan_arc_tangent(uav, (0.0, 100.0, 0.0), KinematicLimits(max_turn_rate_radps=0.0), B)
+        plan_arc_tangent(uav, (0.0, 100.0, 0.0), KinematicLimits(max_turn_rate_radps=0.0), B)
     with pytest.raises(ValueError, match="max_dive_rad"):
-        kin.plan_arc_tangent(uav, (0.0, 100.0, 0.0), KinematicLimits(max_dive_rad=2.0), B)
+        plan_arc_tangent(uav, (0.0, 100.0, 0.0), KinematicLimits(max_dive_rad=2.0), B)
 
 
 # ------------------------------------------------------------------ phi_max
@@ -325,7 +327,7 @@ def test_phi_max_agrees_with_the_direct_path_check():
     counts = {"front": 0, "rear_only": 0, "feasible": 0, "infeasible": 0}
     for uav in uavs:
         targets = random_targets(rng, uav, 60, reach_m=100.0)
-        table = kin.plan_table([uav], targets, LIMITS, B)
+        table = plan_table([uav], targets, LIMITS, B)
         for j, target in enumerate(targets):
             psi = abs(kin.bearing_offset_rad(uav, target))
             dist = math.dist(uav.position_m[:2], target[:2])
@@ -348,7 +350,7 @@ def test_phi_max_agrees_with_the_direct_path_check():
 def test_inside_the_turning_circle_both_criteria_reject():
     uav = UAVState(id=1, position_m=(0.0, 0.0, 0.0), yaw_rad=0.0)
     target = (3.0, 10.0, 0.0)  # r = 9.09 m: inside the left circle
-    assert kin.plan_arc_tangent(uav, target, LIMITS, B).reason == kin.REASONS[2]
+    assert plan_arc_tangent(uav, target, LIMITS, B).reason == REASONS[2]
     psi = kin.bearing_offset_rad(uav, target)
     phi_max = kin.phi_max_rad(math.hypot(3, 10), 10.0, LIMITS, B)
     assert phi_max < psi < math.pi - phi_max
@@ -375,7 +377,7 @@ def boundary_geometries(rng, n, margin):
         dist = r * abs(math.sin(psi)) + math.sqrt((r * math.sin(psi)) ** 2 + leg**2)
         bearing = uav.yaw_rad + psi
         target = (x + dist * math.cos(bearing), y + dist * math.sin(bearing), 0.0)
-        plan = kin.plan_arc_tangent(uav, target, LIMITS, B)
+        plan = plan_arc_tangent(uav, target, LIMITS, B)
         assert plan.feasible, plan
         uavs.append(uav)
         plans.append(plan)
@@ -386,7 +388,7 @@ def random_feasible(rng, n):
     uavs, plans = [], []
     while len(plans) < n:
         uav = random_uav(rng, len(plans) + 1, altitude=(0.0, 80.0))
-        plan = kin.plan_arc_tangent(uav, random_targets(rng, uav, 1)[0], LIMITS, B)
+        plan = plan_arc_tangent(uav, random_targets(rng, uav, 1)[0], LIMITS, B)
         if plan.feasible:
             uavs.append(uav)
             plans.append(plan)
@@ -399,7 +401,7 @@ def flown():
     uavs, plans = random_feasible(rng, 120)
     edge_uavs, edge_plans = boundary_geometries(rng, 60, margin=1.0005)
     uavs, plans = uavs + edge_uavs, plans + edge_plans
-    return uavs, plans, kin.fly(uavs, plans, LIMITS)
+    return uavs, plans, fly(uavs, plans, LIMITS)
 
 
 def test_flown_plans_end_on_the_target(flown):
@@ -448,7 +450,7 @@ def test_flown_path_follows_the_plan(flown):
 def test_speed_schedule_is_pluggable():
     rng = np.random.default_rng(8)
     uavs, plans = random_feasible(rng, 10)
-    cruise = kin.fly(uavs, plans, LIMITS, schedule=kin.ConstantAcceleration(0.0))
+    cruise = fly(uavs, plans, LIMITS, schedule=ConstantAcceleration(0.0))
     for uav, plan, traj in zip(uavs, plans, cruise, strict=True):
         np.testing.assert_allclose(traj.speed_mps, uav.speed_mps)
         assert traj.miss_m < 0.5
@@ -457,7 +459,7 @@ def test_speed_schedule_is_pluggable():
     def brake_then_go(t_s, speed_mps, range_m):
         return np.where(range_m > 40.0, -100.0, 100.0)
 
-    braked = kin.fly(uavs, plans, LIMITS, schedule=brake_then_go)
+    braked = fly(uavs, plans, LIMITS, schedule=brake_then_go)
     for traj in braked:
         accel = np.diff(traj.speed_mps) / np.diff(traj.t_s)
         assert np.all(accel >= LIMITS.accel_min_mps2 - 1e-9)
@@ -467,9 +469,9 @@ def test_speed_schedule_is_pluggable():
 
 def test_fly_samples_every_kth_step_and_keeps_the_arrival():
     uav = UAVState(id=1, position_m=(0.0, 0.0, 50.0))
-    plan = kin.plan_arc_tangent(uav, (80.0, 90.0, 0.0), LIMITS, B)
-    (dense,) = kin.fly([uav], [plan], LIMITS)
-    (sparse,) = kin.fly([uav], [plan], LIMITS, sample_every=10)
+    plan = plan_arc_tangent(uav, (80.0, 90.0, 0.0), LIMITS, B)
+    (dense,) = fly([uav], [plan], LIMITS)
+    (sparse,) = fly([uav], [plan], LIMITS, sample_every=10)
     np.testing.assert_allclose(sparse.t_s[:-1], dense.t_s[:-1:10])
     assert sparse.arrival_time_s == dense.arrival_time_s
     np.testing.assert_allclose(sparse.positions_m[-1], dense.positions_m[-1])
@@ -477,14 +479,14 @@ def test_fly_samples_every_kth_step_and_keeps_the_arrival():
 
 def test_fly_stops_at_the_time_limit():
     uav = UAVState(id=1, position_m=(0.0, 0.0, 50.0))
-    plan = kin.plan_arc_tangent(uav, (80.0, 90.0, 0.0), LIMITS, B)
-    (traj,) = kin.fly([uav], [plan], LIMITS, t_max_s=1.0)
+    plan = plan_arc_tangent(uav, (80.0, 90.0, 0.0), LIMITS, B)
+    (traj,) = fly([uav], [plan], LIMITS, t_max_s=1.0)
     assert traj.end == "time limit"
     assert traj.arrival_time_s == pytest.approx(1.0)
 
 
 def test_fly_rejects_infeasible_plans():
     uav = UAVState(id=4, position_m=(0.0, 0.0, 50.0))
-    plan = kin.plan_arc_tangent(uav, (0.0, 20.0, 0.0), LIMITS, B)
+    plan = plan_arc_tangent(uav, (0.0, 20.0, 0.0), LIMITS, B)
     with pytest.raises(ValueError, match="UAV 4: plan is infeasible"):
-        kin.fly([uav], [plan], LIMITS)
+        fly([uav], [plan], LIMITS)

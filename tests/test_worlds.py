@@ -10,7 +10,7 @@ from test_scenarios import assert_random_layout
 
 from netsim.cli import main
 from netsim.flight.engagement import compute_engagement
-from netsim.flight.kinematics import REASONS
+from netsim.flight.plan import REASONS
 from scenarios.builtin import (
     CONSTRAINED_DEMAND,
     SCARCE_DEMAND,

@@ -22,7 +22,7 @@ from functools import cached_property
 
 import numpy as np
 
-from netsim.flight.kinematics import REASONS, ArcTangentPlan, PlanTable, plan_table
+from netsim.flight.plan import REASONS, ArcTangentPlan, PlanTable, plan_table
 from protocol.problem import AllocationProblem
 from scenarios.model import Scenario
 

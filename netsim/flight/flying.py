@@ -30,7 +30,7 @@ The timeline of one UAV
    (radius at most ``2 r``). A full circle takes at least ``2 pi / omega_max`` (5.7 s
    with Table 2's 1.1 rad/s): a loiter is either absent or at least that long.
 4. **Arc** at constant speed and the maximum turn rate, exactly as in
-   :func:`netsim.flight.kinematics.fly` (the planned turning radius holds).
+   :func:`netsim.flight.guidance.fly` (the planned turning radius holds).
 5. **Straight leg** with pursuit guidance and the *arrival-time controller* below, until
    ground contact or closest approach (the exact instant is found within the step).
 
@@ -141,6 +141,8 @@ from numpy.typing import ArrayLike
 
 from netsim.flight import kinematics as kin
 from netsim.flight.engagement import Engagement
+from netsim.flight.guidance import guidance_controls, step_arrivals
+from netsim.flight.plan import plan_table
 from protocol.problem import Assignment
 from scenarios.model import KinematicLimits, Scenario, UAVState
 
@@ -495,7 +497,7 @@ def _first_feasible_tick(
     while first <= last:
         ticks = np.arange(first, min(first + 100, last + 1)) if first > tick else np.array([tick])
         states = [_moved(uav, float(t) * dt_s) for t in ticks]
-        table = kin.plan_table(states, target_m[None, :], limits, scenario.detonation_multiple)
+        table = plan_table(states, target_m[None, :], limits, scenario.detonation_multiple)
         feasible = np.flatnonzero(table.feasible[:, 0])
         if feasible.size:
             return int(ticks[feasible[0]])
@@ -528,7 +530,7 @@ def _plan_schedule(
         start_tick[k] = _first_feasible_tick(scenario.uavs[k], targets_m[j], tick, dt_s, scenario)
         target_m[k] = targets_m[j]
     starts = [_moved(scenario.uavs[k], float(start_tick[k]) * dt_s) for k in chosen]
-    plans = kin.plan_table(starts, targets_m, limits, b)
+    plans = plan_table(starts, targets_m, limits, b)
     for row, (k, j) in enumerate(chosen.items()):
         plan = plans.plan(row, j)
         v0 = scenario.uavs[k].speed_mps
@@ -746,7 +748,7 @@ def fly_decision(
                 limits,
                 dt_s,
             )
-        (mu, omega, a), to_turn = kin.guidance_controls(
+        (mu, omega, a), to_turn = guidance_controls(
             state, plan.target_m, plan.direction, turning, accel, dt_s, limits
         )
         # Waiting and loitering UAVs fly level at constant speed (pitch is 0, speed in range,
@@ -757,7 +759,7 @@ def fly_decision(
             np.where(guiding, a, 0.0),
         )
         new = kin.advance(state, *controls, dt_s)
-        strikes = kin.step_arrivals(state, new, controls, plan.target_m, diving, dt_s)
+        strikes = step_arrivals(state, new, controls, plan.target_m, diving, dt_s)
         deaths = np.flatnonzero(active & (kill < t_s + dt_s))
         for i in sorted(set(strikes) | set(deaths.tolist())):
             kill_tau = max(kill[i] - t_s, 0.0)

@@ -43,8 +43,8 @@ def parse_kill(text: str, scenario: Scenario) -> tuple[int, float]:
 def check_config(config: RunConfig) -> Scenario:
     """Validate every knob of ``config`` without running it; return its scenario.
 
-    :func:`run` calls it first; the commands call it before they prepare any output, so
-    that bad input costs one line and no work. The topology is built once here (with a
+    :func:`~netsim.runner.wiring.run` calls it first; the commands call it before they prepare any
+    output, so that bad input costs one line and no work. The topology is built once here (with a
     generator of its own, so the run's draws are untouched) to check its spec.
 
     Raises

@@ -44,16 +44,15 @@ views within each network component (``agreement.per_component[].views``)."""
 
 @dataclass(frozen=True)
 class RunResult:
-    """Everything one run produced (see :func:`run`).
+    """Everything one run produced (see :func:`~netsim.runner.wiring.run`).
 
-    ``assignment`` is the decision the run reports (:func:`decided_assignment`): when
-    it converged, the swarm's common decision, including UAVs killed after they
-    committed that the swarm still counts (their strike is lost in flight, not their
-    place in the decision); otherwise each UAV's own last commitment. Like
-    ``reference`` and the arrays of ``engagement``, it is indexed by position in the
-    scenario (UAV k, target j, from 0), the protocols' internal numbering;
-    :attr:`teams` and :meth:`to_json` give the scenario's ids, as the CLI prints them
-    (``problem.uav_ids[k]`` maps one to the other).
+    ``assignment`` is the decision the run reports
+    (:func:`~netsim.swarm.verdict.decided_assignment`): when it converged, the swarm's common
+    decision, including UAVs killed after they committed that the swarm still counts (their strike
+    is lost in flight, not their place in the decision); otherwise each UAV's own last commitment.
+    Like ``reference`` and the arrays of ``engagement``, it is indexed by position in the scenario
+    (UAV k, target j, from 0), the protocols' internal numbering; :attr:`teams` and :meth:`to_json`
+    give the scenario's ids, as the CLI prints them (``problem.uav_ids[k]`` maps one to the other).
 
     ``flight`` is the mission as flown (restrike waves included, ``netsim.swarm.mission``),
     ``outcome`` scores it (``netsim.flight.outcome``), ``waves`` are the restrike waves and
@@ -95,7 +94,7 @@ class RunResult:
 
     @property
     def end_reason(self) -> str:
-        """One of :class:`EndReason`'s values."""
+        """One of :class:`~netsim.swarm.verdict.EndReason`'s values."""
         return str(self.verdict.end_reason)
 
     def to_json(self) -> dict[str, Any]:

@@ -87,7 +87,7 @@ def build_agents(
     gains: Callable[[int, float], np.ndarray] | None = None,
     rng: np.random.Generator | None = None,
 ) -> list[Agent]:
-    """One agent per UAV for ``protocol`` (one of :data:`PROTOCOLS`).
+    """One agent per UAV for ``protocol`` (one of :data:`~netsim.runner.config.PROTOCOLS`).
 
     ``gains(k, t_s)`` is UAV k's gain row at time t (fresh information,
     :meth:`netsim.swarm.mobility.SwarmMotion.gain_row`); None: the rows of ``problem``.
@@ -156,7 +156,7 @@ def decide(
 
     Returns
     -------
-    The :class:`Decision`.
+    The :class:`~netsim.swarm.verdict.Decision`.
     """
     motion = SwarmMotion(scenario, engagement, fresh_information=not config.stale_information)
     links = MovingLinks(
@@ -197,7 +197,8 @@ def run(config: RunConfig) -> RunResult:
 
     Returns
     -------
-    RunResult. Bad input raises :class:`UserError` (or a subclass) with one clear line.
+    RunResult. Bad input raises :class:`~netsim.errors.UserError` (or a subclass) with one
+    clear line.
     """
     start = time.perf_counter()
     scenario = check_config(config)

@@ -65,9 +65,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from netsim.errors import UserError
-from netsim.flight import kinematics as kin
 from netsim.flight.engagement import Engagement, compute_engagement
 from netsim.flight.flying import fly_decision
+from netsim.flight.plan import plan_table
 from netsim.radio.network import Jammed
 from netsim.radio.topology import RANGE_TOPOLOGIES, range_edges
 from scenarios.model import Scenario
@@ -226,9 +226,7 @@ class SwarmMotion:
         x, y, z = self._start_m[k] + self._velocity_mps[k] * t_s
         moved = dataclasses.replace(uav, position_m=(float(x), float(y), float(z)))
         scenario = self._scenario
-        plans = kin.plan_table(
-            [moved], self._targets_m, scenario.limits, scenario.detonation_multiple
-        )
+        plans = plan_table([moved], self._targets_m, scenario.limits, scenario.detonation_multiple)
         path_m = np.where(plans.feasible[0], plans.path_length_m[0], np.nan)
         row = self._engagement.value / self._required - scenario.cost_per_m * path_m
         return np.where(np.isfinite(row0), row, np.nan)
@@ -244,9 +242,7 @@ class SwarmMotion:
             dataclasses.replace(scenario.uavs[k], position_m=tuple(float(c) for c in p))
             for k, p in zip(uavs, where, strict=True)
         ]
-        plans = kin.plan_table(
-            moved, self._targets_m, scenario.limits, scenario.detonation_multiple
-        )
+        plans = plan_table(moved, self._targets_m, scenario.limits, scenario.detonation_multiple)
         gain = self._engagement.value / self._required - scenario.cost_per_m * np.where(
             plans.feasible, plans.path_length_m, np.nan
         )

@@ -68,7 +68,8 @@ class Verdict:
 
 @dataclass(frozen=True, eq=False)
 class Decision:
-    """One decision of a swarm (:func:`decide`): the run's first, or a restrike wave's.
+    """One decision of a swarm (:func:`~netsim.runner.wiring.decide`): the run's first, or a
+    restrike wave's.
 
     ``assignment`` is :func:`decided_assignment`'s; ``motion`` is where the UAVs were
     while they decided, and the source of their fresh gains.
