@@ -20,16 +20,15 @@ import pytest
 from analysis.optimum import optimal_assignment
 from netsim.flight import kinematics as kin
 from netsim.flight.engagement import compute_engagement
-from netsim.flight.flying import (
-    TRAJECTORY_COLUMNS,
+from netsim.flight.flying import TRAJECTORY_COLUMNS, fly_decision
+from netsim.flight.guidance import fly
+from netsim.flight.plan import plan_arc_tangent
+from netsim.flight.timing import (
     arrival_margin_s,
     dive_path_m,
     earliest_common_time_s,
-    fly_decision,
     slowest_time_s,
 )
-from netsim.flight.guidance import fly
-from netsim.flight.plan import plan_arc_tangent
 from scenarios.builtin import get_scenario
 from scenarios.model import KinematicLimits, Scenario, Target, UAVState
 
