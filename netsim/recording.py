@@ -138,7 +138,7 @@ import rerun.blueprint as rrb
 from netsim.errors import UserError
 from netsim.flight.flying import FlightResult
 from netsim.flight.roots import bracketed_root
-from netsim.radio.network import TransmissionRecord
+from netsim.radio.traffic import TransmissionRecord
 from netsim.runner import RunResult
 from netsim.runner.report import collision_warning
 from netsim.swarm.simulation import LogEntry, commit_times_s

@@ -14,7 +14,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from netsim.radio.channel import ChannelConfig, ConstantLatency, ExponentialLatency, UniformLatency
-from netsim.radio.network import Network, TrafficCounters
+from netsim.radio.network import Network
+from netsim.radio.traffic import TrafficCounters
 from protocol.base import Transmit
 
 SETTINGS = settings(max_examples=30, deadline=None)

@@ -7,8 +7,9 @@ message types). Read in this order:
   every knob of the radio);
 - :mod:`~netsim.radio.reception`: reception against distance (path loss, fading, SINR);
 - :mod:`~netsim.radio.mac`: medium access on a shared channel (ALOHA, slotted ALOHA, CSMA);
+- :mod:`~netsim.radio.traffic`: what the network counts and logs;
 - :mod:`~netsim.radio.network`: carrying frames across the graph (broadcast, flooding,
-  routing, the traffic counters);
+  routing);
 - :mod:`~netsim.radio.topology`: the communication graphs (named, generated, range-based).
 
 Nothing here knows of protocols' contents, of kinematics or of time beyond the SimPy

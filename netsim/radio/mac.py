@@ -98,7 +98,7 @@ Every draw (the backoffs) comes from the run's generator, in event order: unifor
 draws taken a block at a time (``netsim.radio.channel.DrawBuffer``), a backoff from a window
 of W slots being ``floor(u * W)``, which is below W for every u < 1.
 
-Counters (per node, summed in :class:`~netsim.radio.network.TrafficCounters`): ``collisions``
+Counters (per node, summed in :class:`~netsim.radio.traffic.TrafficCounters`): ``collisions``
 (receptions lost to overlap), ``deferrals`` (times CSMA found the medium busy or froze its
 backoff), ``backoff_s`` (time spent counting down), ``acks``, ``retries`` and ``unacked``
 (CSMA's unicasts), and the time the medium was busy at each node

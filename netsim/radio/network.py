@@ -55,25 +55,12 @@ refused (ValueError: the protocol must split what it sends). When a frame a node
 network calls ``transmitted(node)`` if it was given one: the transmit-done signal
 with which an agent paces itself to the radio instead of queueing behind it.
 
-Counters
---------
-``originated`` (messages agents sent), ``transmissions`` (frames put on the air,
-relays included), ``relays`` (transmissions by a node other than the origin),
-``receptions`` (frames that arrived at a live node, duplicates included),
-``delivered`` (handed to an agent), ``duplicates`` (suppressed copies), ``dropped``
-(receptions lost by the channel), ``jammed`` (receptions lost to a jammer),
-``collisions`` (receptions lost to overlapping transmissions, with a MAC), ``faded``
-(receptions too weak to decode, with a reception model), ``deferrals``
-and ``backoff_s`` (CSMA's, :mod:`netsim.radio.mac`), ``acks`` (ACK frames sent), ``retries``
-(retransmissions of unacknowledged unicasts, counted in ``transmissions`` too) and
-``unacked`` (unicasts given up after the retry limit) (CSMA's unicasts), ``unroutable``,
-``bytes_sent`` and
-``max_frame_bytes`` (the largest frame put on the air). Per node, a transmission is
-charged to its sender and a reception (or loss) to its receiver. An ACK is a control
-frame: it counts in ``acks`` and in its sender's ``bytes_sent``, not in
-``transmissions``, and is not in the transmission log; an ACK its addressee loses
-counts in that node's ``dropped``, ``jammed``, ``collisions`` or ``faded`` (so with
-unicasts the log's ``collided`` lists hold fewer receptions than ``collisions``).
+The counters and the transmission log are :mod:`netsim.radio.traffic`.
+
+One idea that reads best whole: :class:`Network` is some 700 lines because its methods are
+the steps of one frame's path (queue, on the air, arrive, land, relay, acknowledge), all on
+one set of per-node queues, routes and tallies; split across modules, that path would have
+to be read in several files at once.
 """
 
 from __future__ import annotations
@@ -81,7 +68,6 @@ from __future__ import annotations
 import dataclasses
 from collections import deque
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, fields
 from typing import NamedTuple
 
 import networkx as nx
@@ -91,6 +77,7 @@ import simpy
 from netsim.radio.channel import ChannelConfig, ConstantLatency, DrawBuffer
 from netsim.radio.mac import Mac, Medium, make_mac
 from netsim.radio.reception import ReceptionModel
+from netsim.radio.traffic import Tally, TrafficCounters, TransmissionRecord
 from protocol.base import Message, Transmit
 
 Deliver = Callable[[int, Message], None]
@@ -99,69 +86,6 @@ Jammed = Callable[[float, tuple[int, ...]], tuple[int, ...]]
 """``jammed(t_s, receivers)``: the receivers (a subset, in order) whose reception is jammed."""
 Positions = Callable[[float, Sequence[int]], np.ndarray]
 """``positions(t_s, nodes)``: where ``nodes`` are at ``t_s``, shape (len(nodes), 3), metres."""
-
-
-@dataclass(frozen=True)
-class TrafficCounters:
-    """A snapshot of the network's counters (see the module docstring for each)."""
-
-    originated: int = 0
-    transmissions: int = 0
-    relays: int = 0
-    receptions: int = 0
-    delivered: int = 0
-    duplicates: int = 0
-    dropped: int = 0
-    unroutable: int = 0
-    bytes_sent: int = 0
-    max_frame_bytes: int = 0
-    jammed: int = 0
-    collisions: int = 0
-    faded: int = 0
-    deferrals: int = 0
-    backoff_s: float = 0.0
-    acks: int = 0
-    retries: int = 0
-    unacked: int = 0
-
-    def __add__(self, other: TrafficCounters) -> TrafficCounters:
-        summed = {
-            f.name: getattr(self, f.name) + getattr(other, f.name)
-            for f in fields(self)
-            if f.name != "max_frame_bytes"
-        }
-        return TrafficCounters(
-            **summed, max_frame_bytes=max(self.max_frame_bytes, other.max_frame_bytes)
-        )
-
-
-@dataclass(frozen=True)
-class TransmissionRecord:
-    """One frame on the air (kept only when the network logs transmissions).
-
-    Attributes
-    ----------
-    t_s : simulated time the frame went on the air, seconds.
-    sender : node that transmitted it (the origin or a relay).
-    origin, seq : the message's flooding key.
-    kind : class name of the message.
-    size_bytes : frame size.
-    destination : unicast destination, None for a broadcast.
-    receivers : nodes that received it (not lost), in index order.
-    lost : live nodes that should have heard it but lost it (channel or jammer).
-    collided : on a shared medium, live nodes whose reception of it collided.
-    """
-
-    t_s: float
-    sender: int
-    origin: int
-    seq: int
-    kind: str
-    size_bytes: int
-    destination: int | None
-    receivers: tuple[int, ...]
-    lost: tuple[int, ...]
-    collided: tuple[int, ...] = ()
 
 
 class _Packet(NamedTuple):
@@ -186,19 +110,6 @@ class _Unicast(NamedTuple):
     attempt: int  # retransmissions before this one
     frame: int  # the medium's number of this transmission
     latency_s: float
-
-
-class _Tally:
-    """Mutable per-node counters; snapshotted into :class:`TrafficCounters`."""
-
-    __slots__ = tuple(f.name for f in fields(TrafficCounters))
-
-    def __init__(self) -> None:
-        for name in self.__slots__:
-            setattr(self, name, 0)
-
-    def snapshot(self) -> TrafficCounters:
-        return TrafficCounters(*(getattr(self, name) for name in self.__slots__))
 
 
 class Network:
@@ -278,7 +189,7 @@ class Network:
         self._seen: list[set[int]] = [set() for _ in range(n)]
         self._next_seq = [0] * n
         self._busy_until_s = [0.0] * n
-        self._tally = [_Tally() for _ in range(n)]
+        self._tally = [Tally() for _ in range(n)]
         # The lossless default takes no draws: no call at all on the hot path.
         lossless = channel.loss == 0.0 and channel.burst is None
         self._split = None if lossless else channel.loss_process(n, rng).split

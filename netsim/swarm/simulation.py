@@ -62,8 +62,9 @@ import numpy as np
 import simpy
 
 from netsim.radio.channel import ChannelConfig
-from netsim.radio.network import Jammed, Network, Positions, TrafficCounters, TransmissionRecord
+from netsim.radio.network import Jammed, Network, Positions
 from netsim.radio.topology import NetworkSummary, describe_network
+from netsim.radio.traffic import TrafficCounters, TransmissionRecord
 from protocol.base import Action, Agent, Message, Note, SetTimer, Transmit
 
 
