@@ -11,7 +11,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from netsim.radio.channel import ChannelConfig, ConstantLatency, ExponentialLatency
-from netsim.swarm.simulation import DecisionChange, EndReason, LogEntry, simulate
+from netsim.swarm.simulation import (
+    LIVELOCK_WINDOW_S,
+    DecisionChange,
+    EndReason,
+    LivelockError,
+    LogEntry,
+    livelock_events,
+    simulate,
+)
 from protocol.base import Action, Note, SetTimer, Transmit
 
 LATENCY_S = 0.005
@@ -338,3 +346,56 @@ def test_a_killed_uavs_timers_are_void() -> None:
     assert max(t for key, t in agents[0].calls if key == "again") > 0.9  # live timers go on
     # UAV 1 sent at 0, 0.05 and 0.10: three floods of its own, nothing after it died.
     assert result.node_counters[1].originated == 3
+
+
+@dataclass
+class Ticker:
+    """Never finishes: re-arms one timer ``delay_s`` after each expiry, ``fired`` counts."""
+
+    uav: int
+    delay_s: float
+    fired: int = 0
+    decision: int | None = None
+    finished: bool = False
+
+    def start(self, now_s: float) -> list[Action]:
+        return [SetTimer("tick", self.delay_s)]
+
+    def on_timer(self, key: str, now_s: float) -> list[Action]:
+        self.fired += 1
+        return [SetTimer("tick", self.delay_s)]
+
+
+@pytest.mark.parametrize("delay_s", [0.0, 1e-9], ids=["clock-stopped", "clock-crawling"])
+def test_a_livelock_ends_as_a_failure_when_its_event_budget_runs_out(delay_s: float) -> None:
+    agent = Ticker(0, delay_s)
+    with pytest.raises(LivelockError, match="livelock: 500 SimPy events within"):
+        simulate(
+            [agent],
+            nx.empty_graph(1),
+            CHANNEL,
+            np.random.default_rng(0),
+            10.0,
+            max_events_per_window=500,
+        )
+    assert agent.fired == 500 - 1  # the start, then one expiry per event
+    assert 500 * delay_s < LIVELOCK_WINDOW_S
+
+
+def test_the_event_budget_leaves_a_run_whose_clock_advances_alone() -> None:
+    agent = Ticker(0, 1e-3)  # 1,000 events per simulated second: 100 per 0.1 s window
+    result = simulate(
+        [agent],
+        nx.empty_graph(1),
+        CHANNEL,
+        np.random.default_rng(0),
+        2.0,
+        max_events_per_window=100,
+    )
+    assert result.end_reason is EndReason.TIME_BOUND
+    assert result.simpy_events > 1_900 and agent.fired == result.simpy_events - 1
+
+
+def test_the_default_budget_grows_with_the_pairs_of_uavs() -> None:
+    assert livelock_events(1) == 1_000_004
+    assert livelock_events(2000) == 17_000_000

@@ -22,6 +22,8 @@ A user who wants a UAV to behave otherwise (say, to abort on low fuel) edits tha
 generator. The decision of a wave runs in its own event loop
 (:func:`netsim.swarm.simulation.simulate`, where messages travel on the network's callback
 path); the mission's processes see its outcome as the commits and flights it produced.
+Why one loop per decision and not one for the whole run, measured: ``netsim.swarm.simulation``,
+"One loop per decision".
 
 Restrike waves (:meth:`Mission.restrike`)
 -----------------------------------------

@@ -47,6 +47,39 @@ Choices
 - **Decision time** is the time of the last change of ``decision`` among the UAVs
   alive at the end (None if none of them ever changed it). A UAV's finish time is
   the last time it *became* finished (an agent that un-finishes loses its time).
+- **A livelock is a failure, not a hang.** The loop has an event budget: when
+  :func:`livelock_events` events (1,000,000 + 4 n^2 for n UAVs) pass within
+  :data:`LIVELOCK_WINDOW_S` of simulated time, it raises :class:`LivelockError`. Events
+  that keep the clock standing still (a timer re-armed for less than a float can add to
+  ``now`` fired again at the same instant 32 million times before ``protocol.pacing``
+  was fixed, ``tests/test_pacing.py``) would otherwise never let ``until_s`` end the run.
+  A legitimate instant holds at most a few events per pair of UAVs (every frame heard by
+  every neighbour, one event each with per-link latency, and the agents' replies); the
+  largest run measured, ``random:2000x200``, averaged 4,250 events per UAV and simulated
+  second (docs/benchmarks.md): 8,500 per millisecond for the swarm, against a budget of
+  17 million.
+
+One loop per decision
+---------------------
+Each decision (the run's first, and each restrike wave's) runs in an environment of its
+own, and the UAVs' lives run in the mission's (``netsim.swarm.mission``), which replays
+the decisions' commits on its clock. We keep the two rather than share one environment:
+
+- **Nothing crosses while a decision runs.** Everything a decision depends on is fixed
+  before it starts: the kills, cuts and jammers are scheduled facts (relative to the
+  wave's start), and where the UAVs are comes from their plans
+  (``netsim.swarm.mobility``), not from the mission's processes. So a decision run alone
+  and replayed is exactly the decision a shared loop would run; the mission only needs
+  its outcome (commits, and when it ended, after which a later loss may call a wave).
+- **The ending needs a queue of the decision's own.** "Stalled" is "nothing is left to
+  happen" (``peek() == inf``), and convergence is checked after every event of the
+  decision; in a shared environment the lives' pending timeouts are always there, so the
+  loop would have to count its own pending events (timers, frames, the moving links'
+  grid) instead of asking the queue.
+- **The mission's loop is small.** ``python bench/bench_loops.py``: on ``paper`` with a
+  striker lost in flight (one wave), the decisions process 6,277 SimPy events and the
+  mission's environment 96 (61 without a loss, 107 with two waves); its wall time is the
+  waves' flights, not its events. One loop would save no measurable time.
 """
 
 from __future__ import annotations
@@ -66,6 +99,20 @@ from netsim.radio.network import Jammed, Network, Positions
 from netsim.radio.topology import NetworkSummary, describe_network
 from netsim.radio.traffic import TrafficCounters, TransmissionRecord
 from protocol.base import Action, Agent, Message, Note, SetTimer, Transmit
+
+LIVELOCK_WINDOW_S = 1e-3
+"""Simulated time in which :func:`livelock_events` events are a livelock, seconds."""
+
+
+class LivelockError(RuntimeError):
+    """The decision's events kept coming without its clock advancing (module docstring):
+    a protocol or simulator bug, never a property of the input."""
+
+
+def livelock_events(n_uavs: int) -> int:
+    """The event budget of a decision among ``n_uavs`` UAVs: this many events within
+    :data:`LIVELOCK_WINDOW_S` of simulated time end it as a livelock (module docstring)."""
+    return 1_000_000 + 4 * n_uavs * n_uavs
 
 
 class EndReason(StrEnum):
@@ -330,6 +377,7 @@ def simulate(
     jammed: Jammed | None = None,
     decided: Decided | None = None,
     positions: Positions | None = None,
+    max_events_per_window: int | None = None,
 ) -> SimResult:
     """Run ``agents`` over ``graph`` until they converge or ``until_s`` is reached.
 
@@ -348,10 +396,14 @@ def simulate(
         a team once it is complete).
     positions : where the UAVs are (``netsim.radio.network.Positions``), for the log-distance
         reception model.
+    max_events_per_window : the event budget: this many events within
+        :data:`LIVELOCK_WINDOW_S` raise :class:`LivelockError` (default
+        :func:`livelock_events` of the number of UAVs).
 
     Returns
     -------
-    A :class:`SimResult`. Raises ValueError on inconsistent inputs.
+    A :class:`SimResult`. Raises ValueError on inconsistent inputs, :class:`LivelockError`
+    when the budget runs out.
     """
     kills = dict(kills or {})
     n = len(agents)
@@ -394,7 +446,10 @@ def simulate(
     for host in hosts:
         env.timeout(0.0).callbacks.append(host.start)
 
-    events = 0
+    budget = livelock_events(n) if max_events_per_window is None else max_events_per_window
+    if budget < 1:
+        raise ValueError(f"max_events_per_window must be >= 1, got {budget}")
+    events, check_at, checked_s = 0, budget, 0.0
     peek, step = env.peek, env.step
     changes: list[LinkChange] = []
     grid_s = links.step_s if links is not None and links.changes_over_time else math.inf
@@ -418,6 +473,14 @@ def simulate(
             grid_t_s = tick * grid_s
         step()
         events += 1
+        if events == check_at:
+            if env.now - checked_s < LIVELOCK_WINDOW_S:
+                raise LivelockError(
+                    f"livelock: {budget:,} SimPy events within {env.now - checked_s:.3g} s of "
+                    f"simulated time, at t = {env.now:.9g} s (until_s = {until_s:g} s); a "
+                    "protocol or simulator bug: please report the run that made it"
+                )
+            check_at, checked_s = events + budget, env.now
 
     alive = tuple(host.alive for host in hosts)
     live_changes = [c.t_s for c in progress.changes if alive[c.uav]]
