@@ -366,32 +366,24 @@ class Ticker:
         return [SetTimer("tick", self.delay_s)]
 
 
+def run_alone(agent: Ticker, until_s: float, budget: int):
+    """``agent`` alone on a graph of one node, with an event budget of ``budget``."""
+    rng = np.random.default_rng(0)
+    return simulate([agent], nx.empty_graph(1), CHANNEL, rng, until_s, max_events_per_window=budget)
+
+
 @pytest.mark.parametrize("delay_s", [0.0, 1e-9], ids=["clock-stopped", "clock-crawling"])
 def test_a_livelock_ends_as_a_failure_when_its_event_budget_runs_out(delay_s: float) -> None:
     agent = Ticker(0, delay_s)
     with pytest.raises(LivelockError, match="livelock: 500 SimPy events within"):
-        simulate(
-            [agent],
-            nx.empty_graph(1),
-            CHANNEL,
-            np.random.default_rng(0),
-            10.0,
-            max_events_per_window=500,
-        )
+        run_alone(agent, 10.0, budget=500)
     assert agent.fired == 500 - 1  # the start, then one expiry per event
     assert 500 * delay_s < LIVELOCK_WINDOW_S
 
 
 def test_the_event_budget_leaves_a_run_whose_clock_advances_alone() -> None:
     agent = Ticker(0, 1e-3)  # 1,000 events per simulated second: 100 per 0.1 s window
-    result = simulate(
-        [agent],
-        nx.empty_graph(1),
-        CHANNEL,
-        np.random.default_rng(0),
-        2.0,
-        max_events_per_window=100,
-    )
+    result = run_alone(agent, 2.0, budget=100)
     assert result.end_reason is EndReason.TIME_BOUND
     assert result.simpy_events > 1_900 and agent.fired == result.simpy_events - 1
 

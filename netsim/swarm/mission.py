@@ -55,6 +55,10 @@ the strike) are those of the last wave it took part in, on the mission clock; ``
 adds up what it flew in every wave (up to the instant it left each one, 50 ms chords
 within a wave it left: under 1e-4 of an arc's length). ``targets`` has, per target, the
 last team that attacked it.
+
+One idea that reads best whole (some 690 lines): the lives, the waves and the stitched
+flight are three views of one :class:`Mission`'s parts (which wave each UAV flies, from
+when), which the lives advance, the waves append to and the stitching reads back.
 """
 
 from __future__ import annotations
