@@ -71,6 +71,12 @@ the decisions' commits on its clock. We keep the two rather than share one envir
   (``netsim.swarm.mobility``), not from the mission's processes. So a decision run alone
   and replayed is exactly the decision a shared loop would run; the mission only needs
   its outcome (commits, and when it ended, after which a later loss may call a wave).
+- **The flights need the decision first.** A team's flight (the time-consistent arrival,
+  ``netsim.flight.timing``) depends on every member's commit, and the first decision's
+  flights are one vectorised pass over all UAVs once it has ended
+  (``netsim.flight.flying.fly_decision``); in a shared loop each team would have to be
+  planned alone when its last member commits, and its members' lives handed their parts
+  then.
 - **The ending needs a queue of the decision's own.** "Stalled" is "nothing is left to
   happen" (``peek() == inf``), and convergence is checked after every event of the
   decision; in a shared environment the lives' pending timeouts are always there, so the
