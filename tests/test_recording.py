@@ -24,7 +24,7 @@ from scipy.spatial.distance import cdist, pdist
 import netsim.commands.view as view
 import netsim.recording as recording
 from netsim.errors import UserError
-from netsim.flight import FlightResult
+from netsim.flight.flying import FlightResult
 from netsim.recording import (
     RecordingStats,
     graph_layout,
@@ -34,7 +34,8 @@ from netsim.recording import (
     uav_path,
     write_recording,
 )
-from netsim.runner import RunConfig, RunResult, commit_times_s, run
+from netsim.runner import RunConfig, RunResult, run
+from netsim.swarm.simulation import commit_times_s
 
 RERUN = view.rerun_binary()
 

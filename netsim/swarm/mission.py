@@ -11,7 +11,7 @@ The life of a UAV (:func:`uav_life`)
 One SimPy process per UAV, in one mission environment whose clock is the run's:
 
 1. it flies its part of the current wave (straight and level while its swarm decides,
-   then its strike, :mod:`netsim.flight`), until that part ends: it arrives, it dies,
+   then its strike, :mod:`netsim.flight.flying`), until that part ends: it arrives, it dies,
    or (a reserve) the mission ends;
 2. if it dies as a striker before its team's strike, its teammates notice after
    :attr:`RestrikeRules.detection_s` (missed heartbeats) and call a restrike wave;
@@ -20,8 +20,10 @@ One SimPy process per UAV, in one mission environment whose clock is the run's:
 
 A user who wants a UAV to behave otherwise (say, to abort on low fuel) edits that one
 generator. The decision of a wave runs in its own event loop
-(:func:`netsim.simulation.simulate`, where messages travel on the network's callback
+(:func:`netsim.swarm.simulation.simulate`, where messages travel on the network's callback
 path); the mission's processes see its outcome as the commits and flights it produced.
+Why one loop per decision and not one for the whole run, measured: ``netsim.swarm.simulation``,
+"One loop per decision".
 
 Restrike waves (:meth:`Mission.restrike`)
 -----------------------------------------
@@ -47,12 +49,16 @@ always ends.
 
 The mission as flown (:attr:`MissionResult.flight`)
 ---------------------------------------------------
-One :class:`~netsim.flight.FlightResult` on one grid: each UAV's samples come from the
+One :class:`~netsim.flight.flying.FlightResult` on one grid: each UAV's samples come from the
 wave it was flying at each instant; its per-UAV figures (assignment, outcome, times of
 the strike) are those of the last wave it took part in, on the mission clock; ``path_m``
 adds up what it flew in every wave (up to the instant it left each one, 50 ms chords
 within a wave it left: under 1e-4 of an arc's length). ``targets`` has, per target, the
 last team that attacked it.
+
+One idea that reads best whole (some 690 lines): the lives, the waves and the stitched
+flight are three views of one :class:`Mission`'s parts (which wave each UAV flies, from
+when), which the lives advance, the waves append to and the stitching reads back.
 """
 
 from __future__ import annotations
@@ -61,23 +67,21 @@ import dataclasses
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, NamedTuple
+from typing import NamedTuple
 
 import networkx as nx
 import numpy as np
 import simpy
 
-from netsim import kinematics as kin
-from netsim.engagement import Engagement, compute_engagement
-from netsim.flight import FlightResult, TargetFlight, fly_decision
-from netsim.mobility import Cut, Jam
-from netsim.outcome import Outcome, StrikeRules, attack_counts, strike_outcome
-from netsim.simulation import commit_times_s
-from netsim.topology import RANGE_TOPOLOGIES, build_topology
+from netsim.flight import kinematics as kin
+from netsim.flight.engagement import Engagement, compute_engagement
+from netsim.flight.flying import FlightResult, TargetFlight, fly_decision
+from netsim.flight.outcome import Outcome, StrikeRules, attack_counts, strike_outcome
+from netsim.radio.topology import RANGE_TOPOLOGIES, build_topology
+from netsim.swarm.mobility import Cut, Jam
+from netsim.swarm.simulation import commit_times_s
+from netsim.swarm.verdict import Decision
 from scenarios.model import Scenario, UAVState
-
-if TYPE_CHECKING:
-    from netsim.runner import Decision
 
 SAMPLE_S = 0.05
 """The flight's sample step, seconds: waves start on this grid."""
@@ -87,10 +91,10 @@ MAX_DETECTION_S = 60.0
 on how long a mission's flight can run on after its last strike."""
 
 Decide = Callable[
-    [Scenario, Engagement, nx.Graph, np.random.Generator, dict, tuple, tuple], "Decision"
+    [Scenario, Engagement, nx.Graph, np.random.Generator, dict, tuple, tuple], Decision
 ]
 """``decide(scenario, engagement, graph, rng, kills, cuts, jams)``: one decision of the
-swarm of ``scenario`` (``netsim.runner.decide`` with the run's config)."""
+swarm of ``scenario`` (``netsim.runner.wiring.decide`` with the run's config)."""
 
 
 @dataclass(frozen=True)
@@ -115,7 +119,7 @@ class Wave:
 
     cause : what called it, in words; start_s : when it started.
     uavs, targets : who took part, and what was offered.
-    end_reason : how its decision ended (``netsim.runner.EndReason``'s values).
+    end_reason : how its decision ended (``netsim.swarm.verdict.EndReason``'s values).
     decision_time_s : when its last decision change happened (None: nobody decided).
     assignment : (UAV, target) for every UAV that committed in it.
     transmissions, bytes_sent : its decision's traffic.
@@ -198,7 +202,7 @@ class MissionResult:
 def fly_decision_of(
     scenario: Scenario, engagement: Engagement, decision: Decision, kills: Mapping[int, float]
 ) -> FlightResult:
-    """Fly ``decision.assignment`` (``netsim.runner.decided_assignment``: the common view
+    """Fly ``decision.assignment`` (``netsim.swarm.verdict.decided_assignment``: the common view
     when the swarm agreed, which leaves out a dead UAV's promise the swarm released, else
     each UAV's own commitment), each UAV from its own commit; kills too."""
     sim = decision.sim
@@ -633,14 +637,14 @@ def fly_mission(
     Parameters
     ----------
     scenario, engagement : the world at t = 0 and its gains.
-    first : the first decision (``netsim.runner.decide``).
+    first : the first decision (``netsim.runner.wiring.decide``).
     graph, spec : its communication graph at t = 0, and the topology spec.
     static : the links stay those of t = 0 (``--static-topology``), in every wave too.
     kills : UAV index -> kill time (s); cuts, jams : link faults (absolute times).
     decide : how a restrike wave decides (:data:`Decide`).
     rules : restrike rules; seed : the run's seed.
-    planned : the targets of the method's reference decision (``netsim.outcome``).
-    strike_rules : when a strike counts (default :class:`~netsim.outcome.StrikeRules`).
+    planned : the targets of the method's reference decision (``netsim.flight.outcome``).
+    strike_rules : when a strike counts (default :class:`~netsim.flight.outcome.StrikeRules`).
 
     Returns
     -------

@@ -7,8 +7,8 @@ UAVs fly while they decide, and three things follow from where they are.
 Motion (:class:`SwarmMotion`)
 -----------------------------
 - A UAV that has not committed flies straight and level at its speed v0 and heading, as
-  :mod:`netsim.flight` has it fly before its commit.
-- A team's strike is flown (:func:`netsim.flight.fly_decision`, the same integrator and
+  :mod:`netsim.flight.flying` has it fly before its commit.
+- A team's strike is flown (:func:`netsim.flight.flying.fly_decision`, the same integrator and
   the same rule as the flight after the decision) from the instant the team becomes
   complete, that is when the last of its N_j members commits; from then on its members
   are wherever that flight has them (linear between its 10 ms samples). The flight is
@@ -64,12 +64,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from netsim import kinematics as kin
-from netsim.engagement import Engagement, compute_engagement
 from netsim.errors import UserError
-from netsim.flight import fly_decision
-from netsim.network import Jammed
-from netsim.topology import RANGE_TOPOLOGIES, range_edges
+from netsim.flight.engagement import Engagement, compute_engagement
+from netsim.flight.flying import fly_decision
+from netsim.flight.plan import plan_table
+from netsim.radio.network import Jammed
+from netsim.radio.topology import RANGE_TOPOLOGIES, range_edges
 from scenarios.model import Scenario
 
 LINK_STEP_S = 0.01
@@ -226,9 +226,7 @@ class SwarmMotion:
         x, y, z = self._start_m[k] + self._velocity_mps[k] * t_s
         moved = dataclasses.replace(uav, position_m=(float(x), float(y), float(z)))
         scenario = self._scenario
-        plans = kin.plan_table(
-            [moved], self._targets_m, scenario.limits, scenario.detonation_multiple
-        )
+        plans = plan_table([moved], self._targets_m, scenario.limits, scenario.detonation_multiple)
         path_m = np.where(plans.feasible[0], plans.path_length_m[0], np.nan)
         row = self._engagement.value / self._required - scenario.cost_per_m * path_m
         return np.where(np.isfinite(row0), row, np.nan)
@@ -244,9 +242,7 @@ class SwarmMotion:
             dataclasses.replace(scenario.uavs[k], position_m=tuple(float(c) for c in p))
             for k, p in zip(uavs, where, strict=True)
         ]
-        plans = kin.plan_table(
-            moved, self._targets_m, scenario.limits, scenario.detonation_multiple
-        )
+        plans = plan_table(moved, self._targets_m, scenario.limits, scenario.detonation_multiple)
         gain = self._engagement.value / self._required - scenario.cost_per_m * np.where(
             plans.feasible, plans.path_length_m, np.nan
         )
