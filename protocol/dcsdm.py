@@ -40,7 +40,11 @@ information buys (docs/protocol.md, "Variants").
 
 The rules, as numbered steps
 ----------------------------
-1. **Tiers (Eq. 7).** If sum N_j > N_u (public: targets and roster are known to
+These are today's reading of the paper (:class:`Reading`'s defaults); the other
+readings change the steps marked [reading], as :class:`Reading` says, and
+docs/readings.md measures what each changes.
+
+1. **Tiers (Eq. 7)** [reading ``tiers``]. If sum N_j > N_u (public: targets and roster are known to
    all), targets are taken in tiers of equal value V_j, highest first: a tier is
    finished before the next is opened, so scarce UAVs serve higher-value targets
    first. Otherwise all targets form one tier.
@@ -52,7 +56,8 @@ The rules, as numbered steps
    no eligible available target. For each target drawing bids, the highest bid
    wins (ties: lower UAV number): the winner is its spokesperson (a member,
    committed to it for the epoch) and the other bidders, in bid order, are its
-   *candidates*. Winners and UAVs without a bid stop competing; losers compete in
+   *candidates* [reading ``invite``]. Winners and UAVs without a bid stop competing
+   [reading ``resign``]; losers compete in
    the next round. The competition ends when nobody competes or no open target is
    available. Only the best K = sum_j N_j bids on each target count
    (:func:`bid_table`; "Why K bids" below), so relays need not forward the others.
@@ -77,7 +82,7 @@ The rules, as numbered steps
    a member found absent is released and its target re-offered in the next epoch
    (a spokesperson or invitee that died after the invitations therefore never
    leaves a team short).
-7. **Epoch end (local).** Members of unfilled teams are released. If the epoch
+7. **Epoch end (local)** [reading ``passes``]. Members of unfilled teams are released. If the epoch
    committed at least one target, targets deferred earlier in this tier are
    reopened. Otherwise, if some UAV was found absent during the epoch, the same
    targets are offered again (the pool changed). Otherwise the lowest-priority
@@ -138,7 +143,10 @@ one ends the competition), or one INFO round; then INVITE/REPLY pairs, in each o
 which every still-inviting target invites a candidate it never invited before
 and stops inviting for good once it stops, so at most N_u pairs; then one CONFIRM
 round. Hence **rounds <= (N_t (N_t + 1) / 2 + A) (N_t + 3 + 2 N_u)**
-(:func:`round_bound`). In practice a decision takes a few epochs (docs/protocol.md).
+(:func:`round_bound`). With reading ``resign`` a BID round may also end in
+resignations, each one a (UAV, target) pair given up for the epoch, so an epoch has
+at most N_u N_t more BID rounds, and the bound adds N_u N_t to the second factor.
+In practice a decision takes a few epochs (docs/protocol.md).
 
 Record sizes (bytes, what :attr:`size_bytes` counts): every record starts with
 the author (u16) and a kind byte whose top bit says a ``rejoin`` list follows
@@ -171,6 +179,106 @@ class Variant(StrEnum):
     VECTOR = "vector"
 
 
+class Invite(StrEnum):
+    """Whom a spokesperson invites (:class:`Reading`)."""
+
+    BIDDERS = "bidders"
+    ELIGIBLE = "eligible"
+
+
+class Passes(StrEnum):
+    """How often a target unfilled at an epoch's end is offered again (:class:`Reading`)."""
+
+    EPOCHS = "epochs"
+    SINGLE = "single"
+
+
+@dataclass(frozen=True)
+class Reading:
+    """How the rules read four points the paper leaves open (docs/readings.md).
+
+    invite : ``bidders`` (default): a spokesperson ranks only the UAVs that bid on its
+        target in the round it won it; ``eligible``: every UAV still competing then
+        that is eligible for the target, ranked by its Eq. 20 competitiveness for it
+        (each bid carries the author's competitiveness for its other options).
+    passes : ``epochs`` (default): an epoch that commits nothing sets one target aside
+        and the others are offered again (step 7); ``single``: every target is offered
+        in one epoch of its tier only, the paper's "two cycles" (an epoch that finds a
+        UAV absent is still repeated: that is fault handling, not a reading).
+    resign : False (default): a spokesperson keeps a target it cannot fill for the
+        epoch; True: it resigns at once when fewer than ``N_j - 1`` other UAVs are
+        ranked for the target, and competes again in the next BID round (never again
+        for that target in the epoch, which stays available to the others).
+    tiers : True (default): Eq. 7 as tiers of the decision when sum N_j > N_u (step 1);
+        False: every target in one tier.
+
+    Its :attr:`name` and :meth:`parse` are the names of the command line: the
+    non-default choices among :data:`READING_NAMES`, joined by ``+``, or ``default``.
+    """
+
+    invite: Invite = Invite.BIDDERS
+    passes: Passes = Passes.EPOCHS
+    resign: bool = False
+    tiers: bool = True
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "invite", Invite(self.invite))
+        object.__setattr__(self, "passes", Passes(self.passes))
+        for name in ("resign", "tiers"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
+
+    @property
+    def name(self) -> str:
+        """The reading's command-line name: its non-default choices, or ``default``."""
+        default = Reading()
+        chosen = [
+            token
+            for token, (field_name, value) in READING_NAMES.items()
+            if value != getattr(default, field_name) and getattr(self, field_name) == value
+        ]
+        return "+".join(chosen) or DEFAULT_READING
+
+    @classmethod
+    def parse(cls, text: str) -> Reading:
+        """The reading named ``text``: ``default``, or choices of :data:`READING_NAMES`
+        joined by ``+`` (``single-pass+invite-eligible``).
+
+        Raises
+        ------
+        ValueError : an unknown name, or two choices for one point.
+        """
+        if text.strip() == DEFAULT_READING:
+            return cls()
+        chosen: dict[str, object] = {}
+        for token in text.split("+"):
+            token = token.strip()
+            if token not in READING_NAMES:
+                known = ", ".join((DEFAULT_READING, *READING_NAMES))
+                raise ValueError(f"unknown DCSDM reading {token!r} (choose from {known})")
+            field_name, value = READING_NAMES[token]
+            if chosen.get(field_name, value) != value:
+                raise ValueError(f"DCSDM reading {text!r} makes two choices for {field_name}")
+            chosen[field_name] = value
+        return cls(**chosen)  # type: ignore[arg-type]
+
+
+DEFAULT_READING = "default"
+"""The name of today's reading, :class:`Reading`'s defaults."""
+
+READING_NAMES: dict[str, tuple[str, object]] = {
+    "invite-bidders": ("invite", Invite.BIDDERS),
+    "invite-eligible": ("invite", Invite.ELIGIBLE),
+    "epochs": ("passes", Passes.EPOCHS),
+    "single-pass": ("passes", Passes.SINGLE),
+    "stay": ("resign", False),
+    "resign": ("resign", True),
+    "tiers": ("tiers", True),
+    "no-tiers": ("tiers", False),
+}
+"""Command-line name -> (:class:`Reading` field, value), two choices per point."""
+
+
 class Phase(StrEnum):
     """What the current round is for."""
 
@@ -189,15 +297,29 @@ class Rules:
     variant : the exchange (:class:`Variant`), default ``paper``.
     max_rejoins : how often one UAV may be readmitted after being found absent,
         default 2. Bounds the run (module docstring, "Termination").
+    reading : how the paper's open points are read (:class:`Reading`), default today's.
+        ``vector`` takes only ``passes`` and ``tiers``: it invites every eligible UAV
+        and closes a target with too few of them before it elects, so the other two
+        points have one reading there.
     """
 
     variant: Variant = Variant.PAPER
     max_rejoins: int = 2
+    reading: Reading = Reading()
 
     def __post_init__(self) -> None:
         if not isinstance(self.max_rejoins, int) or self.max_rejoins < 0:
             raise ValueError(f"max_rejoins must be an integer >= 0, got {self.max_rejoins!r}")
         object.__setattr__(self, "variant", Variant(self.variant))
+        if not isinstance(self.reading, Reading):
+            raise ValueError(f"reading must be a Reading, got {self.reading!r}")
+        if self.variant is Variant.VECTOR and (
+            self.reading.invite is not Invite.BIDDERS or self.reading.resign
+        ):
+            raise ValueError(
+                "the vector variant already invites every eligible UAV and never keeps a "
+                "target it cannot fill: invite-eligible and resign are readings of paper only"
+            )
 
 
 def _float32(x: float) -> float:
@@ -211,17 +333,23 @@ def _rejoin_bytes(rejoin: tuple[int, ...]) -> int:
 
 @dataclass(frozen=True)
 class Bid:
-    """BID record: UAV ``uav``'s Eq. 20 bid ``score`` on ``target`` (None: no bid)."""
+    """BID record: UAV ``uav``'s Eq. 20 bid ``score`` on ``target`` (None: no bid).
+
+    ``offers`` (reading ``invite-eligible`` only): (target, C) for each other eligible
+    available target, C its Eq. 20 competitiveness for it (:func:`competitiveness`).
+    """
 
     uav: int
     round: int
     target: int | None
     score: float
     rejoin: tuple[int, ...] = ()
+    offers: tuple[tuple[int, float], ...] = ()
 
     @cached_property
     def size_bytes(self) -> int:
-        return RECORD_HEADER_BYTES + 6 + _rejoin_bytes(self.rejoin)
+        offers = 1 + 6 * len(self.offers) if self.offers else 0
+        return RECORD_HEADER_BYTES + 6 + offers + _rejoin_bytes(self.rejoin)
 
 
 @dataclass(frozen=True)
@@ -361,6 +489,7 @@ class PublicState:
     (``contending`` .. ``confirming``) are emptied at every epoch start; ``elected``
     keeps the latest election's spokespersons past the end of its epoch, for reports.
     ``fingerprint`` names the history that produced the state (module docstring).
+    ``resigned`` (reading ``resign``): uav -> the targets it resigned from this epoch.
     """
 
     rules: Rules
@@ -389,6 +518,7 @@ class PublicState:
     invitations: Mapping[int, tuple[int, ...]] = field(default_factory=dict)
     confirming: Mapping[int, frozenset[int]] = field(default_factory=dict)
     elected: Mapping[int, int] = field(default_factory=dict)
+    resigned: Mapping[int, frozenset[int]] = field(default_factory=dict)
 
     @cached_property  # read on every frame an agent takes in
     def done(self) -> bool:
@@ -470,7 +600,7 @@ def initial_state(
     value = tuple(float(v) for v in value)
     required = tuple(int(n) for n in required)
     targets = range(len(value))
-    if sum(required) > n_uavs:
+    if rules.reading.tiers and sum(required) > n_uavs:
         levels = sorted(set(value), reverse=True)
         tiers = tuple(frozenset(j for j in targets if value[j] == v) for v in levels)
     else:
@@ -489,7 +619,9 @@ def initial_state(
         committed={},
         free=frozenset(range(n_uavs)),
         absent=frozenset(),
-        fingerprint=hash((str(rules.variant), rules.max_rejoins, value, required, n_uavs)),
+        fingerprint=hash(
+            (str(rules.variant), rules.max_rejoins, rules.reading.name, value, required, n_uavs)
+        ),
     )
     return _next_epoch(state, round_=0, epoch=0)
 
@@ -499,7 +631,8 @@ def round_bound(n_uavs: int, n_targets: int, rules: Rules | None = None) -> int:
     rules = rules or Rules()
     absences = n_uavs * (1 + rules.max_rejoins)
     epochs = n_targets * (n_targets + 1) // 2 + absences
-    return epochs * (n_targets + 3 + 2 * n_uavs)
+    resignations = n_uavs * n_targets if rules.reading.resign else 0
+    return epochs * (n_targets + 3 + 2 * n_uavs + resignations)
 
 
 # --- what a UAV says ---------------------------------------------------------------
@@ -579,8 +712,14 @@ def own_record(
     )
     r = state.round
     if state.phase is Phase.BID:
-        target, score = eq20_bid(gain_row, sorted(state.available))
-        return Bid(uav, r, target, score, asks)
+        options = sorted(state.available - state.resigned.get(uav, frozenset()))
+        target, score = eq20_bid(gain_row, options)
+        offers = ()
+        if state.rules.reading.invite is Invite.ELIGIBLE and target is not None:
+            offers = tuple(
+                (j, c) for j, c in sorted(competitiveness(gain_row, options).items()) if j != target
+            )
+        return Bid(uav, r, target, score, asks, offers)
     if state.phase is Phase.INFO:
         scores = competitiveness(gain_row, sorted(state.open))
         return Competitiveness(uav, r, tuple(sorted(scores.items())), asks)
@@ -699,25 +838,60 @@ def bid_table(
 
 def _after_bid(state: PublicState, records: Mapping[int, Bid]) -> PublicState:
     table, passes = bid_table(state, records.values())
+    reading = state.rules.reading
     spokes = dict(state.spokes)
     ranking = dict(state.ranking)
+    resigned = dict(state.resigned)
+    winners = {j: ordered[0].uav for j, ordered in table.items()}
+    elected_now = frozenset(winners.values())
     for j, ordered in table.items():
-        spokes[j] = ordered[0].uav
-        ranking[j] = tuple(b.uav for b in ordered[1:])
+        if reading.invite is Invite.ELIGIBLE:
+            ranked = _eligible_ranking(j, ordered, records.values(), bid_depth(state.required))
+        else:
+            ranked = tuple(b.uav for b in ordered[1:])
+        if reading.resign:
+            others = [k for k in ranked if k not in elected_now]
+            if len(others) < state.required[j] - 1:
+                # It cannot fill j this epoch: it resigns and competes on (module docstring).
+                k = winners.pop(j)
+                resigned[k] = resigned.get(k, frozenset()) | {j}
+                continue
+        spokes[j] = winners[j]
+        ranking[j] = ranked
     # A UAV with nothing left to bid on stops competing (what is available only shrinks);
-    # every other one that did not win bids again.
-    contending = (state.contending & state.free) - {spokes[j] for j in table} - passes
+    # every other one that did not win (or resigned) bids again.
+    contending = (state.contending & state.free) - set(winners.values()) - passes
     state = replace(
         state,
         spokes=spokes,
         ranking=ranking,
         elected=spokes,
+        resigned=resigned,
         contending=frozenset(contending),
         round=state.round + 1,
     )
     if table and contending and state.available:
         return state  # another BID round
     return _invite_or_confirm(state)
+
+
+def _eligible_ranking(
+    target: int, ordered: Sequence[Bid], records: Iterable[Bid], depth: int
+) -> tuple[int, ...]:
+    """Reading ``invite-eligible``: the ranking of ``target``, the bids on it (``ordered``,
+    its winner first) and the offers for it of the round's other bids, by C desc then UAV,
+    winner left out, ``depth - 1`` long (as the bids alone: module docstring, "Why K bids").
+    """
+    entries = [(b.score, b.uav) for b in ordered[1:]]
+    entries += [
+        (c, r.uav)
+        for r in records
+        if isinstance(r, Bid) and r.target != target
+        for j, c in r.offers
+        if j == target
+    ]
+    entries.sort(key=lambda e: (-e[0], e[1]))
+    return tuple(k for _, k in entries[: depth - 1])
 
 
 def _after_info(state: PublicState, records: Mapping[int, Competitiveness]) -> PublicState:
@@ -826,7 +1000,11 @@ def _end_epoch(state: PublicState, committed_now: Mapping[int, frozenset[int]]) 
     open_ = set(state.open) - committed_now.keys()
     deferred = set(state.deferred)
     closed = set(state.closed)
-    if committed_now:
+    if state.rules.reading.passes is Passes.SINGLE:
+        if not state.absent_this_epoch:
+            closed |= open_  # offered once: what this epoch left unfilled stays so
+            open_.clear()
+    elif committed_now:
         open_ |= deferred
         deferred.clear()
     elif not state.absent_this_epoch and open_:
@@ -877,6 +1055,7 @@ def _next_epoch(state: PublicState, round_: int, epoch: int) -> PublicState:
         pending_rejoin=frozenset(),
         absent_this_epoch=False,
         contending=free if phase is Phase.BID else frozenset(),
+        resigned={},
         scores={},
         spokes={},
         ranking={},

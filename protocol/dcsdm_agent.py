@@ -142,6 +142,7 @@ from protocol.dcsdm import (
     Invitation,
     Phase,
     PublicState,
+    Reading,
     Record,
     Reply,
     Rules,
@@ -203,6 +204,7 @@ class DcsdmConfig:
 
     variant : ``paper`` (default) or ``vector`` (``protocol.dcsdm.Variant``).
     max_rejoins : readmissions per UAV after being found absent. Default 2.
+    reading : how the rules read the paper's open points (``protocol.dcsdm.Reading``).
     mtu_bytes : largest frame the agent builds. Default 1500 (an IP MTU, what the
         Wi-Fi and mesh radios of UAV swarms carry); >= 64.
     round_timeout_s : the shortest round timeout. Default 1.0.
@@ -233,6 +235,7 @@ class DcsdmConfig:
 
     variant: Variant = Variant.PAPER
     max_rejoins: int = 2
+    reading: Reading = field(default_factory=Reading)
     mtu_bytes: int = 1500
     round_timeout_s: float = 1.0
     timeout_multiple: float = 4.0
@@ -268,12 +271,12 @@ class DcsdmConfig:
             raise ValueError(
                 f"mtu_bytes must be an integer >= {MIN_MTU_BYTES}, got {self.mtu_bytes}"
             )
-        Rules(self.variant, self.max_rejoins)  # validates max_rejoins
+        Rules(self.variant, self.max_rejoins, self.reading)  # validates them
 
     @property
     def rules(self) -> Rules:
         """The public state machine's parameters."""
-        return Rules(self.variant, self.max_rejoins)
+        return Rules(self.variant, self.max_rejoins, self.reading)
 
 
 def covered_by_higher(uav: int, mine: int, lists: Mapping[int, int | None]) -> bool:
@@ -371,8 +374,10 @@ class _BidTable:
             record = bucket.get(k)
             if not isinstance(record, Bid):
                 continue
-            if record.target not in available:
-                mask |= 1 << k  # "no bid": always kept
+            if record.target not in available or record.offers:
+                # "no bid", or a bid that ranks its author on other targets too
+                # (``invite-eligible``): always kept
+                mask |= 1 << k
                 continue
             offers = table.get(record.target)
             if offers is None:

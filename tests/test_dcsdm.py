@@ -14,6 +14,7 @@ from protocol.dcsdm import (
     Bid,
     Confirm,
     Phase,
+    Reading,
     Rules,
     Variant,
     advance,
@@ -36,6 +37,28 @@ from protocol.problem import AllocationProblem
 
 NAN = math.nan
 VARIANTS = [Variant.PAPER, Variant.VECTOR]
+READINGS = [
+    Reading.parse(name)
+    for name in (
+        "default",
+        "invite-eligible",
+        "single-pass",
+        "resign",
+        "no-tiers",
+        "invite-eligible+single-pass+resign+no-tiers",
+    )
+]
+"""Today's reading, each other choice alone, and all four together (docs/readings.md)."""
+
+
+@st.composite
+def rule_sets(draw) -> Rules:
+    """A variant and a reading it takes (``vector`` reads only passes and tiers)."""
+    variant = draw(st.sampled_from(VARIANTS))
+    reading = draw(st.sampled_from(READINGS))
+    if variant is Variant.VECTOR:
+        reading = Reading(passes=reading.passes, tiers=reading.tiers)
+    return Rules(variant=variant, reading=reading)
 
 
 @st.composite
@@ -60,9 +83,9 @@ def agents_for(
     ]
 
 
-def solve(gain, value, required, variant=Variant.PAPER):
+def solve(gain, value, required, variant=Variant.PAPER, reading="default"):
     problem = AllocationProblem.from_gains(gain, value, required)
-    return solve_reference(problem, Rules(variant=variant))
+    return solve_reference(problem, Rules(variant=variant, reading=Reading.parse(reading)))
 
 
 # --- Eq. 20 -------------------------------------------------------------------------------
@@ -169,6 +192,97 @@ def test_deadlocked_targets_defer_the_lower_priority_one(variant):
     assert result.closed == {1}
 
 
+# --- the readings of the paper's open points (docs/readings.md) ------------------------------
+
+
+def test_reading_names_parse_and_print_back():
+    every = Reading.parse("no-tiers+resign+single-pass+invite-eligible")
+    assert every == Reading(invite="eligible", passes="single", resign=True, tiers=False)
+    assert every.name == "invite-eligible+single-pass+resign+no-tiers"
+    assert Reading.parse(every.name) == every
+    assert Reading.parse("default") == Reading() == Reading.parse("tiers+stay")
+    assert Reading().name == "default"
+    for reading in READINGS:
+        assert Reading.parse(reading.name) == reading
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [("two-pass", "unknown DCSDM reading 'two-pass'"), ("resign+stay", "two choices for resign")],
+)
+def test_reading_names_reject_unknown_and_contradictory_choices(text, message):
+    with pytest.raises(ValueError, match=message):
+        Reading.parse(text)
+
+
+@pytest.mark.parametrize("name", ["invite-eligible", "resign"])
+def test_the_vector_variant_refuses_the_readings_it_cannot_have(name):
+    with pytest.raises(ValueError, match="readings of paper only"):
+        Rules(variant=Variant.VECTOR, reading=Reading.parse(name))
+
+
+# T0 (200, N=2), T1 (100, N=1). UAV0 (90, 10) bids T0: 90 cos(10/90) = 89.4; UAV1 (60, 80) and
+# UAV2 (50, 70) bid T1: 58.5 and 52.7. UAV0 speaks for T0 with no other bidder; UAV1 for T1.
+BIDDERS_ONLY = ([[90, 10], [60, 80], [50, 70]], [200, 100], [2, 1])
+
+
+def test_bidders_only_leaves_a_target_to_the_next_epoch():
+    """Today's reading: T0 has no candidate in epoch 1; T1 commits, and in epoch 2 UAV2
+    (50 cos 0 = 50) bids on T0, becomes UAV0's candidate and fills it."""
+    result = solve(*BIDDERS_ONLY)
+    assert result.assignment == (0, 1, 0)
+    assert result.epochs == 2
+
+
+def test_invite_eligible_ranks_every_competing_uav_by_eq20_for_the_target():
+    """``invite-eligible``: UAV1 and UAV2 also offer T0, at 60 cos 1 = 32.4 and 50 cos 1 =
+    27.0; UAV1 won T1, so UAV0 invites UAV2 and both targets fill in one epoch."""
+    result = solve(*BIDDERS_ONLY, reading="invite-eligible")
+    assert result.assignment == (0, 1, 0)
+    assert result.epochs == 1
+    bids = {b.uav: b for b in result.records[0]}
+    assert bids[2].offers == ((0, pytest.approx(50 * math.cos(1), rel=1e-6)),)
+    assert bids[2].size_bytes == Bid(2, 0, 1, 1.0).size_bytes + 7  # a count, (target, C)
+    invitation = result.records[1][0]
+    assert (invitation.uav, invitation.target, invitation.invitees) == (0, 0, (2,))
+
+
+def test_single_pass_closes_what_its_epoch_left_unfilled():
+    """``single-pass``: T0 is offered in epoch 1 only, so it stays unstruck."""
+    result = solve(*BIDDERS_ONLY, reading="single-pass")
+    assert result.assignment == (None, 1, None)
+    assert (result.epochs, result.closed) == (1, {0})
+
+
+def test_a_spokesperson_that_cannot_fill_its_target_resigns_and_competes_on():
+    """T0 (200, N=2), T1 and T2 (100, N=1), sum N = N_u = 4 (one tier). Only UAV0 is eligible
+    for T0. Round 1: UAV0 wins T0 alone, UAV1 (70) beats UAV2 (60) on T1. Today UAV0 stays
+    stuck on T0, UAV2 takes T2 (10) in round 2 and UAV0 ends idle. With ``resign`` UAV0
+    gives T0 up at once and outbids UAV2 on T2 in round 2 (50 > 10)."""
+    gain = [[90, 80, 50], [NAN, 70, NAN], [NAN, 60, 10], [NAN, NAN, NAN]]
+    problem = AllocationProblem.from_gains(gain, [200, 100, 100], [2, 1, 1])
+    assert solve_reference(problem).assignment == (None, 1, 2, None)
+    rules = Rules(reading=Reading(resign=True))
+    state = initial_state(problem.value, problem.required, 4, rules)
+    state = advance(state, {k: own_record(state, k, problem.gain[k]) for k in range(4)})
+    assert state.resigned == {0: {0}} and state.spokes == {1: 1}
+    assert state.contending == {0, 2} and state.available == {0, 2}
+    assert own_record(state, 0, problem.gain[0]).target == 2  # never T0 again this epoch
+    assert solve_reference(problem, rules).assignment == (2, 1, None, None)
+
+
+def test_without_tiers_scarce_uavs_go_where_they_bid_best():
+    """The case of ``test_scarce_uavs_serve_the_high_value_target_first`` with ``no-tiers``:
+    UAV0 takes T0 (95), UAV1 T2 (90), and the 200-value T1 is left (Eq. 7 broken)."""
+    gain = [[95, 60, 10], [20, 70, 90], [50, 40, 30]]
+    problem = AllocationProblem.from_gains(gain, [100, 200, 100], [1, 2, 1])
+    result = solve_reference(problem, Rules(reading=Reading(tiers=False)))
+    assert result.assignment == (0, 2, None)
+    assert violations(problem, result.assignment, priority=False) == []
+    (breach,) = violations(problem, result.assignment)
+    assert "target 2" in breach  # T1, the higher-value target, left for lower ones
+
+
 def test_a_team_member_absent_at_confirmation_releases_the_team():
     """T0 needs 2; UAV1 accepts UAV0's invitation, then its confirmation never comes.
 
@@ -253,6 +367,27 @@ def test_a_bid_table_built_a_record_at_a_time_is_the_bid_table(problem, order, c
     assert incremental.folded == mask_of(range(problem.n_uavs))
 
 
+@given(problem=problems(max_uavs=40, max_targets=4), order=st.randoms(use_true_random=False))
+@settings(max_examples=50, deadline=None)
+def test_an_incremental_bid_table_keeps_every_bid_that_ranks_its_author_elsewhere(problem, order):
+    """``invite-eligible``: a bid with offers can matter on any target, so the agents never
+    prune it; bids without offers are pruned as before."""
+    rules = Rules(reading=Reading(invite="eligible"))
+    state = initial_state(problem.value, problem.required, problem.n_uavs, rules)
+    bucket = {k: own_record(state, k, problem.gain[k]) for k in range(problem.n_uavs)}
+    authors = list(bucket)
+    order.shuffle(authors)
+    incremental = _BidTable(state.available, bid_depth(problem.required))
+    for k in authors:
+        incremental.fold(1 << k, bucket)
+    assert mask_of(k for k, b in bucket.items() if b.offers) & ~incremental.mask == 0
+    kept = {k: bucket[k] for k in bits(incremental.mask)}
+    everyone = advance(state, bucket)
+    pruned = advance(state, kept, present=mask_of(range(problem.n_uavs)))
+    assert pruned.fingerprint == everyone.fingerprint
+    assert (pruned.spokes, pruned.ranking) == (everyone.spokes, everyone.ranking)
+
+
 @given(st.sets(st.integers(0, 3000), max_size=400))
 @settings(max_examples=200, deadline=None)
 def test_bits_lists_the_set_bits_in_order(indices):
@@ -286,11 +421,11 @@ def test_fingerprints_name_the_history():
 
 
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(problem=problems(), variant=st.sampled_from(VARIANTS))
-def test_reference_passes_the_checker_and_its_round_bound(problem, variant):
-    rules = Rules(variant=variant)
+@given(problem=problems(), rules=rule_sets())
+def test_reference_passes_the_checker_and_its_round_bound(problem, rules):
     result = solve_reference(problem, rules)
-    assert violations(problem, result.assignment) == []
+    # Without tiers Eq. 7 is not a rule of the decision, so it may be broken.
+    assert violations(problem, result.assignment, priority=rules.reading.tiers) == []
     assert result.rounds <= round_bound(problem.n_uavs, problem.n_targets, rules)
     for k, j in enumerate(result.assignment):
         if j is not None:
@@ -302,11 +437,11 @@ def test_reference_passes_the_checker_and_its_round_bound(problem, variant):
 @given(
     problem=problems(),
     seed=st.integers(0, 2**32 - 1),
-    variant=st.sampled_from(VARIANTS),
+    rules=rule_sets(),
     shared=st.booleans(),
 )
-def test_agents_reach_the_reference_decision_in_any_delivery_order(problem, seed, variant, shared):
-    config = DcsdmConfig(variant=variant)
+def test_agents_reach_the_reference_decision_in_any_delivery_order(problem, seed, rules, shared):
+    config = DcsdmConfig(variant=rules.variant, reading=rules.reading)
     reference = solve_reference(problem, config.rules)
     agents = agents_for(problem, config, shared=shared)
     run = run_loopback(agents, np.random.default_rng(seed))
@@ -331,17 +466,23 @@ def test_one_store_per_agent_changes_nothing(problem, seed):
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(problem=problems(), seed=st.integers(0, 2**32 - 1))
-def test_duplicated_and_reordered_deliveries_change_nothing(problem, seed):
-    reference = solve_reference(problem).assignment
-    run = run_loopback(agents_for(problem), np.random.default_rng(seed), duplicate_p=0.5)
+@given(problem=problems(), seed=st.integers(0, 2**32 - 1), reading=st.sampled_from(READINGS))
+def test_duplicated_and_reordered_deliveries_change_nothing(problem, seed, reading):
+    config = DcsdmConfig(reading=reading)
+    reference = solve_reference(problem, config.rules).assignment
+    run = run_loopback(agents_for(problem, config), np.random.default_rng(seed), duplicate_p=0.5)
     assert run.decisions == reference
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(problem=problems(), seed=st.integers(0, 2**32 - 1), drop=st.sampled_from([0.3, 0.7, 1.0]))
-def test_dropped_messages_never_stop_termination(problem, seed, drop):
-    config = DcsdmConfig()
+@given(
+    problem=problems(),
+    seed=st.integers(0, 2**32 - 1),
+    drop=st.sampled_from([0.3, 0.7, 1.0]),
+    reading=st.sampled_from(READINGS),
+)
+def test_dropped_messages_never_stop_termination(problem, seed, drop, reading):
+    config = DcsdmConfig(reading=reading)
     agents = agents_for(problem, config)
     run = run_loopback(agents, np.random.default_rng(seed), drop_p=drop)
     assert run.quiescent and all(run.finished)
