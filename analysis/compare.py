@@ -34,6 +34,12 @@ On each world eight methods decide:
   than the paper's;
 - ``optimum``: the exact maximum ``G*`` of the global benefit (MILP).
 
+A distributed DCSDM method can also run under another reading of the paper's open
+points (``protocol.dcsdm.Reading``, docs/readings.md): ``dcsdm:single-pass``,
+``dcsdm:invite-eligible+resign``, ``dcsdm-vector:no-tiers`` (:func:`parse_methods`).
+Such a method is one more rival, so the paired tests set today's reading against it:
+they say whether a reading changes G or Eq. 18 significantly.
+
 Scores (every method, the same arithmetic)
     ``G`` (the global benefit), ``ratio`` = G / G*, ``eq18`` (the paper's own score,
     Eq. 18), ``excess_cost`` = (G* - G) / (c sum L*), the shortfall in units of the
@@ -93,7 +99,7 @@ import csv
 import math
 import re
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from concurrent.futures import Executor
 from contextlib import closing
 from dataclasses import asdict, dataclass, field, fields
@@ -113,7 +119,8 @@ from analysis.pso import pso, vpso
 from analysis.sweep import MAX_RUNS, journaled, read_journal
 from netsim.engagement import compute_engagement
 from netsim.errors import UserError
-from netsim.runner import RunConfig, run
+from netsim.runner import RunConfig, dcsdm_rules, run
+from protocol.dcsdm import DEFAULT_READING
 from protocol.problem import AllocationProblem, Assignment
 from scenarios.builtin import get_scenario
 
@@ -177,6 +184,9 @@ METRICS = (
 )
 """The per-trial columns summarised as mean and 95 % interval."""
 
+READABLE = ("dcsdm", "dcsdm-vector")
+"""The methods that take a reading (``METHOD:READING``)."""
+
 TESTED = ("G", "eq18")
 """The scores the paired tests compare."""
 
@@ -223,6 +233,47 @@ def parse_sizes(text: str) -> tuple[str, ...]:
     return tuple(sizes)
 
 
+def split_method(method: str) -> tuple[str, str]:
+    """``(base, reading)`` of a method name: ``dcsdm:single-pass`` -> ``("dcsdm",
+    "single-pass")``; a method without a reading has the default one."""
+    base, _, reading = method.partition(":")
+    return base, reading or DEFAULT_READING
+
+
+def check_method(method: str) -> str:
+    """The canonical name of ``method``: one of :data:`METHODS`, or a method of
+    :data:`READABLE` with a reading (``dcsdm:resign+single-pass`` -> its
+    ``Reading.name`` order, ``dcsdm:default`` -> ``dcsdm``).
+
+    Raises
+    ------
+    UserError : an unknown method, a reading on a method that takes none, or a reading
+        the method cannot have.
+    """
+    base, reading = split_method(method.strip())
+    if base not in METHODS:
+        raise UserError(f"--methods: unknown method {base!r} (choose from {', '.join(METHODS)})")
+    if ":" not in method:
+        return base
+    if base not in READABLE:
+        raise UserError(f"--methods {method}: only {', '.join(READABLE)} take a reading")
+    name = dcsdm_rules(base, reading).reading.name
+    return base if name == DEFAULT_READING else f"{base}:{name}"
+
+
+def parse_methods(text: str) -> tuple[str, ...]:
+    """Parse ``--methods`` (``dcsdm,dcsdm:single-pass,optimum``) into canonical names.
+
+    Raises
+    ------
+    UserError : a method :func:`check_method` refuses, or one given twice.
+    """
+    methods = tuple(check_method(part) for part in text.split(","))
+    if len(set(methods)) != len(methods):
+        raise UserError(f"--methods repeats a method: {text}")
+    return methods
+
+
 def parse_worlds(text: str) -> tuple[str, ...]:
     """Parse ``--worlds`` (``random,scarce``) into world family names, in the given order.
 
@@ -249,7 +300,7 @@ class Task:
     size : ``NUxNT``.
     trial : the scenario's seed, the run seed of the distributed methods and the seed
         of the PSO variants.
-    method : one of :data:`METHODS`.
+    method : one of :data:`METHODS`, or ``METHOD:READING`` (:func:`check_method`).
     pso : swarm settings of the PSO variants.
     """
 
@@ -283,6 +334,40 @@ class Score:
     excess_cost: float | None
     struck_share: float
     violations: int
+
+
+PAPER_TABLE_3: Mapping[int, tuple[int, ...]] = MappingProxyType(
+    {1: (5, 7, 14), 2: (1, 15), 3: (18,), 4: (9, 20), 5: (2, 8)}
+)
+"""The paper's Table 3 (section 5.1): target number -> the numbers of the UAVs on it."""
+
+
+def paper_table3(problem: AllocationProblem) -> Assignment:
+    """The paper's Table 3 decision as an assignment of ``problem``.
+
+    Parameters
+    ----------
+    problem : the ``paper`` scenario's problem (its UAV and target ids are the paper's
+        numbers; the start layout is ours, Fig. 8 not being in the text, so the same
+        numbers stand for other positions: docs/model.md).
+
+    Returns
+    -------
+    UAV k's target index, or None for the ten UAVs Table 3 leaves in reserve.
+
+    Raises
+    ------
+    ValueError : ``problem`` lacks one of Table 3's UAV or target numbers.
+    """
+    uav_index = {u: k for k, u in enumerate(problem.uav_ids)}
+    target_index = {t: j for j, t in enumerate(problem.target_ids)}
+    assignment: list[int | None] = [None] * problem.n_uavs
+    for target, uavs in PAPER_TABLE_3.items():
+        for uav in uavs:
+            if uav not in uav_index or target not in target_index:
+                raise ValueError(f"Table 3's UAV {uav} on T{target} is not in this problem")
+            assignment[uav_index[uav]] = target_index[target]
+    return tuple(assignment)
 
 
 def _strikable(problem: AllocationProblem, assignment: Assignment) -> Assignment:
@@ -351,11 +436,13 @@ def run_task(task: Task) -> dict[str, Any]:
     network: dict[str, Any] = dict.fromkeys(
         ("converged", "decision_time_s", "transmissions", "bytes")
     )
-    if task.method in DISTRIBUTED:
+    base, reading = split_method(task.method)
+    if base in DISTRIBUTED:
         start = time.perf_counter()
         config = RunConfig(
             scenario=task.scenario,
-            protocol=task.method,
+            protocol=base,
+            dcsdm_reading=reading,
             seed=task.trial,
             fly=False,
             # Every method decides on the t = 0 problem (mobility is a study of its own).
@@ -442,12 +529,15 @@ def plan(
             f"--trials {trials} makes {tasks} tasks (worlds x sizes x trials x methods); "
             f"a comparison holds at most {MAX_RUNS}"
         )
-    unknown = [m for m in methods if m not in METHODS]
-    if unknown or not methods:
+    if not methods:
         raise UserError(f"methods must be among {', '.join(METHODS)}, got {list(methods)}")
+    for method in methods:
+        if check_method(method) != method:
+            raise UserError(f"method {method!r} is not a canonical name ({check_method(method)})")
     if not worlds or any(w not in WORLDS for w in worlds):
         raise UserError(f"worlds must be among {', '.join(WORLDS)}, got {list(worlds)}")
-    ordered_methods = [m for m in METHODS if m in methods]
+    # METHODS order; a method's readings right after it, in the order given.
+    ordered_methods = sorted(methods, key=lambda m: METHODS.index(split_method(m)[0]))
     return [
         Task(w, s, k, m, pso_settings)
         for w in worlds
@@ -474,7 +564,7 @@ def run_compare(
     ----------
     sizes : ``NUxNT`` names (see :func:`parse_sizes`).
     trials : trials per world and size (seeds ``0 .. trials - 1``).
-    methods : a subset of :data:`METHODS`.
+    methods : a subset of :data:`METHODS`, and readings of :data:`READABLE` ones.
     executor : where tasks go (see :func:`analysis.sweep.open_executor`); None = here.
     progress : show a progress bar on stderr.
     worlds : a subset of :data:`WORLDS`.
@@ -488,7 +578,7 @@ def run_compare(
     Returns
     -------
     One row per (world, size, trial, method), sorted in that order (worlds and sizes
-    as given, methods in :data:`METHODS` order).
+    as given, methods in :data:`METHODS` order, each one's readings after it).
     """
     tasks = plan(sizes, trials, methods, worlds, pso_settings)
     order = {task_key(asdict(t)): k for k, t in enumerate(tasks)}
@@ -647,7 +737,7 @@ def summarise(rows: Sequence[dict[str, Any]]) -> list[Summary]:
                 violation_trials=sum(r["violations"] > 0 for r in members),
                 converged_share=(
                     sum(bool(r["converged"]) for r in members) / n
-                    if method in DISTRIBUTED
+                    if split_method(method)[0] in DISTRIBUTED
                     else None
                 ),
             )
@@ -794,6 +884,11 @@ def _cell(interval: Interval, fmt: str, scale: float = 1.0, spread: bool = True)
     return text if half is None or not spread else f"{text}+-{format(scale * half, fmt)}"
 
 
+def _name_width(names: Iterable[str]) -> int:
+    """The width of a method column: 14, or one more than the longest name (a reading)."""
+    return max(14, *(len(n) + 1 for n in names))
+
+
 def format_table(summaries: Sequence[Summary]) -> str:
     """The printed comparison table, one line per (world, size, method).
 
@@ -803,8 +898,9 @@ def format_table(summaries: Sequence[Summary]) -> str:
     transmissions, mean kilobytes sent, mean wall time (ms); "-" where a column does
     not apply.
     """
+    w = _name_width(s.method for s in summaries)
     header = (
-        f"{'world':<12}{'size':<7}{'method':<14}{'G/G*':>16}{'excess%':>14}{'struck%':>10}"
+        f"{'world':<12}{'size':<7}{'method':<{w}}{'G/G*':>16}{'excess%':>14}{'struck%':>10}"
         f"{'viol':>11}{'best':>6}{'=G*':>6}{'conv':>6}{'dec_ms':>8}{'msgs':>8}{'kB':>8}"
         f"{'wall_ms':>9}"
     )
@@ -814,7 +910,7 @@ def format_table(summaries: Sequence[Summary]) -> str:
         conv = "-" if s.converged_share is None else format(s.converged_share, ".0%")
         best = "-" if s.best_share is None else format(s.best_share, ".0%")
         lines.append(
-            f"{s.world:<12}{s.size:<7}{s.method:<14}{_cell(m['ratio'], '.4f'):>16}"
+            f"{s.world:<12}{s.size:<7}{s.method:<{w}}{_cell(m['ratio'], '.4f'):>16}"
             f"{_cell(m['excess_cost'], '.1f', 100):>14}{_cell(m['struck_share'], '.0f', 100):>10}"
             f"{_cell(m['violations'], '.1f'):>11}{best:>6}{s.optimal_share:>6.0%}"
             f"{conv:>6}{_cell(m['decision_time_s'], '.0f', 1e3, spread=False):>8}"
@@ -846,15 +942,16 @@ def format_worlds(rows: Sequence[dict[str, Any]]) -> str:
 def format_tests(tests: Sequence[PairedTest]) -> str:
     """The paired tests, one line per (world, size, metric, rival): wins/losses/ties of
     DCSDM, median difference, p, Holm-adjusted p and the verdict."""
+    w = _name_width(t.rival for t in tests)
     header = (
-        f"{'world':<12}{'size':<7}{'metric':<7}{'rival':<14}{'n':>4}{'W/L/T':>10}"
+        f"{'world':<12}{'size':<7}{'metric':<7}{'rival':<{w}}{'n':>4}{'W/L/T':>10}"
         f"{'median d':>11}{'p':>10}{'p_holm':>10}  verdict"
     )
     lines = [header, "-" * len(header)]
     for t in tests:
         wlt = f"{t.wins}/{t.losses}/{t.ties}"
         lines.append(
-            f"{t.world:<12}{t.size:<7}{t.metric:<7}{t.rival:<14}{t.n:>4}{wlt:>10}"
+            f"{t.world:<12}{t.size:<7}{t.metric:<7}{t.rival:<{w}}{t.n:>4}{wlt:>10}"
             f"{t.median_difference:>11.2f}{t.p_value:>10.2g}{t.p_holm:>10.2g}  {t.verdict}"
         )
     return "\n".join(lines)
@@ -913,6 +1010,16 @@ _COLOUR = {
 }
 """One colour per method, the same in every panel; the optimum is the reference line.
 A repaired swarm takes the lighter sibling of its paper-faithful colour."""
+
+_READING_COLOURS = ("tab:brown", "tab:olive", "tab:gray", "gold", "navy", "lime", "teal")
+"""Colours of the readings a study adds (``METHOD:READING``), in the order they appear."""
+
+
+def _colours(methods: Iterable[str]) -> dict[str, str]:
+    """A colour for each method: its own, or the next reading colour (cycled)."""
+    readings = [m for m in dict.fromkeys(methods) if m not in _COLOUR]
+    extra = {m: _READING_COLOURS[k % len(_READING_COLOURS)] for k, m in enumerate(readings)}
+    return {**_COLOUR, **extra}
 
 
 @dataclass(frozen=True)
@@ -988,7 +1095,10 @@ def _distributions(
     """Draw one panel: per size, a box and the trials' points for each method."""
     from analysis.plots import label_log_axis
 
-    methods = [m for m in panel.methods if any(r["method"] == m for r in rows)]
+    colours = _colours(r["method"] for r in rows)
+    methods = [
+        m for m in dict.fromkeys(r["method"] for r in rows) if split_method(m)[0] in panel.methods
+    ]
     slot = _GROUP_WIDTH / max(len(methods), 1)
     values_shown = []
     for group, size in enumerate(sizes):
@@ -1004,7 +1114,7 @@ def _distributions(
             values = np.array([r[panel.column] for r in own], dtype=float)
             values_shown.append(values)
             x = group + (k - (len(methods) - 1) / 2) * slot
-            colour = _COLOUR[method]
+            colour = colours[method]
             ax.boxplot(
                 values,
                 positions=[x],
@@ -1115,17 +1225,21 @@ def compare_figure(
         if p.column in columns
         and (
             p.reference is not None
-            or any(r["method"] in p.methods and r[p.column] is not None for r in rows)
+            or any(
+                split_method(r["method"])[0] in p.methods and r[p.column] is not None for r in rows
+            )
         )
     ]
     if not panels:
         return None
+    colours = _colours(r["method"] for r in rows)
     present = [
         m
-        for m in _COLOUR
-        if any(r["method"] == m for r in rows) and any(m in p.methods for p in panels)
+        for m in colours
+        if any(r["method"] == m for r in rows)
+        and any(split_method(m)[0] in p.methods for p in panels)
     ]
-    widths = [max(1, sum(m in p.methods for m in present)) for p in panels]
+    widths = [max(1, sum(split_method(m)[0] in p.methods for m in present)) for p in panels]
     figure = Figure(
         figsize=(min(MAX_WIDTH_IN, 2.0 + 0.55 * len(sizes) * sum(widths)), 1.9 + 2.9 * len(worlds)),
         layout="constrained",
@@ -1138,7 +1252,7 @@ def compare_figure(
             _distributions(ax, rows, world, panel, sizes)
     for ax in axes[-1]:
         ax.set_xlabel("size (UAVs x targets)", fontsize=9)
-    handles = [Patch(facecolor=_COLOUR[m], alpha=0.6, label=m) for m in present]
+    handles = [Patch(facecolor=colours[m], alpha=0.6, label=m) for m in present]
     if any(p.reference is not None for p in panels):
         line = Line2D([], [], color="black", linestyle="--", label="optimum (G/G* 1, excess 0)")
         handles.append(line)

@@ -87,6 +87,7 @@ FIELDS: dict[str, tuple[str, tuple[type, ...]]] = {
     "round_timeout_s": ("round_timeout", (int, float)),
     "resend_interval_s": ("resend_interval", (int, float)),
     "relay": ("relay", (str,)),
+    "dcsdm_reading": ("dcsdm_reading", (str,)),
     "transport": ("transport", (str,)),
     "kills": ("kill", (list,)),
     "static_topology": ("static_topology", (bool,)),

@@ -60,7 +60,7 @@ from netsim.simulation import SimResult, commit_times_s, simulate
 from netsim.topology import build_topology
 from protocol.base import Agent
 from protocol.cbaa import CbaaAgent, CbaaConfig, filled_assignment, sequential_greedy, slot_targets
-from protocol.dcsdm import Rules, Variant, solve_reference
+from protocol.dcsdm import DEFAULT_READING, Reading, Rules, Variant, solve_reference
 from protocol.dcsdm_agent import DcsdmAgent, DcsdmConfig, Relay
 from protocol.gossip import SharedRounds
 from protocol.pacing import PacingConfig
@@ -133,6 +133,8 @@ class RunConfig:
     round_timeout_s, resend_interval_s : DCSDM agent timing (see ``DcsdmConfig``).
     relay : which DCSDM agents forward others' records: ``all`` (default) or
         ``backbone`` (``protocol.dcsdm_agent``, "Who relays"). DCSDM only.
+    dcsdm_reading : how DCSDM reads the paper's open points, a name of
+        ``protocol.dcsdm.Reading.parse`` (default ``default``: today's; docs/readings.md).
     transport : when the agents put frames on a shared radio: ``paced`` (default:
         RFC 5148 jitter and a share of the medium, ``protocol.pacing``) or ``flood`` (at
         once, in lockstep with the neighbours, as before). Without a MAC both are the same.
@@ -184,6 +186,7 @@ class RunConfig:
     round_timeout_s: float = DcsdmConfig.round_timeout_s
     resend_interval_s: float = DcsdmConfig.resend_interval_s
     relay: str = DcsdmConfig.relay.value
+    dcsdm_reading: str = DEFAULT_READING
     transport: str = "paced"
     log_transmissions: bool = False
     fly: bool = True
@@ -484,6 +487,12 @@ def check_protocol_options(config: RunConfig, protocols: Sequence[str]) -> None:
             f"--relay chooses which DCSDM agents forward records; {who} has no such "
             "choice: leave it out"
         )
+    if changed("dcsdm_reading"):
+        if not any(p in ("dcsdm", "dcsdm-vector") for p in protocols):
+            raise UserError(f"--dcsdm-reading chooses DCSDM's rules; {who} has none: leave it out")
+        for p in protocols:
+            if p in ("dcsdm", "dcsdm-vector"):
+                dcsdm_rules(p, config.dcsdm_reading)
     if one_hop and changed("sifs_s", "ack_bytes", "retry_limit", "cw_max_slots"):
         raise UserError(
             "--sifs, --ack-bytes, --retry-limit and --cw-max shape CSMA's acknowledged "
@@ -503,10 +512,26 @@ def topology_spec(config: RunConfig, scenario: Scenario) -> str:
     return f"disk:{config.channel().radio_range_m:.6g}"
 
 
+def dcsdm_rules(protocol: str, reading: str = DEFAULT_READING) -> Rules:
+    """The rules of ``dcsdm`` or ``dcsdm-vector`` under the reading named ``reading``.
+
+    Raises
+    ------
+    UserError : the name is unknown, or a reading the variant cannot have.
+    """
+    variant = Variant.VECTOR if protocol == "dcsdm-vector" else Variant.PAPER
+    try:
+        return Rules(variant=variant, reading=Reading.parse(reading))
+    except ValueError as err:
+        raise UserError(f"--dcsdm-reading {reading}: {err}") from None
+
+
 def dcsdm_config(protocol: str, config: RunConfig) -> DcsdmConfig:
     """The DCSDM agent knobs of ``config`` for ``dcsdm`` or ``dcsdm-vector``."""
+    rules = dcsdm_rules(protocol, config.dcsdm_reading)
     return DcsdmConfig(
-        variant=Variant.VECTOR if protocol == "dcsdm-vector" else Variant.PAPER,
+        variant=rules.variant,
+        reading=rules.reading,
         mtu_bytes=config.mtu_bytes,
         round_timeout_s=config.round_timeout_s,
         max_round_timeout_s=max(DcsdmConfig.max_round_timeout_s, config.round_timeout_s),
@@ -575,11 +600,13 @@ def build_agents(
     raise UserError(f"unknown protocol {protocol!r} (choose from {', '.join(PROTOCOLS)})")
 
 
-def reference_assignment(protocol: str, problem: AllocationProblem) -> Assignment:
-    """What ``protocol`` decides with perfect information (its agents' target)."""
+def reference_assignment(
+    protocol: str, problem: AllocationProblem, reading: str = DEFAULT_READING
+) -> Assignment:
+    """What ``protocol`` decides with perfect information (its agents' target); DCSDM
+    under the reading named ``reading``."""
     if protocol in ("dcsdm", "dcsdm-vector"):
-        variant = Variant.VECTOR if protocol == "dcsdm-vector" else Variant.PAPER
-        return solve_reference(problem, Rules(variant=variant)).assignment
+        return solve_reference(problem, dcsdm_rules(protocol, reading)).assignment
     winners = sequential_greedy(problem)
     return filled_assignment(winners, slot_targets(problem.required), problem.n_uavs)
 
@@ -682,7 +709,7 @@ def run(config: RunConfig) -> RunResult:
     lost = [k for k, alive in enumerate(sim.alive) if not alive and assignment[k] is None]
     evaluation = evaluate(problem, assignment, optimum.G, lost=lost)
     partition = _partition_report(problem, assignment, first.agents, sim)
-    reference = reference_assignment(config.protocol, problem)
+    reference = reference_assignment(config.protocol, problem, config.dcsdm_reading)
     mission = None
     if config.fly:
         mission = fly_mission(

@@ -43,6 +43,7 @@ from analysis.compare import (
     format_tests,
     format_worlds,
     paired_tests,
+    parse_methods,
     parse_sizes,
     parse_worlds,
     plan,
@@ -90,6 +91,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="comma-separated world families among %(default)s (default: all)",
     )
     p.add_argument(
+        "--methods",
+        type=nonempty,
+        default=",".join(METHODS),
+        help="comma-separated methods among %(default)s, and readings of dcsdm or "
+        "dcsdm-vector as METHOD:READING (dcsdm:single-pass, dcsdm:invite-eligible+resign; "
+        "docs/readings.md), each tested against dcsdm (default: all methods)",
+    )
+    p.add_argument(
         "--out",
         type=nonempty,
         metavar="DIR",
@@ -123,7 +132,7 @@ def main(args: argparse.Namespace) -> int:
     """Run the comparison, write its files and print the tables; returns the exit status."""
     sizes = parse_sizes(args.sizes)
     worlds = parse_worlds(args.worlds)
-    methods = [m for m in METHODS if not (args.no_pso and m in SLOW)]
+    methods = [m for m in parse_methods(args.methods) if not (args.no_pso and m in SLOW)]
     settings = FAST_PSO if args.fast else PSOSettings()
     for size in sizes:
         n_uavs, n_targets = map(int, size.split("x"))

@@ -94,6 +94,15 @@ def add_fixed_options(p: argparse.ArgumentParser) -> None:
         "chosen from the neighbour lists they exchange (default %(default)s)",
     )
     p.add_argument(
+        "--dcsdm-reading",
+        type=nonempty,
+        default=DEFAULTS.dcsdm_reading,
+        metavar="NAME[+NAME...]",
+        help="how DCSDM reads the paper's open points: default, or any of invite-eligible, "
+        "single-pass, resign, no-tiers joined by + (docs/readings.md) "
+        "(default: default, today's reading)",
+    )
+    p.add_argument(
         "--transport",
         choices=TRANSPORTS,
         default=DEFAULTS.transport,
@@ -274,6 +283,7 @@ def fixed_options(args: argparse.Namespace) -> dict[str, Any]:
         "round_timeout_s": args.round_timeout,
         "resend_interval_s": args.resend_interval,
         "relay": args.relay,
+        "dcsdm_reading": args.dcsdm_reading,
         "transport": args.transport,
         "mtu_bytes": args.mtu,
         "static_topology": args.static_topology,
