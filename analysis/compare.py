@@ -257,7 +257,7 @@ def check_method(method: str) -> str:
         return base
     if base not in READABLE:
         raise UserError(f"--methods {method}: only {', '.join(READABLE)} take a reading")
-    name = dcsdm_rules(base, reading).reading.name
+    name = dcsdm_rules(base, reading, f"--methods {base}:").reading.name
     return base if name == DEFAULT_READING else f"{base}:{name}"
 
 
@@ -537,7 +537,7 @@ def plan(
     if not worlds or any(w not in WORLDS for w in worlds):
         raise UserError(f"worlds must be among {', '.join(WORLDS)}, got {list(worlds)}")
     # METHODS order; a method's readings right after it, in the order given.
-    ordered_methods = sorted(methods, key=lambda m: METHODS.index(split_method(m)[0]))
+    ordered_methods = sorted(methods, key=lambda m: (METHODS.index(split_method(m)[0]), ":" in m))
     return [
         Task(w, s, k, m, pso_settings)
         for w in worlds

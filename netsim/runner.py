@@ -512,18 +512,21 @@ def topology_spec(config: RunConfig, scenario: Scenario) -> str:
     return f"disk:{config.channel().radio_range_m:.6g}"
 
 
-def dcsdm_rules(protocol: str, reading: str = DEFAULT_READING) -> Rules:
+def dcsdm_rules(
+    protocol: str, reading: str = DEFAULT_READING, option: str = "--dcsdm-reading "
+) -> Rules:
     """The rules of ``dcsdm`` or ``dcsdm-vector`` under the reading named ``reading``.
 
     Raises
     ------
-    UserError : the name is unknown, or a reading the variant cannot have.
+    UserError : the name is unknown, or a reading the variant cannot have (the message
+        is ``option`` followed by ``reading``).
     """
     variant = Variant.VECTOR if protocol == "dcsdm-vector" else Variant.PAPER
     try:
         return Rules(variant=variant, reading=Reading.parse(reading))
     except ValueError as err:
-        raise UserError(f"--dcsdm-reading {reading}: {err}") from None
+        raise UserError(f"{option}{reading}: {err}") from None
 
 
 def dcsdm_config(protocol: str, config: RunConfig) -> DcsdmConfig:

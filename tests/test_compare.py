@@ -25,9 +25,12 @@ from analysis.compare import (
     claim_table,
     compare_figure,
     format_table,
+    format_tests,
     holm,
     mean_interval,
     paired_tests,
+    paper_table3,
+    parse_methods,
     parse_sizes,
     parse_worlds,
     run_compare,
@@ -35,6 +38,7 @@ from analysis.compare import (
     score,
     summarise,
 )
+from analysis.objective import violations
 from analysis.optimum import brute_force_optimum, optimal_assignment
 from analysis.plots import DPI, MAX_WIDTH_PX
 from analysis.pso import pso, vpso
@@ -43,6 +47,7 @@ from netsim.cli import main as cli_main
 from netsim.commands import compare as compare_cmd
 from netsim.engagement import compute_engagement
 from netsim.errors import UserError
+from protocol.dcsdm import Reading, Rules, solve_reference
 from protocol.problem import AllocationProblem
 from scenarios.builtin import get_scenario
 
@@ -495,3 +500,104 @@ def test_the_command_resumes_its_own_study_and_refuses_another(tmp_path, capsys)
     assert cli_main([*two_trials, "--force"]) == 0
     journal = (out / "rows.jsonl").read_text().splitlines()
     assert len(journal) == 2 * (len(METHODS) - len(SLOW))  # --force started afresh
+
+
+# --- readings of DCSDM as methods (docs/readings.md) ------------------------------------------
+
+
+def test_methods_take_readings_by_their_canonical_names():
+    assert parse_methods("dcsdm, dcsdm:resign+single-pass,dcsdm-vector:no-tiers,optimum") == (
+        "dcsdm",
+        "dcsdm:single-pass+resign",
+        "dcsdm-vector:no-tiers",
+        "optimum",
+    )
+    assert parse_methods("dcsdm:default") == ("dcsdm",)
+    for bad, message in [
+        ("dcsdm,dcsdm:default", "repeats"),
+        ("pso:resign", "only dcsdm, dcsdm-vector take a reading"),
+        ("dcsdm:two-pass", "unknown DCSDM reading 'two-pass'"),
+        ("dcsdm-vector:resign", "readings of paper only"),
+        ("nosuch", "unknown method 'nosuch'"),
+    ]:
+        with pytest.raises(UserError, match=message):
+            parse_methods(bad)
+
+
+def test_a_study_orders_each_methods_readings_after_it():
+    methods = ("optimum", "dcsdm:resign", "cbaa", "dcsdm", "dcsdm:single-pass")
+    tasks = analysis.compare.plan(("6x3",), 1, methods, ("random",), TINY)
+    assert [t.method for t in tasks] == [
+        "dcsdm",
+        "dcsdm:resign",
+        "dcsdm:single-pass",
+        "cbaa",
+        "optimum",
+    ]
+    with pytest.raises(UserError, match="canonical"):
+        analysis.compare.plan(("6x3",), 1, ("dcsdm:resign+single-pass",), ("random",), TINY)
+
+
+def test_a_reading_row_is_the_simulated_run_of_that_reading():
+    """On ``random:8x4:2`` a single pass leaves a target that a second epoch fills: the
+    row of ``dcsdm:single-pass`` scores its reference decision, below today's."""
+    problem = compute_engagement(get_scenario("random:8x4:2")).problem
+    optimum = optimal_assignment(problem)
+    today, single = (run_task(Task("random", "8x4", 2, m)) for m in ("dcsdm", "dcsdm:single-pass"))
+    assert today["converged"] and single["converged"]
+    single_pass = solve_reference(problem, Rules(reading=Reading(passes="single")))
+    assert single["G"] == pytest.approx(score(problem, single_pass.assignment, optimum).G)
+    assert single["struck_share"] < today["struck_share"] == 1.0
+    assert single["G"] < today["G"]
+
+
+def test_paired_tests_say_whether_a_reading_changes_g():
+    today = [10.0, 9.0, 8.5, 7.0, 9.9, 10.2, 8.8, 9.4, 9.1, 8.0]
+    rows = [hand_row(k, "dcsdm", g) for k, g in enumerate(today)]
+    rows += [hand_row(k, "dcsdm:single-pass", g - 1.0 - k / 10) for k, g in enumerate(today)]
+    rows += [hand_row(k, "dcsdm:resign", g) for k, g in enumerate(today)]
+    tests = {(t.metric, t.rival): t for t in paired_tests(rows)}
+    assert tests[("G", "dcsdm:single-pass")].verdict == "DCSDM better"
+    assert tests[("eq18", "dcsdm:single-pass")].wins == 10
+    assert tests[("G", "dcsdm:resign")].verdict == "no difference shown"
+    lines = format_tests(list(tests.values())).splitlines()
+    assert all("dcsdm:single-pass " in line for line in lines if "single" in line)
+    summary = {s.method: s for s in summarise(rows)}
+    assert summary["dcsdm:resign"].converged_share is not None  # a distributed method
+    figure = compare_figure(rows)
+    gids = {gid for ax in figure.axes for gid in strips(ax)}
+    assert f"{rows[0]['world']}/ratio/{rows[0]['size']}/dcsdm:single-pass" in gids
+
+
+def test_the_command_refuses_an_unknown_reading_with_one_line(capsys, tmp_path):
+    argv = ["compare", "--methods", "dcsdm,dcsdm:two-pass", "--out", str(tmp_path / "c")]
+    assert cli_main(argv) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and err.startswith("netsim: error: --methods dcsdm:two-pass: unknown")
+    assert err.count("\n") == 1 and not (tmp_path / "c").exists()
+
+
+def test_the_paper_table_3_decision_over_fills_t1_and_t5_and_scores_below_every_reading():
+    """Table 3 sends 3 UAVs to T1 (N=2) and 2 to T5 (N=1). Under G the extra members only
+    cost path; Eq. 18 credits each its net gain a = V_j / N_j - c L, so it exceeds G by
+    the extra members' shares plus nothing else (their path is in both)."""
+    problem = compute_engagement(get_scenario("paper")).problem
+    optimum = optimal_assignment(problem)
+    table3 = paper_table3(problem)
+    counts = {t: table3.count(problem.target_ids.index(t)) for t in problem.target_ids}
+    assert counts == {1: 3, 2: 2, 3: 1, 4: 2, 5: 2}
+    assert violations(problem, table3) == [
+        "target 1 over-filled: 3 UAVs, 2 required",
+        "target 5 over-filled: 2 UAVs, 1 required",
+    ]
+    scored = score(problem, table3, optimum)
+    extra = sum(
+        (counts[t] - problem.required[j]) * problem.value[j] / problem.required[j]
+        for j, t in enumerate(problem.target_ids)
+    )
+    assert scored.eq18 - scored.G == pytest.approx(extra)
+    assert scored.struck_share == 1.0 and scored.G < optimum.G
+    for name in ("default", "invite-eligible", "single-pass", "resign", "no-tiers"):
+        ours = solve_reference(problem, Rules(reading=Reading.parse(name))).assignment
+        assert violations(problem, ours) == []
+        assert scored.G < score(problem, ours, optimum).G <= optimum.G + 1e-9

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -10,6 +11,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from analysis.objective import violations
+from netsim.cli import main as cli_main
 from protocol.dcsdm import (
     Bid,
     Confirm,
@@ -219,6 +221,32 @@ def test_reading_names_reject_unknown_and_contradictory_choices(text, message):
 def test_the_vector_variant_refuses_the_readings_it_cannot_have(name):
     with pytest.raises(ValueError, match="readings of paper only"):
         Rules(variant=Variant.VECTOR, reading=Reading.parse(name))
+
+
+@pytest.mark.parametrize(
+    ("argv", "error"),
+    [
+        (["--dcsdm-reading", "two-pass"], "--dcsdm-reading two-pass: unknown DCSDM reading"),
+        (["--protocol", "cbaa", "--dcsdm-reading", "resign"], "cbaa has none: leave it out"),
+        (["--protocol", "dcsdm-vector", "--dcsdm-reading", "resign"], "readings of paper only"),
+    ],
+)
+def test_the_command_line_refuses_a_reading_it_cannot_run_with_one_line(argv, error, capsys):
+    assert cli_main(["run", "--scenario", "swarmA", "--no-record", *argv]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and err.startswith("netsim: error: ") and error in err
+    assert err.count("\n") == 1
+
+
+def test_a_run_under_a_reading_reaches_that_readings_reference(capsys):
+    assert cli_main(["run", "--scenario", "random:8x4:2", "--no-record", "--json"]) == 0
+    today = json.loads(capsys.readouterr().out)
+    argv = ["run", "--scenario", "random:8x4:2", "--dcsdm-reading", "single-pass"]
+    assert cli_main([*argv, "--no-record", "--json"]) == 0
+    single = json.loads(capsys.readouterr().out)
+    assert single["config"]["dcsdm_reading"] == "single-pass"
+    assert single["converged"] and single["reference"]["matches"]
+    assert single["benefit"]["G"] < today["benefit"]["G"]
 
 
 # T0 (200, N=2), T1 (100, N=1). UAV0 (90, 10) bids T0: 90 cos(10/90) = 89.4; UAV1 (60, 80) and
