@@ -10,9 +10,10 @@ Prints, per reading and world family: the worlds whose decision differs from tod
 reading, mean G/G*, the worlds on which every target is struck, Eq. 7 breaches, and the
 reference's mean rounds, epochs, records and record bytes (what must cross the network
 at the least; ``netsim compare --methods dcsdm,dcsdm:READING,...`` gives the simulated
-frames). Then the paired Wilcoxon tests of today's reading against each other one
-(``analysis.compare.paired_tests``: per family and size, Holm-adjusted), and the paper's
-Table 3 scored beside every reading's decision on ``paper``.
+frames); mean G/G* per reading, family and size. Then the paired Wilcoxon tests of
+today's reading against each other one (``analysis.compare.paired_tests``: per family
+and size, Holm-adjusted), and the paper's Table 3 scored beside every reading's
+decision on ``paper``.
 
 Run: ``python bench/bench_readings.py [--trials 20]`` (20: 183 worlds, about a minute on
 one core, the MILP optimum of every world included).
@@ -121,6 +122,25 @@ def format_readings(rows: Sequence[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+def format_ratios(rows: Sequence[dict[str, Any]]) -> str:
+    """Mean G/G* per reading (rows) and drawn world family and size (columns)."""
+    cells = [(w, s) for w in WORLDS for s in SIZES]
+    lines = [f"{'reading':<30}" + "".join(f"{w[:6] + ' ' + s:>15}" for w, s in cells)]
+    for reading in READINGS:
+        means = [
+            np.mean(
+                [
+                    r["ratio"]
+                    for r in rows
+                    if (r["reading"], r["world"], r["size"]) == (reading, w, s)
+                ]
+            )
+            for w, s in cells
+        ]
+        lines.append(f"{reading:<30}" + "".join(f"{m:>15.4f}" for m in means))
+    return "\n".join(lines)
+
+
 def format_table3() -> str:
     """The paper's Table 3 beside the optimum and every reading's decision on ``paper``."""
     problem = compute_engagement(get_scenario("paper")).problem
@@ -146,6 +166,8 @@ def main() -> None:
     rows = measure(args.trials)
     drawn = [r for r in rows if r["world"] != "named"]
     print(format_readings(rows))
+    print()
+    print(format_ratios(drawn))
     print()
     print(format_tests(paired_tests(drawn)))
     print()
