@@ -150,7 +150,8 @@ In practice a decision takes a few epochs (docs/protocol.md).
 
 Record sizes (bytes, what :attr:`size_bytes` counts): every record starts with
 the author (u16) and a kind byte whose top bit says a ``rejoin`` list follows
-(u8 count, u16 each); then Bid: target u16 (0xFFFF = none), C f32; Competitiveness:
+(u8 count, u16 each); then Bid: target u16 (0xFFFF = none), C f32, and under reading
+``invite-eligible`` a count u8 and (target u16, C f32) per offer; Competitiveness:
 count u8/u16 and (target u16, C f32) each; Invitation: target u16, count u16, u16
 per invitee; Reply: accepted u16, count u16, u16 per decline; Confirm: target u16;
 JoinRequest: nothing. The round and the state fingerprint travel once per frame

@@ -6,6 +6,8 @@ import argparse
 import csv
 import json
 import math
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -601,3 +603,26 @@ def test_the_paper_table_3_decision_over_fills_t1_and_t5_and_scores_below_every_
         ours = solve_reference(problem, Rules(reading=Reading.parse(name))).assignment
         assert violations(problem, ours) == []
         assert scored.G < score(problem, ours, optimum).G <= optimum.G + 1e-9
+
+
+def test_the_readings_bench_measures_every_reading_on_every_world():
+    """``bench/bench_readings.py`` (docs/readings.md's numbers) on one trial per cell."""
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
+    import bench_readings
+
+    rows = bench_readings.measure(trials=1)
+    n_worlds = 3 + len(WORLDS) * len(analysis.compare.SIZES)
+    assert len(rows) == n_worlds * len(bench_readings.READINGS)
+    assert not any(r["differs"] for r in rows if r["reading"] == "default")
+    # Each row is that reading's reference decision, scored as compare scores it.
+    row = next(r for r in rows if (r["world"], r["reading"]) == ("random", "single-pass"))
+    problem = compute_engagement(get_scenario(f"random:{row['size']}:0")).problem
+    decided = solve_reference(problem, Rules(reading=Reading.parse("single-pass")))
+    assert row["G"] == pytest.approx(
+        score(problem, decided.assignment, optimal_assignment(problem)).G
+    )
+    assert row["rounds"] == decided.rounds
+    table = bench_readings.format_readings(rows)
+    assert all(f"{name} " in table for name in bench_readings.READINGS)
+    table3 = bench_readings.format_table3()
+    assert "paper Table 3" in table3 and "target 5 over-filled" in table3
