@@ -47,6 +47,7 @@ READINGS = (
     "single-pass",
     "resign",
     "no-tiers",
+    "set-aside-most-missing",
     "invite-eligible+single-pass",
 )
 """Today's reading, each other choice alone, and the issue's literal pair (docs/readings.md)."""

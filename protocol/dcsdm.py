@@ -82,11 +82,12 @@ docs/readings.md measures what each changes.
    a member found absent is released and its target re-offered in the next epoch
    (a spokesperson or invitee that died after the invitations therefore never
    leaves a team short).
-7. **Epoch end (local)** [reading ``passes``]. Members of unfilled teams are released. If the epoch
-   committed at least one target, targets deferred earlier in this tier are
-   reopened. Otherwise, if some UAV was found absent during the epoch, the same
-   targets are offered again (the pool changed). Otherwise the lowest-priority
-   open target (lowest V, then highest index) is *released*: deferred if other
+7. **Epoch end (local)** [readings ``passes``, ``set_aside``]. Members of unfilled
+   teams are released. If the epoch committed at least one target, targets
+   deferred earlier in this tier are reopened. Otherwise, if some UAV was found
+   absent during the epoch, the same targets are offered again (the pool changed).
+   Otherwise the lowest-priority open target (lowest V, then highest index) is
+   *set aside*: deferred if other
    targets are open, closed for good if it was alone (it cannot be filled). When
    no target is open, deferred ones are reopened, else the next tier starts, else
    the decision is complete (phase DONE). No free UAVs left also ends it.
@@ -194,6 +195,13 @@ class Passes(StrEnum):
     SINGLE = "single"
 
 
+class SetAside(StrEnum):
+    """Which target an epoch that commits nothing sets aside (:class:`Reading`)."""
+
+    LOWEST_VALUE = "lowest-value"
+    MOST_MISSING = "most-missing"
+
+
 @dataclass(frozen=True)
 class Reading:
     """How the rules read four points the paper leaves open (docs/readings.md).
@@ -206,6 +214,11 @@ class Reading:
         and the others are offered again (step 7); ``single``: every target is offered
         in one epoch of its tier only, the paper's "two cycles" (an epoch that finds a
         UAV absent is still repeated: that is fault handling, not a reading).
+    set_aside : with ``epochs``, the target an epoch that commits nothing sets aside:
+        ``lowest-value`` (default: lowest V_j, then highest index, Eq. 7's order) or
+        ``most-missing`` (the one its team is furthest from filling, N_j minus the
+        spokesperson and members it gathered; ties as ``lowest-value``). ``single-pass``
+        sets nothing aside and takes only the default.
     resign : False (default): a spokesperson keeps a target it cannot fill for the
         epoch; True: it resigns at once when fewer than ``N_j - 1`` other UAVs are
         ranked for the target, and competes again in the next BID round (never again
@@ -221,10 +234,14 @@ class Reading:
     passes: Passes = Passes.EPOCHS
     resign: bool = False
     tiers: bool = True
+    set_aside: SetAside = SetAside.LOWEST_VALUE
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "invite", Invite(self.invite))
         object.__setattr__(self, "passes", Passes(self.passes))
+        object.__setattr__(self, "set_aside", SetAside(self.set_aside))
+        if self.passes is Passes.SINGLE and self.set_aside is not SetAside.LOWEST_VALUE:
+            raise ValueError("single-pass sets no target aside: leave set-aside-most-missing out")
         for name in ("resign", "tiers"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
@@ -276,6 +293,8 @@ READING_NAMES: dict[str, tuple[str, object]] = {
     "resign": ("resign", True),
     "tiers": ("tiers", True),
     "no-tiers": ("tiers", False),
+    "set-aside-lowest-value": ("set_aside", SetAside.LOWEST_VALUE),
+    "set-aside-most-missing": ("set_aside", SetAside.MOST_MISSING),
 }
 """Command-line name -> (:class:`Reading` field, value), two choices per point."""
 
@@ -1009,9 +1028,13 @@ def _end_epoch(state: PublicState, committed_now: Mapping[int, frozenset[int]]) 
         open_ |= deferred
         deferred.clear()
     elif not state.absent_this_epoch and open_:
-        lowest = max(open_, key=lambda j: (-state.value[j], j))
-        open_.discard(lowest)
-        (deferred if open_ else closed).add(lowest)
+        if state.rules.reading.set_aside is SetAside.MOST_MISSING:
+            missing = {j: state.required[j] - _team_size(state, j) for j in open_}
+            aside = max(open_, key=lambda j: (missing[j], -state.value[j], j))
+        else:
+            aside = max(open_, key=lambda j: (-state.value[j], j))
+        open_.discard(aside)
+        (deferred if open_ else closed).add(aside)
     state = replace(
         state,
         committed=committed,

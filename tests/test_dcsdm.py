@@ -47,10 +47,13 @@ READINGS = [
         "single-pass",
         "resign",
         "no-tiers",
+        "set-aside-most-missing",
         "invite-eligible+single-pass+resign+no-tiers",
+        "invite-eligible+resign+no-tiers+set-aside-most-missing",
     )
 ]
-"""Today's reading, each other choice alone, and all four together (docs/readings.md)."""
+"""Today's reading, each other choice alone, and every non-default choice together (two
+combinations: single-pass sets nothing aside). docs/readings.md."""
 
 
 @st.composite
@@ -59,7 +62,7 @@ def rule_sets(draw) -> Rules:
     variant = draw(st.sampled_from(VARIANTS))
     reading = draw(st.sampled_from(READINGS))
     if variant is Variant.VECTOR:
-        reading = Reading(passes=reading.passes, tiers=reading.tiers)
+        reading = Reading(passes=reading.passes, tiers=reading.tiers, set_aside=reading.set_aside)
     return Rules(variant=variant, reading=reading)
 
 
@@ -210,7 +213,11 @@ def test_reading_names_parse_and_print_back():
 
 @pytest.mark.parametrize(
     ("text", "message"),
-    [("two-pass", "unknown DCSDM reading 'two-pass'"), ("resign+stay", "two choices for resign")],
+    [
+        ("two-pass", "unknown DCSDM reading 'two-pass'"),
+        ("resign+stay", "two choices for resign"),
+        ("single-pass+set-aside-most-missing", "single-pass sets no target aside"),
+    ],
 )
 def test_reading_names_reject_unknown_and_contradictory_choices(text, message):
     with pytest.raises(ValueError, match=message):
@@ -297,6 +304,18 @@ def test_a_spokesperson_that_cannot_fill_its_target_resigns_and_competes_on():
     assert state.contending == {0, 2} and state.available == {0, 2}
     assert own_record(state, 0, problem.gain[0]).target == 2  # never T0 again this epoch
     assert solve_reference(problem, rules).assignment == (2, 1, None, None)
+
+
+def test_an_epoch_that_commits_nothing_sets_aside_the_target_its_reading_names():
+    """Two 3-UAV targets of equal value (one tier), four UAVs, UAV3 eligible for neither.
+    Epoch 1: UAV0 speaks for T0 alone (team 1 of 3), UAV1 for T1 with UAV2 (2 of 3);
+    nothing fills. Today's rule sets aside T1 (same value, higher index), and epoch 2 fills
+    T0 with UAVs 0-2. ``set-aside-most-missing`` sets aside T0 (2 missing against 1), and
+    epoch 2 fills T1 instead."""
+    gain = [[90, 50], [50, 90], [40, 80], [NAN, NAN]]
+    assert solve(gain, [200, 200], [3, 3]).assignment == (0, 0, 0, None)
+    most = solve(gain, [200, 200], [3, 3], reading="set-aside-most-missing")
+    assert most.assignment == (1, 1, 1, None)
 
 
 def test_without_tiers_scarce_uavs_go_where_they_bid_best():

@@ -99,7 +99,7 @@ def add_fixed_options(p: argparse.ArgumentParser) -> None:
         default=DEFAULTS.dcsdm_reading,
         metavar="NAME[+NAME...]",
         help="how DCSDM reads the paper's open points: default, or any of invite-eligible, "
-        "single-pass, resign, no-tiers joined by + (docs/readings.md) "
+        "single-pass, resign, no-tiers, set-aside-most-missing joined by + (docs/readings.md) "
         "(default: default, today's reading)",
     )
     p.add_argument(
