@@ -318,9 +318,9 @@ class Rules:
     max_rejoins : how often one UAV may be readmitted after being found absent,
         default 2. Bounds the run (module docstring, "Termination").
     reading : how the paper's open points are read (:class:`Reading`), default today's.
-        ``vector`` takes only ``passes`` and ``tiers``: it invites every eligible UAV
-        and closes a target with too few of them before it elects, so the other two
-        points have one reading there.
+        ``vector`` takes only ``passes``, ``set_aside`` and ``tiers``: it invites every
+        eligible UAV and closes a target with too few of them before it elects, so
+        ``invite`` and ``resign`` have one reading there.
     """
 
     variant: Variant = Variant.PAPER
