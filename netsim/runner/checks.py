@@ -23,6 +23,7 @@ from netsim.swarm.mobility import (
     parse_cut,
     parse_jam,
 )
+from protocol.dcsdm import DEFAULT_READING, Reading, Rules, Variant
 from scenarios.model import Scenario
 
 
@@ -93,6 +94,23 @@ def check_config(config: RunConfig) -> Scenario:
     return scenario
 
 
+def dcsdm_rules(
+    protocol: str, reading: str = DEFAULT_READING, option: str = "--dcsdm-reading "
+) -> Rules:
+    """The rules of ``dcsdm`` or ``dcsdm-vector`` under the reading named ``reading``.
+
+    Raises
+    ------
+    UserError : the name is unknown, or a reading the variant cannot have (the message
+        is ``option`` followed by ``reading``).
+    """
+    variant = Variant.VECTOR if protocol == "dcsdm-vector" else Variant.PAPER
+    try:
+        return Rules(variant=variant, reading=Reading.parse(reading))
+    except ValueError as err:
+        raise UserError(f"{option}{reading}: {err}") from None
+
+
 def check_protocol_options(config: RunConfig, protocols: Sequence[str]) -> None:
     """Refuse an option set away from its default that none of ``protocols`` reads.
 
@@ -123,6 +141,12 @@ def check_protocol_options(config: RunConfig, protocols: Sequence[str]) -> None:
             f"--relay chooses which DCSDM agents forward records; {who} has no such "
             "choice: leave it out"
         )
+    if changed("dcsdm_reading"):
+        if not any(p in ("dcsdm", "dcsdm-vector") for p in protocols):
+            raise UserError(f"--dcsdm-reading chooses DCSDM's rules; {who} has none: leave it out")
+        for p in protocols:
+            if p in ("dcsdm", "dcsdm-vector"):
+                dcsdm_rules(p, config.dcsdm_reading)
     if one_hop and changed("sifs_s", "ack_bytes", "retry_limit", "cw_max_slots"):
         raise UserError(
             "--sifs, --ack-bytes, --retry-limit and --cw-max shape CSMA's acknowledged "

@@ -16,6 +16,7 @@ from typing import Any
 
 from netsim.errors import UserError
 from netsim.radio.channel import ChannelConfig, parse_burst, parse_latency
+from protocol.dcsdm import DEFAULT_READING
 from protocol.dcsdm_agent import DcsdmConfig, Relay
 from scenarios.builtin import get_scenario
 from scenarios.loader import dump_scenario
@@ -60,6 +61,8 @@ class RunConfig:
     round_timeout_s, resend_interval_s : DCSDM agent timing (see ``DcsdmConfig``).
     relay : which DCSDM agents forward others' records: ``all`` (default) or
         ``backbone`` (``protocol.dcsdm_agent``, "Who relays"). DCSDM only.
+    dcsdm_reading : how DCSDM reads the paper's open points, a name of
+        ``protocol.dcsdm.Reading.parse`` (default ``default``: today's; docs/readings.md).
     transport : when the agents put frames on a shared radio: ``paced`` (default:
         RFC 5148 jitter and a share of the medium, ``protocol.pacing``) or ``flood`` (at
         once, in lockstep with the neighbours, as before). Without a MAC both are the same.
@@ -111,6 +114,7 @@ class RunConfig:
     round_timeout_s: float = DcsdmConfig.round_timeout_s
     resend_interval_s: float = DcsdmConfig.resend_interval_s
     relay: str = DcsdmConfig.relay.value
+    dcsdm_reading: str = DEFAULT_READING
     transport: str = "paced"
     log_transmissions: bool = False
     fly: bool = True

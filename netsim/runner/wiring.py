@@ -26,7 +26,7 @@ from analysis.optimum import optimal_assignment
 from netsim.errors import UserError
 from netsim.flight.engagement import Engagement, compute_engagement
 from netsim.radio.topology import build_topology
-from netsim.runner.checks import check_config
+from netsim.runner.checks import check_config, dcsdm_rules
 from netsim.runner.config import PROTOCOLS, RunConfig, topology_spec
 from netsim.runner.document import RunResult
 from netsim.runner.report import partition_report
@@ -44,7 +44,7 @@ from netsim.swarm.simulation import simulate
 from netsim.swarm.verdict import Decision, decided_assignment, judge
 from protocol.base import Agent
 from protocol.cbaa import CbaaAgent, CbaaConfig, filled_assignment, sequential_greedy, slot_targets
-from protocol.dcsdm import Rules, Variant, solve_reference
+from protocol.dcsdm import DEFAULT_READING, solve_reference
 from protocol.dcsdm_agent import DcsdmAgent, DcsdmConfig, Relay
 from protocol.gossip import SharedRounds
 from protocol.pacing import PacingConfig
@@ -54,8 +54,10 @@ from scenarios.model import Scenario
 
 def dcsdm_config(protocol: str, config: RunConfig) -> DcsdmConfig:
     """The DCSDM agent knobs of ``config`` for ``dcsdm`` or ``dcsdm-vector``."""
+    rules = dcsdm_rules(protocol, config.dcsdm_reading)
     return DcsdmConfig(
-        variant=Variant.VECTOR if protocol == "dcsdm-vector" else Variant.PAPER,
+        variant=rules.variant,
+        reading=rules.reading,
         mtu_bytes=config.mtu_bytes,
         round_timeout_s=config.round_timeout_s,
         max_round_timeout_s=max(DcsdmConfig.max_round_timeout_s, config.round_timeout_s),
@@ -124,11 +126,13 @@ def build_agents(
     raise UserError(f"unknown protocol {protocol!r} (choose from {', '.join(PROTOCOLS)})")
 
 
-def reference_assignment(protocol: str, problem: AllocationProblem) -> Assignment:
-    """What ``protocol`` decides with perfect information (its agents' target)."""
+def reference_assignment(
+    protocol: str, problem: AllocationProblem, reading: str = DEFAULT_READING
+) -> Assignment:
+    """What ``protocol`` decides with perfect information (its agents' target); DCSDM
+    under the reading named ``reading``."""
     if protocol in ("dcsdm", "dcsdm-vector"):
-        variant = Variant.VECTOR if protocol == "dcsdm-vector" else Variant.PAPER
-        return solve_reference(problem, Rules(variant=variant)).assignment
+        return solve_reference(problem, dcsdm_rules(protocol, reading)).assignment
     winners = sequential_greedy(problem)
     return filled_assignment(winners, slot_targets(problem.required), problem.n_uavs)
 
@@ -217,7 +221,7 @@ def run(config: RunConfig) -> RunResult:
     lost = [k for k, alive in enumerate(sim.alive) if not alive and assignment[k] is None]
     evaluation = evaluate(problem, assignment, optimum.G, lost=lost)
     partition = partition_report(problem, assignment, first.agents, sim)
-    reference = reference_assignment(config.protocol, problem)
+    reference = reference_assignment(config.protocol, problem, config.dcsdm_reading)
     mission = None
     if config.fly:
         mission = fly_mission(
