@@ -29,8 +29,9 @@ moment its radio can take one, never queues a second behind it (it waits for
   incomplete, every retransmission timeout (RTO); the RTO follows measured round
   trips (the time until a neighbour's summary shows the agent's own record), is at
   least ``min_rto_s`` and doubles after a pull that brought nothing (twice at most,
-  and never beyond ``max_rto_s`` or an eighth of the round timeout): a congested
-  channel, whose queues show in the round trips, is asked less often, not more;
+  and never beyond ``max_rto_s`` or an eighth of the round timeout or of
+  ``patience_s``): a congested channel, whose queues show in the round trips, is
+  asked less often, not more;
 * **answer**: to a neighbour's pull, or to a summary that still lacks records the
   agent sent more than a round trip ago (a lost frame, not one in flight), the
   records it lacks; a neighbour lagging behind gets its round and the rounds after
@@ -1041,12 +1042,13 @@ class DcsdmAgent:
         return min(c.max_round_timeout_s, max(c.round_timeout_s, learned))
 
     def _rto_s(self) -> float:
-        """The retransmission timeout, kept below an eighth of the round timeout."""
-        return max(
-            self.config.min_rto_s,
-            self._jitter_floor_s(),
-            min(self._rtt.rto_s, self._timeout_s() / 8.0),
-        )
+        """The retransmission timeout, kept below an eighth of the round timeout or of
+        ``patience_s``, whichever is shorter: a round timeout that grew on a slow
+        network must not slow the repair that keeps its rounds from timing out (at
+        200 ms per hop and 50 % loss on ``paper`` an RTO allowed to grow with it turned
+        a decision of 21 s into a disagreement at 139 s)."""
+        cap_s = min(self._timeout_s(), self.config.patience_s) / 8.0
+        return max(self.config.min_rto_s, self._jitter_floor_s(), min(self._rtt.rto_s, cap_s))
 
     def _jitter_floor_s(self) -> float:
         """The longest a neighbour's answer can take on a shared radio
