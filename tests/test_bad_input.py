@@ -91,7 +91,7 @@ def world(tmp_path, monkeypatch, finished_sweep):
 
     monkeypatch.setattr(netsim.commands.run, "run", no_work)
     monkeypatch.setattr(analysis.sweep, "run", no_work)
-    monkeypatch.setattr(analysis.compare, "run_task", no_work)
+    monkeypatch.setattr(analysis.compare.tasks, "run_task", no_work)
     return {"sweep": str(finished_sweep)}
 
 

@@ -301,7 +301,7 @@ def strips(panel):
 
 
 COLUMNS = ("ratio", "excess_cost", "decision_time_s", "transmissions")
-TITLES = {p.column: p.title for p in analysis.compare._PANELS}
+TITLES = {p.column: p.title for p in analysis.compare.figure._PANELS}
 
 
 def test_figures_have_one_panel_row_per_world_and_distributions_per_size(rows):
@@ -384,7 +384,7 @@ def test_bad_worlds_stop_with_one_line_before_any_work(capsys, monkeypatch, tmp_
     def no_work(*args, **kwargs):
         raise AssertionError("bad input must be refused before any work starts")
 
-    monkeypatch.setattr(analysis.compare, "run_task", no_work)
+    monkeypatch.setattr(analysis.compare.tasks, "run_task", no_work)
     status = cli_main(["compare", "--worlds", "random,nosuch", "--out", str(tmp_path / "c")])
     out, err = capsys.readouterr()
     assert status == 2 and out == ""
@@ -447,7 +447,7 @@ def test_an_interrupted_study_resumes_where_it_stopped(rows, monkeypatch, tmp_pa
         ran.append(task)
         return real(task)
 
-    monkeypatch.setattr(analysis.compare, "run_task", interrupted_after_five)
+    monkeypatch.setattr(analysis.compare.tasks, "run_task", interrupted_after_five)
     with pytest.raises(KeyboardInterrupt):
         run_compare(SIZES, TRIALS, progress=False, pso_settings=TINY, journal=journal)
     assert len(journal.read_text().splitlines()) == 5
@@ -460,7 +460,7 @@ def test_an_interrupted_study_resumes_where_it_stopped(rows, monkeypatch, tmp_pa
         resumed.append(analysis.compare.task_key(vars(task)))
         return real(task)
 
-    monkeypatch.setattr(analysis.compare, "run_task", recording)
+    monkeypatch.setattr(analysis.compare.tasks, "run_task", recording)
     again = run_compare(SIZES, TRIALS, progress=False, pso_settings=TINY, journal=journal)
     assert first.isdisjoint(resumed) and len(first) + len(resumed) == len(rows)
     assert deterministic(again) == deterministic(rows)
