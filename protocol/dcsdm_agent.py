@@ -4,7 +4,10 @@ Each agent keeps its own copy of the public state and advances it with
 :func:`protocol.dcsdm.advance` whenever it has accounted for every speaker of the
 current round, or when the round's timer expires (missing speakers become absent).
 The agent knows only its own gain row, the targets' public data (V_j, N_j, ids) and
-the roster size; it learns everything else from frames (``protocol.gossip``).
+the roster size; it learns everything else from frames (``protocol.gossip``). Its knobs
+are :class:`~protocol.dcsdm_config.DcsdmConfig`, the rule of who relays is
+:mod:`protocol.relay`, and what it remembers of rounds and neighbours is
+:mod:`protocol.dcsdm_memory`.
 
 When it sends
 -------------
@@ -131,15 +134,12 @@ Notes emitted: ``bid``, ``spokesperson``, ``invite``, ``accept``, ``decline``,
 
 from __future__ import annotations
 
-import bisect
 import math
-from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
-from enum import StrEnum
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from protocol.base import MIN_MTU_BYTES, Action, Message, Note, SetTimer, Transmit
+from protocol.base import Action, Message, Note, SetTimer, Transmit
 from protocol.dcsdm import (
     Bid,
     Competitiveness,
@@ -147,11 +147,8 @@ from protocol.dcsdm import (
     Invitation,
     Phase,
     PublicState,
-    Reading,
     Record,
     Reply,
-    Rules,
-    Variant,
     assignment_of,
     bid_depth,
     bid_table,
@@ -159,8 +156,11 @@ from protocol.dcsdm import (
     initial_state,
     mask_of,
     own_record,
-    round_bound,
 )
+from protocol.dcsdm_config import MIN_TIMER_S as MIN_TIMER_S  # netsim's options read it here
+from protocol.dcsdm_config import DcsdmConfig
+from protocol.dcsdm_config import decision_bound_s as decision_bound_s  # the tests read it here
+from protocol.dcsdm_memory import _BidTable, _Knowledge, _Neighbour
 from protocol.gossip import (
     DONE_BYTES,
     FRAME_HEADER_BYTES,
@@ -176,13 +176,12 @@ from protocol.gossip import (
     list_bytes,
     summary_bytes,
 )
-from protocol.pacing import Pacer, PacingConfig
+from protocol.pacing import Pacer
 from protocol.problem import AllocationProblem
+from protocol.relay import Relay, covered_by_higher
 
 FINAL_REPEATS = 2
 """How many more times a finished agent repeats its final frame (RTO, then 2 RTO, apart)."""
-MIN_TIMER_S = 1e-3
-"""Lower bound of every DCSDM timer option, seconds: below it a timer is a busy loop."""
 
 
 TIMER_SLACK_S = 1e-9
@@ -196,260 +195,12 @@ RELAY_REFRESH_S = 0.01
 simulator's range links move in steps of this size."""
 
 
-class Relay(StrEnum):
-    """Which agents forward others' records (module docstring, "Who relays")."""
-
-    ALL = "all"
-    BACKBONE = "backbone"
-
-
-@dataclass(frozen=True)
-class DcsdmConfig:
-    """Knobs of the DCSDM agent (times in seconds of simulated time).
-
-    variant : ``paper`` (default) or ``vector`` (``protocol.dcsdm.Variant``).
-    max_rejoins : readmissions per UAV after being found absent. Default 2.
-    reading : how the rules read the paper's open points (``protocol.dcsdm.Reading``).
-    mtu_bytes : largest frame the agent builds. Default 1500 (an IP MTU, what the
-        Wi-Fi and mesh radios of UAV swarms carry); >= 64.
-    round_timeout_s : the shortest round timeout. Default 1.0.
-    timeout_multiple : the timeout is at least this multiple of the longest round
-        the agent has seen complete. A round's last record can leave up to
-        one network crossing after this agent entered the round (the speaker entered
-        late) and take another crossing to arrive, the longest round seen is about one
-        crossing, and latency has tails. Default 4.0.
-    max_round_timeout_s : the longest round timeout. Default 60.0: on a shared radio
-        each hop can cost a second of jitter and a lost frame a few seconds of repair,
-        so on a ring or line of 50 UAVs one crossing takes 20-30 s, and a round timed out
-        sooner leaves live speakers out (``bench/soak.py --class connected``). The
-        timeout reaches it only on a network that showed itself that slow.
-    patience_s : the longest a round is extended, from its start, on evidence that its
-        missing speakers spoke, and the longest gap between the lineages a finished
-        agent repeats to a straggler. Default 10.0; at most ``max_round_timeout_s``.
-    resend_interval_s : the first retransmission timeout, before any round trip is
-        measured. Default 0.05 (a radio hop is milliseconds, not the Internet's second;
-        the first sample arrives one round trip after the first record is sent).
-    min_rto_s, max_rto_s : bounds of the retransmission timeout. Defaults 0.01, 2.0;
-        the timeout is also kept below an eighth of the current round timeout, so a
-        stuck round is asked about several times before it gives up.
-    forward_delay_s : coalescing delay before forwarding new records. Default 0.002.
-    relay : ``all`` (default: every agent forwards) or ``backbone`` (only the relays of
-        the coverage condition do; module docstring, "Who relays").
-    neighbour_window_s : with ``backbone``, a UAV heard within this time (or within four
-        retransmission timeouts, if longer) is a neighbour. Default 0.5: UAVs speak
-        every round (tens of milliseconds), and at the model's 10 m/s two UAVs move at
-        most 10 m apart in that time.
-    pacing : jitter and pacing on a shared radio (``protocol.pacing``; module docstring,
-        "When it sends"). Default: a radio of its own, nothing delayed.
-
-    Every timer but ``forward_delay_s`` (which may be 0) must be at least
-    :data:`MIN_TIMER_S`.
-    """
-
-    variant: Variant = Variant.PAPER
-    max_rejoins: int = 2
-    reading: Reading = field(default_factory=Reading)
-    mtu_bytes: int = 1500
-    round_timeout_s: float = 1.0
-    timeout_multiple: float = 4.0
-    max_round_timeout_s: float = 60.0
-    patience_s: float = 10.0
-    resend_interval_s: float = 0.05
-    min_rto_s: float = 0.01
-    max_rto_s: float = 2.0
-    forward_delay_s: float = 0.002
-    relay: Relay = Relay.ALL
-    neighbour_window_s: float = 0.5
-    pacing: PacingConfig = field(default_factory=PacingConfig)
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "variant", Variant(self.variant))
-        object.__setattr__(self, "relay", Relay(self.relay))
-        timers = ("round_timeout_s", "resend_interval_s", "min_rto_s", "max_rto_s", "patience_s")
-        for name in (*timers, "neighbour_window_s"):
-            value = getattr(self, name)
-            if not (value >= MIN_TIMER_S and value < float("inf")):
-                raise ValueError(f"{name} must be a finite time >= {MIN_TIMER_S} s, got {value}")
-        if not 0.0 <= self.forward_delay_s < float("inf"):
-            raise ValueError(f"forward_delay_s must be >= 0, got {self.forward_delay_s}")
-        if not self.timeout_multiple >= 0.0:
-            raise ValueError(f"timeout_multiple must be >= 0, got {self.timeout_multiple}")
-        if not self.max_round_timeout_s >= self.round_timeout_s:
-            raise ValueError(
-                f"max_round_timeout_s ({self.max_round_timeout_s}) must be >= "
-                f"round_timeout_s ({self.round_timeout_s})"
-            )
-        if not self.patience_s <= self.max_round_timeout_s:
-            raise ValueError(
-                f"patience_s ({self.patience_s}) must be <= "
-                f"max_round_timeout_s ({self.max_round_timeout_s})"
-            )
-        if not self.max_rto_s >= self.min_rto_s:
-            raise ValueError(f"max_rto_s must be >= min_rto_s, got {self.max_rto_s}")
-        if not (isinstance(self.mtu_bytes, int) and self.mtu_bytes >= MIN_MTU_BYTES):
-            raise ValueError(
-                f"mtu_bytes must be an integer >= {MIN_MTU_BYTES}, got {self.mtu_bytes}"
-            )
-        Rules(self.variant, self.max_rejoins, self.reading)  # validates them
-
-    @property
-    def rules(self) -> Rules:
-        """The public state machine's parameters."""
-        return Rules(self.variant, self.max_rejoins, self.reading)
-
-
-def covered_by_higher(uav: int, mine: int, lists: Mapping[int, int | None]) -> bool:
-    """May ``uav`` leave the forwarding of others' records to its neighbours?
-
-    True when a connected set of its neighbours of higher priority (more neighbours,
-    then the higher index) reaches all its other neighbours: a record any of them
-    forwards then reaches every neighbour of ``uav`` through the others. On a graph
-    the lists describe truly, the UAVs for which it is False form a connected
-    dominating set (Wu and Dai's coverage condition), so records forwarded by those
-    alone reach every UAV. Two neighbours count as linked only when each one's list
-    names the other.
-
-    Parameters
-    ----------
-    uav : this UAV's index.
-    mine : mask of the neighbours it hears.
-    lists : for each neighbour in ``mine``, the mask of the neighbours its last list
-        named, or None if it sent none yet (then ``uav`` cannot rely on it: False).
-
-    Returns
-    -------
-    True if ``uav`` need not forward others' records.
-    """
-    rank = (mine.bit_count(), uav)
-    higher = 0
-    for k in bits(mine):
-        listed = lists[k]
-        if listed is None:
-            return False
-        if (listed.bit_count(), k) > rank:
-            higher |= 1 << k
-    while higher:
-        seed = higher & -higher
-        component = frontier = seed
-        reach = 0
-        while frontier:
-            k = frontier.bit_length() - 1
-            frontier &= ~(1 << k)
-            listed = lists[k]
-            assert listed is not None
-            reach |= listed
-            for j in bits(listed & higher & ~component):
-                if lists[j] >> k & 1:
-                    component |= 1 << j
-                    frontier |= 1 << j
-        if mine & ~(reach | component) == 0:
-            return True
-        higher &= ~component
-    return False
-
-
-def decision_bound_s(n_uavs: int, n_targets: int, config: DcsdmConfig) -> float:
-    """Simulated time within which every agent is finished (module docstring)."""
-    return round_bound(n_uavs, n_targets, config.rules) * (n_uavs + 2) * config.max_round_timeout_s
-
-
-class _Knowledge:
-    """What the agent has of one (round, fingerprint): masks over UAV indices."""
-
-    __slots__ = ("covered", "known", "sent")
-
-    def __init__(self) -> None:
-        self.known = 0  # authors whose record it holds
-        self.covered = 0  # speakers accounted for (held, or beaten by K held bids)
-        self.sent = 0  # records it has transmitted
-
-
-class _BidTable:
-    """The bids of one BID round that can matter (``protocol.dcsdm.bid_table``), built
-    one record at a time.
-
-    ``offers`` maps each available target to its best K bids held (K = ``depth``) as
-    ``(-score, UAV)``, best first; ``mask`` holds their authors and those whose record is
-    no bid (every copy needs those); ``folded`` the authors taken in so far.
-    """
-
-    __slots__ = ("available", "depth", "folded", "mask", "offers")
-
-    def __init__(self, available: frozenset[int], depth: int) -> None:
-        self.available = available
-        self.depth = depth
-        self.folded = 0
-        self.mask = 0
-        self.offers: dict[int, list[tuple[float, int]]] = {}
-
-    def fold(self, authors: int, bucket: Mapping[int, Record]) -> None:
-        """Take in the records of ``authors`` from ``bucket`` (skipping those taken in)."""
-        new = authors & ~self.folded
-        if not new:
-            return
-        self.folded |= new
-        available, depth, table, mask = self.available, self.depth, self.offers, self.mask
-        for k in bits(new):
-            record = bucket.get(k)
-            if not isinstance(record, Bid):
-                continue
-            if record.target not in available or record.offers:
-                # "no bid", or a bid that ranks its author on other targets too
-                # (``invite-eligible``): always kept
-                mask |= 1 << k
-                continue
-            offers = table.get(record.target)
-            if offers is None:
-                offers = table[record.target] = []
-            entry = (-record.score, k)
-            if len(offers) == depth:
-                if entry > offers[-1]:
-                    continue  # beaten by K held bids: accounted for, not kept
-                mask &= ~(1 << offers.pop()[1])
-            bisect.insort(offers, entry)
-            mask |= 1 << k
-        self.mask = mask
-
-
-class _Neighbour:
-    """The latest a neighbour said about itself."""
-
-    __slots__ = (
-        "basis",
-        "covered",
-        "decision",
-        "done",
-        "foreign",
-        "fork",
-        "heard_s",
-        "lineage_gap_s",
-        "lineage_s",
-        "listed",
-        "pulled",
-        "round",
-        "table",
-    )
-
-    def __init__(self) -> None:
-        self.heard_s = -math.inf  # when its last frame arrived
-        self.listed: int | None = None  # the neighbours its last list named
-        self.pulled: tuple[int, int, int] | None = None  # (round, basis, summary) of its last pull
-        self.round = -1
-        self.basis = 0
-        self.covered = 0
-        self.table: int | None = None
-        self.done = False
-        self.decision: int | None = None
-        self.foreign = False
-        # Where its branch left ours, as (round r, fingerprint of our state of round
-        # r - 1): our lineage of round r is the one it can use (``_lineage_due``).
-        self.fork: tuple[int, int] | None = None
-        self.lineage_s = -math.inf  # when we, finished, last sent it that lineage
-        self.lineage_gap_s = 0.0  # and how long until we may again
-
-
 class DcsdmAgent:
     """One UAV running DCSDM (see the module docstring).
+
+    It reads best whole, long as it is: it is one state machine whose handlers (a frame
+    in, a timer, the radio free) share one set of fields, and each sending rule of the
+    module docstring is read across all of them.
 
     Parameters
     ----------
