@@ -149,14 +149,13 @@ resignations, each one a (UAV, target) pair given up for the epoch, so an epoch 
 at most N_u N_t more BID rounds, and the bound adds N_u N_t to the second factor.
 In practice a decision takes a few epochs (docs/protocol.md).
 
-Record sizes (bytes, what :attr:`size_bytes` counts): every record starts with
-the author (u16) and a kind byte whose top bit says a ``rejoin`` list follows
-(u8 count, u16 each); then Bid: target u16 (0xFFFF = none), C f32, and under reading
-``invite-eligible`` a count u8 and (target u16, C f32) per offer; Competitiveness:
-count u8/u16 and (target u16, C f32) each; Invitation: target u16, count u16, u16
-per invitee; Reply: accepted u16, count u16, u16 per decline; Confirm: target u16;
-JoinRequest: nothing. The round and the state fingerprint travel once per frame
-section (``protocol.gossip``), not per record.
+Where the parts live
+--------------------
+The rules' parameters (:class:`Rules`, :class:`Variant`, :class:`Reading`) are
+:mod:`protocol.readings`; the records and their sizes on the wire are
+:mod:`protocol.dcsdm_records`. This module keeps the state, the speakers' records, the
+transitions and the reference solver together, long as it is: they are the numbered
+steps above made code, and each step is read across all four.
 """
 
 from __future__ import annotations
@@ -169,134 +168,18 @@ from functools import cached_property
 
 import numpy as np
 
+from protocol.dcsdm_records import (
+    Bid,
+    Competitiveness,
+    Confirm,
+    Invitation,
+    Record,
+    Reply,
+)
 from protocol.problem import AllocationProblem, Assignment
-
-RECORD_HEADER_BYTES = 3  # author u16, kind u8 (top bit: a rejoin list follows)
-
-
-class Variant(StrEnum):
-    """Which exchange the UAVs run (module docstring, "Two variants")."""
-
-    PAPER = "paper"
-    VECTOR = "vector"
-
-
-class Invite(StrEnum):
-    """Whom a spokesperson invites (:class:`Reading`)."""
-
-    BIDDERS = "bidders"
-    ELIGIBLE = "eligible"
-
-
-class Passes(StrEnum):
-    """How often a target unfilled at an epoch's end is offered again (:class:`Reading`)."""
-
-    EPOCHS = "epochs"
-    SINGLE = "single"
-
-
-class SetAside(StrEnum):
-    """Which target an epoch that commits nothing sets aside (:class:`Reading`)."""
-
-    LOWEST_VALUE = "lowest-value"
-    MOST_MISSING = "most-missing"
-
-
-@dataclass(frozen=True)
-class Reading:
-    """How the rules read four points the paper leaves open (docs/readings.md).
-
-    invite : ``bidders`` (default): a spokesperson ranks only the UAVs that bid on its
-        target in the round it won it; ``eligible``: every UAV still competing then
-        that is eligible for the target, ranked by its Eq. 20 competitiveness for it
-        (each bid carries the author's competitiveness for its other options).
-    passes : ``epochs`` (default): an epoch that commits nothing sets one target aside
-        and the others are offered again (step 7); ``single``: every target is offered
-        in one epoch of its tier only, the paper's "two cycles" (an epoch that finds a
-        UAV absent is still repeated: that is fault handling, not a reading).
-    set_aside : with ``epochs``, the target an epoch that commits nothing sets aside:
-        ``lowest-value`` (default: lowest V_j, then highest index, Eq. 7's order) or
-        ``most-missing`` (the one its team is furthest from filling, N_j minus the
-        spokesperson and members it gathered; ties as ``lowest-value``). ``single-pass``
-        sets nothing aside and takes only the default.
-    resign : False (default): a spokesperson keeps a target it cannot fill for the
-        epoch; True: it resigns at once when fewer than ``N_j - 1`` other UAVs are
-        ranked for the target, and competes again in the next BID round (never again
-        for that target in the epoch, which stays available to the others).
-    tiers : True (default): Eq. 7 as tiers of the decision when sum N_j > N_u (step 1);
-        False: every target in one tier.
-
-    Its :attr:`name` and :meth:`parse` are the names of the command line: the
-    non-default choices among :data:`READING_NAMES`, joined by ``+``, or ``default``.
-    """
-
-    invite: Invite = Invite.BIDDERS
-    passes: Passes = Passes.EPOCHS
-    resign: bool = False
-    tiers: bool = True
-    set_aside: SetAside = SetAside.LOWEST_VALUE
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "invite", Invite(self.invite))
-        object.__setattr__(self, "passes", Passes(self.passes))
-        object.__setattr__(self, "set_aside", SetAside(self.set_aside))
-        if self.passes is Passes.SINGLE and self.set_aside is not SetAside.LOWEST_VALUE:
-            raise ValueError("single-pass sets no target aside: leave set-aside-most-missing out")
-        for name in ("resign", "tiers"):
-            if not isinstance(getattr(self, name), bool):
-                raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
-
-    @property
-    def name(self) -> str:
-        """The reading's command-line name: its non-default choices, or ``default``."""
-        default = Reading()
-        chosen = [
-            token
-            for token, (field_name, value) in READING_NAMES.items()
-            if value != getattr(default, field_name) and getattr(self, field_name) == value
-        ]
-        return "+".join(chosen) or DEFAULT_READING
-
-    @classmethod
-    def parse(cls, text: str) -> Reading:
-        """The reading named ``text``: ``default``, or choices of :data:`READING_NAMES`
-        joined by ``+`` (``single-pass+invite-eligible``).
-
-        Raises
-        ------
-        ValueError : an unknown name, or two choices for one point.
-        """
-        if text.strip() == DEFAULT_READING:
-            return cls()
-        chosen: dict[str, object] = {}
-        for token in text.split("+"):
-            token = token.strip()
-            if token not in READING_NAMES:
-                known = ", ".join((DEFAULT_READING, *READING_NAMES))
-                raise ValueError(f"unknown DCSDM reading {token!r} (choose from {known})")
-            field_name, value = READING_NAMES[token]
-            if chosen.get(field_name, value) != value:
-                raise ValueError(f"DCSDM reading {text!r} makes two choices for {field_name}")
-            chosen[field_name] = value
-        return cls(**chosen)  # type: ignore[arg-type]
-
-
-DEFAULT_READING = "default"
-"""The name of today's reading, :class:`Reading`'s defaults."""
-
-READING_NAMES: dict[str, tuple[str, object]] = {
-    "invite-bidders": ("invite", Invite.BIDDERS),
-    "invite-eligible": ("invite", Invite.ELIGIBLE),
-    "epochs": ("passes", Passes.EPOCHS),
-    "single-pass": ("passes", Passes.SINGLE),
-    "stay": ("resign", False),
-    "resign": ("resign", True),
-    "tiers": ("tiers", True),
-    "no-tiers": ("tiers", False),
-    "set-aside-lowest-value": ("set_aside", SetAside.LOWEST_VALUE),
-    "set-aside-most-missing": ("set_aside", SetAside.MOST_MISSING),
-}
-"""Command-line name -> (:class:`Reading` field, value), two choices per point."""
+from protocol.readings import DEFAULT_READING as DEFAULT_READING  # re-exported
+from protocol.readings import Invite, Passes, Rules, SetAside, Variant
+from protocol.readings import Reading as Reading  # re-exported
 
 
 class Phase(StrEnum):
@@ -310,151 +193,11 @@ class Phase(StrEnum):
     DONE = "done"
 
 
-@dataclass(frozen=True)
-class Rules:
-    """The public parameters every copy of the state machine shares.
-
-    variant : the exchange (:class:`Variant`), default ``paper``.
-    max_rejoins : how often one UAV may be readmitted after being found absent,
-        default 2. Bounds the run (module docstring, "Termination").
-    reading : how the paper's open points are read (:class:`Reading`), default today's.
-        ``vector`` takes only ``passes``, ``set_aside`` and ``tiers``: it invites every
-        eligible UAV and closes a target with too few of them before it elects, so
-        ``invite`` and ``resign`` have one reading there.
-    """
-
-    variant: Variant = Variant.PAPER
-    max_rejoins: int = 2
-    reading: Reading = Reading()
-
-    def __post_init__(self) -> None:
-        if not isinstance(self.max_rejoins, int) or self.max_rejoins < 0:
-            raise ValueError(f"max_rejoins must be an integer >= 0, got {self.max_rejoins!r}")
-        object.__setattr__(self, "variant", Variant(self.variant))
-        if not isinstance(self.reading, Reading):
-            raise ValueError(f"reading must be a Reading, got {self.reading!r}")
-        if self.variant is Variant.VECTOR and (
-            self.reading.invite is not Invite.BIDDERS or self.reading.resign
-        ):
-            raise ValueError(
-                "the vector variant already invites every eligible UAV and never keeps a "
-                "target it cannot fill: invite-eligible and resign are readings of paper only"
-            )
-
-
 def _float32(x: float) -> float:
     """``x`` as it survives a float32 field on the wire."""
     return float(np.float32(x))
 
 
-def _rejoin_bytes(rejoin: tuple[int, ...]) -> int:
-    return 1 + 2 * len(rejoin) if rejoin else 0
-
-
-@dataclass(frozen=True)
-class Bid:
-    """BID record: UAV ``uav``'s Eq. 20 bid ``score`` on ``target`` (None: no bid).
-
-    ``offers`` (reading ``invite-eligible`` only): (target, C) for each other eligible
-    available target, C its Eq. 20 competitiveness for it (:func:`competitiveness`).
-    """
-
-    uav: int
-    round: int
-    target: int | None
-    score: float
-    rejoin: tuple[int, ...] = ()
-    offers: tuple[tuple[int, float], ...] = ()
-
-    @cached_property
-    def size_bytes(self) -> int:
-        offers = 1 + 6 * len(self.offers) if self.offers else 0
-        return RECORD_HEADER_BYTES + 6 + offers + _rejoin_bytes(self.rejoin)
-
-
-@dataclass(frozen=True)
-class Competitiveness:
-    """INFO record (``vector``): UAV ``uav``'s C_kj for each eligible open target j."""
-
-    uav: int
-    round: int
-    scores: tuple[tuple[int, float], ...]
-    rejoin: tuple[int, ...] = ()
-
-    @cached_property
-    def size_bytes(self) -> int:
-        return RECORD_HEADER_BYTES + 2 + 6 * len(self.scores) + _rejoin_bytes(self.rejoin)
-
-    # A record is shared by every UAV that receives it, so what they all derive from it
-    # is derived once. Treat both as read-only.
-    @cached_property
-    def table(self) -> dict[int, float]:
-        """target -> C_kj."""
-        return dict(self.scores)
-
-    @cached_property
-    def preference(self) -> tuple[int, ...]:
-        """The UAV's targets by preference: C descending, then lower index."""
-        return tuple(j for j, _ in sorted(self.scores, key=lambda s: (-s[1], s[0])))
-
-
-@dataclass(frozen=True)
-class Invitation:
-    """INVITE record: spokesperson ``uav`` of ``target`` invites ``invitees``."""
-
-    uav: int
-    round: int
-    target: int
-    invitees: tuple[int, ...]
-    rejoin: tuple[int, ...] = ()
-
-    @cached_property
-    def size_bytes(self) -> int:
-        return RECORD_HEADER_BYTES + 4 + 2 * len(self.invitees) + _rejoin_bytes(self.rejoin)
-
-
-@dataclass(frozen=True)
-class Reply:
-    """REPLY record: UAV ``uav`` accepts ``accepted`` and declines ``declined``."""
-
-    uav: int
-    round: int
-    accepted: int
-    declined: tuple[int, ...]
-    rejoin: tuple[int, ...] = ()
-
-    @cached_property
-    def size_bytes(self) -> int:
-        return RECORD_HEADER_BYTES + 4 + 2 * len(self.declined) + _rejoin_bytes(self.rejoin)
-
-
-@dataclass(frozen=True)
-class Confirm:
-    """CONFIRM record: UAV ``uav`` promises to strike ``target`` with its team."""
-
-    uav: int
-    round: int
-    target: int
-    rejoin: tuple[int, ...] = ()
-
-    @cached_property
-    def size_bytes(self) -> int:
-        return RECORD_HEADER_BYTES + 2 + _rejoin_bytes(self.rejoin)
-
-
-@dataclass(frozen=True)
-class JoinRequest:
-    """An absent UAV asks to be readmitted (not a speaker's record: never waited for)."""
-
-    uav: int
-    round: int
-
-    @property
-    def size_bytes(self) -> int:
-        return RECORD_HEADER_BYTES
-
-
-Record = Bid | Competitiveness | Invitation | Reply | Confirm | JoinRequest
 _RECORD_FOR_PHASE = {
     Phase.BID: Bid,
     Phase.INFO: Competitiveness,

@@ -141,14 +141,8 @@ import numpy as np
 
 from protocol.base import Action, Message, Note, SetTimer, Transmit
 from protocol.dcsdm import (
-    Bid,
-    Competitiveness,
-    Confirm,
-    Invitation,
     Phase,
     PublicState,
-    Record,
-    Reply,
     assignment_of,
     bid_depth,
     bid_table,
@@ -161,6 +155,7 @@ from protocol.dcsdm_config import MIN_TIMER_S as MIN_TIMER_S  # netsim's options
 from protocol.dcsdm_config import DcsdmConfig
 from protocol.dcsdm_config import decision_bound_s as decision_bound_s  # the tests read it here
 from protocol.dcsdm_memory import _BidTable, _Knowledge, _Neighbour
+from protocol.dcsdm_records import Bid, Competitiveness, Confirm, Invitation, Record, Reply
 from protocol.gossip import (
     DONE_BYTES,
     FRAME_HEADER_BYTES,

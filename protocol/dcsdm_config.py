@@ -6,8 +6,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from protocol.base import MIN_MTU_BYTES
-from protocol.dcsdm import Reading, Rules, Variant, round_bound
+from protocol.dcsdm import round_bound
 from protocol.pacing import PacingConfig
+from protocol.readings import Reading, Rules, Variant
 from protocol.relay import Relay
 
 MIN_TIMER_S = 1e-3

@@ -8,7 +8,8 @@ import bisect
 import math
 from collections.abc import Mapping
 
-from protocol.dcsdm import Bid, Record, bits
+from protocol.dcsdm import bits
+from protocol.dcsdm_records import Bid, Record
 
 
 class _Knowledge:
