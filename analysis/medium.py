@@ -50,7 +50,8 @@ from typing import Any
 import numpy as np
 
 from analysis.mobility import summarise, write_csv
-from analysis.sweep import flatten, journaled_tasks, open_executor
+from analysis.parallel import journaled_tasks, open_executor
+from analysis.sweep import flatten
 from netsim.radio.channel import CW_COUNTINGS
 from netsim.runner import RunConfig, run
 

@@ -60,7 +60,8 @@ from typing import Any
 import numpy as np
 
 from analysis.compare import mean_interval
-from analysis.sweep import SweepSpec, flatten, journaled_tasks, open_executor, run_sweep
+from analysis.parallel import journaled_tasks, open_executor
+from analysis.sweep import SweepSpec, flatten, run_sweep
 from netsim.runner import RunConfig, run
 
 LATENCIES_S = (0.005, 0.02, 0.05, 0.1, 0.2, 0.35, 0.5, 0.7, 1.0)

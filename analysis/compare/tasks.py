@@ -25,8 +25,9 @@ from analysis.compare.methods import (
 )
 from analysis.compare.scores import score
 from analysis.optimum import Optimum, optimal_assignment
+from analysis.parallel import journaled, read_journal
 from analysis.pso import pso, vpso
-from analysis.sweep import MAX_RUNS, journaled, read_journal
+from analysis.sweep import MAX_RUNS
 from netsim.errors import UserError
 from netsim.flight.engagement import compute_engagement
 from netsim.runner import RunConfig, run
@@ -177,7 +178,7 @@ def _row_key(row: dict[str, Any]) -> str:
 
 def stored_rows(journal: Path) -> dict[str, dict[str, Any]]:
     """The rows a study's journal holds, by :func:`task_key` (see
-    :func:`analysis.sweep.read_journal`; a torn last line is cut off).
+    :func:`analysis.parallel.read_journal`; a torn last line is cut off).
 
     Raises
     ------
@@ -244,7 +245,7 @@ def run_compare(
     sizes : ``NUxNT`` names (see :func:`parse_sizes`).
     trials : trials per world and size (seeds ``0 .. trials - 1``).
     methods : a subset of :data:`METHODS`, and readings of :data:`READABLE` ones.
-    executor : where tasks go (see :func:`analysis.sweep.open_executor`); None = here.
+    executor : where tasks go (see :func:`analysis.parallel.open_executor`); None = here.
     progress : show a progress bar on stderr.
     worlds : a subset of :data:`WORLDS`.
     pso_settings : swarm size and iterations of the PSO variants.
