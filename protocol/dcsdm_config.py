@@ -43,8 +43,7 @@ class DcsdmConfig:
         the first sample arrives one round trip after the first record is sent).
     min_rto_s, max_rto_s : bounds of the retransmission timeout. Defaults 0.01, 2.0;
         the timeout is also kept below an eighth of the current round timeout (and of
-        ``patience_s``), so a
-        stuck round is asked about several times before it gives up.
+        ``patience_s``), so a stuck round is asked about several times before it gives up.
     forward_delay_s : coalescing delay before forwarding new records. Default 0.002.
     relay : ``all`` (default: every agent forwards) or ``backbone`` (only the relays of
         the coverage condition do; module docstring, "Who relays").
