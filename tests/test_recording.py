@@ -23,6 +23,7 @@ from scipy.spatial.distance import cdist, pdist
 
 import netsim.commands.view as view
 import netsim.recording as recording
+import netsim.recording.palette as pal
 from netsim.errors import UserError
 from netsim.flight import FlightResult
 from netsim.recording import (
@@ -30,10 +31,10 @@ from netsim.recording import (
     graph_layout,
     stress_layout,
     target_colors,
-    target_path,
-    uav_path,
     write_recording,
 )
+from netsim.recording.history import Tracks
+from netsim.recording.scene import Scene, build_scene
 from netsim.runner import RunConfig, RunResult, commit_times_s, run
 
 RERUN = view.rerun_binary()
@@ -60,17 +61,10 @@ class Recorded:
     def ids(self) -> tuple[int, ...]:
         return self.result.problem.uav_ids
 
-    def uav(self, root: str, k: int) -> str:
-        return uav_path(root, self.ids[k], len(str(max(self.ids))))
-
-    def range(self, k: int) -> str:
-        """The distance series of striker ``k``: under its team's target."""
-        j = self.flight.assignment[k]
-        return f"{self.target(recording.RANGES, j)}/{self.uav('', k).lstrip('/')}"
-
-    def target(self, root: str, j: int) -> str:
-        tids = self.result.problem.target_ids
-        return target_path(root, tids[j], len(str(max(tids))))
+    def strikers(self) -> list[tuple[int, int]]:
+        """(target, UAV) index pairs of the flight's strikers, team by team: the order of
+        the distance series."""
+        return sorted((j, k) for k, j in enumerate(self.flight.assignment) if j is not None)
 
     def column(self, path: str, name: str) -> tuple[np.ndarray, list]:
         """Times (s) and values of the rows of ``path`` that hold component ``name``."""
@@ -201,19 +195,18 @@ def test_rrd_verify_accepts_the_file_and_rejects_a_damaged_copy(recorded, name, 
 def test_entity_paths_are_the_expected_ones(recorded, name):
     rec = recorded[name]
     schema_paths = set(RrdReader(rec.stats.path).store().schema().entity_paths())
-    n = len(rec.ids)
     expected = {recording.WORLD, recording.AREA, recording.TARGETS, recording.GRAPH}
     expected |= {recording.LINKS, recording.FRAMES, recording.SENDERS, recording.RUN_EVENTS}
     expected |= {recording.FRAMES_SERIES, recording.KILOBYTES_SERIES}
     expected |= {recording.DECISION_SERIES, recording.TARGET_SERIES, recording.TARGET_LABELS}
-    expected |= {rec.uav(recording.UAVS, k) for k in range(n)}
-    expected |= {rec.uav(recording.UAV_EVENTS, e.uav) for e in rec.result.sim.log}
+    expected.add(recording.UAVS)
+    expected.add(recording.UAV_EVENTS)
     sim = rec.result.sim
-    expected |= {
-        rec.target(recording.COMMITS, j)
+    if any(
+        j is not None and t is not None
         for j, t in zip(sim.decisions, commit_times_s(sim), strict=True)
-        if j is not None and t is not None
-    }
+    ):
+        expected.add(recording.COMMITS)
     if 0 < len(named_uavs(rec)) <= recording.LABEL_LIMIT:
         expected.add(recording.UAV_LABELS)
     expected.add(recording.VERDICT)
@@ -222,9 +215,9 @@ def test_entity_paths_are_the_expected_ones(recorded, name):
     if wrong_targets(rec):
         expected.add(recording.PROBLEM_LABELS)
     if rec.flight is not None:
-        expected |= {rec.uav(recording.TRAILS, k) for k in range(n)}
-        expected |= {recording.ASSIGNMENTS, recording.IMPACTS}
-        expected |= {rec.range(k) for k, j in enumerate(rec.flight.assignment) if j is not None}
+        expected |= {recording.TRAILS, recording.ASSIGNMENTS, recording.IMPACTS}
+        if rec.strikers():
+            expected.add(recording.RANGES)
     assert schema_paths == expected
     assert set(rec.stats.entity_paths) == expected
     # What the writer says it wrote is what the file holds.
@@ -234,59 +227,110 @@ def test_entity_paths_are_the_expected_ones(recorded, name):
 
 
 @pytest.mark.parametrize("name", ALL)
-def test_one_text_log_row_per_note_with_its_level(recorded, name):
+def test_one_text_log_row_per_note_naming_its_uav_with_its_level(recorded, name):
     rec = recorded[name]
-    log = rec.result.sim.log
-    total = 0
-    for k in range(len(rec.ids)):
-        notes = [e for e in log if e.uav == k]
-        times, texts = rec.column(rec.uav(recording.UAV_EVENTS, k), "TextLog:text")
-        _, levels = rec.column(rec.uav(recording.UAV_EVENTS, k), "TextLog:level")
-        assert len(texts) == len(notes)
-        np.testing.assert_allclose(times, [e.t_s for e in notes], atol=1e-9)
-        for note, (text,), (level,) in zip(notes, texts, levels, strict=True):
-            assert text.startswith(f"[{note.kind}] ")
-            if note.kind != "kill":
-                assert note.text in text
-            assert level == ("WARN" if note.kind in ("timeout", "kill") else "INFO")
-        total += len(texts)
-    assert total == len(log)
+    log = sorted(rec.result.sim.log, key=lambda e: e.t_s)
+    times, texts = rec.column(recording.UAV_EVENTS, "TextLog:text")
+    _, levels = rec.column(recording.UAV_EVENTS, "TextLog:level")
+    assert len(texts) == len(log) > 0
+    np.testing.assert_allclose(times, [e.t_s for e in log], atol=1e-9)
+    for note, (text,), (level,) in zip(log, texts, levels, strict=True):
+        # One entity holds every UAV's notes: each row names its UAV first.
+        assert text.startswith(f"[{note.kind}] UAV {rec.ids[note.uav]}")
+        if note.kind != "kill":
+            assert text.endswith(note.text)
+        assert level == ("WARN" if note.kind in ("timeout", "kill") else "INFO")
+
+
+def row_at(times: np.ndarray, t_s: float) -> int:
+    """The row holding at ``t_s`` (the last at or before it, as the viewer's latest-at
+    query finds it; instants are whole nanoseconds on the timeline)."""
+    return int(np.searchsorted(times, t_s + 1e-9, side="right")) - 1
+
+
+def flown_instants(flight: FlightResult) -> np.ndarray:
+    """Every instant at which some UAV has a flown sample: its grid samples and its exact
+    end where that falls between two (an arrival or death off the grid)."""
+    instants = []
+    for k in range(len(flight.uav_ids)):
+        t = flight.t_s[~np.isnan(flight.x_m[k])]
+        end = float(flight.end_time_s[k])
+        instants.extend(t if end <= t[-1] + 1e-9 else np.append(t, end))
+    return np.unique(np.round(np.array(instants) * 1e9)) * 1e-9
 
 
 @pytest.mark.parametrize("name", FLOWN)
-def test_a_position_row_per_uav_per_flight_sample(recorded, name):
+def test_one_uav_entity_holds_every_uav_at_every_flown_instant(recorded, name):
     rec = recorded[name]
     flight = rec.flight
-    for k in range(len(rec.ids)):
-        times, positions = rec.column(rec.uav(recording.UAVS, k), "Points3D:positions")
+    n = len(rec.ids)
+    times, rows = rec.column(recording.UAVS, "Points3D:positions")
+    np.testing.assert_allclose(times, flown_instants(flight), atol=2e-9)
+    # Instance k is UAV k in every row: N instances a row, at the flight's positions.
+    assert {len(row) for row in rows} == {n}
+    positions = np.array(rows)
+    final = np.column_stack(flight.final.columns()[:3])
+    for k in range(n):
         on_grid = ~np.isnan(flight.x_m[k])
-        grid_t = flight.t_s[on_grid]
-        end_s = float(flight.end_time_s[k])
-        off_grid = end_s > grid_t[-1] + 1e-9
-        arrived = flight.outcome[k] == "arrived"
-        assert len(times) == on_grid.sum() + off_grid + arrived
         flown = np.column_stack([c[k, on_grid] for c in (flight.x_m, flight.y_m, flight.z_m)])
-        got = np.array([p[0] for p in positions[: on_grid.sum()]])
-        np.testing.assert_allclose(got, flown, atol=1e-3 * max(1.0, np.abs(flown).max()))
-        np.testing.assert_allclose(times[: on_grid.sum()], grid_t, atol=1e-9)
-        final = np.array([c[k] for c in flight.final.columns()[:3]])
-        if off_grid:
-            np.testing.assert_allclose(positions[on_grid.sum()][0], final, rtol=1e-5, atol=1e-3)
-        # A striker vanishes when it hits; every other UAV stays where it ended.
-        assert (positions[-1] == []) == arrived
+        at = [row_at(times, t) for t in flight.t_s[on_grid]]
+        np.testing.assert_allclose(
+            positions[at, k], flown, atol=1e-3 * max(1.0, np.abs(flown).max())
+        )
+        end = row_at(times, float(flight.end_time_s[k]))
+        np.testing.assert_allclose(positions[end, k], final[k], rtol=1e-5, atol=1e-3)
+        # After its end a UAV stays where it ended.
+        np.testing.assert_allclose(
+            positions[end:, k], positions[end, k][None, :].repeat(len(times) - end, 0), atol=1e-3
+        )
+    # A striker vanishes when it hits (radius 0; its instance stays); every other UAV stays.
+    radius_t, radii = rec.column(recording.UAVS, "Points3D:radii")
+    assert {len(row) for row in radii} == {n}
+    radii = np.array(radii)
+    for k in range(n):
+        gone = radius_t >= flight.end_time_s[k] - 1e-9
+        assert np.all(radii[~gone, k] > 0)
+        if flight.outcome[k] == "arrived":
+            assert gone.any() and np.all(radii[gone, k] == 0.0)
+        else:
+            assert np.all(radii[gone, k] > 0)
 
 
 @pytest.mark.parametrize("name", FLOWN)
-def test_trails_have_one_segment_per_flown_step(recorded, name):
+def test_one_trail_entity_holds_each_uavs_path_named_by_its_class_id(recorded, name):
     rec = recorded[name]
-    for k in range(len(rec.ids)):
-        samples = (~np.isnan(rec.flight.x_m[k])).sum()
-        off_grid = rec.flight.end_time_s[k] > rec.flight.t_s[samples - 1] + 1e-9
-        _, strips = rec.column(rec.uav(recording.TRAILS, k), "LineStrips3D:strips")
-        assert len(strips) == samples + off_grid - 1
-        # Consecutive segments join: the trail is one continuous path.
-        for before, after in itertools.pairwise(strips):
-            np.testing.assert_allclose(before[0][1], after[0][0])
+    flight = rec.flight
+    times, strips = rec.column(recording.TRAILS, "LineStrips3D:strips")
+    class_t, classes = rec.column(recording.TRAILS, "LineStrips3D:class_ids")
+    np.testing.assert_array_equal(class_t, times)
+    # A row per flown instant after the first: each row draws what was flown since the last.
+    np.testing.assert_allclose(times, flown_instants(flight)[1:], atol=2e-9)
+    final = np.column_stack(flight.final.columns()[:3])
+    for k, uav in enumerate(rec.ids):
+        mine = [
+            (t, np.array(strip))
+            for t, row, ids in zip(times, strips, classes, strict=True)
+            for strip, c in zip(row, ids, strict=True)
+            if c == uav
+        ]
+        end = float(flight.end_time_s[k])
+        # One segment per row up to the UAV's end, and none after.
+        assert [t for t, _ in mine] == [t for t in times if t <= end + 1e-9]
+        # One continuous path from its first flown sample to where it ended.
+        for (_, before), (_, after) in itertools.pairwise(mine):
+            np.testing.assert_allclose(before[1], after[0])
+        first = [flight.x_m[k, 0], flight.y_m[k, 0], flight.z_m[k, 0]]
+        np.testing.assert_allclose(mine[0][1][0], first, rtol=1e-5, atol=1e-3)
+        np.testing.assert_allclose(mine[-1][1][1], final[k], rtol=1e-5, atol=1e-3)
+    # The trail's annotation context names each class id after its UAV, for hovering.
+    (context,) = [
+        b.column("AnnotationContext:context")[0].as_py()
+        for b in rec.static[recording.TRAILS]
+        if "AnnotationContext:context" in b.schema.names
+    ]
+    (classes,) = context
+    names = {c["class_id"]: c["class_description"]["info"]["label"] for c in classes}
+    assert names == {u: f"U{u}" for u in rec.ids}
 
 
 @pytest.mark.parametrize("name", ALL)
@@ -341,7 +385,7 @@ def test_every_frame_is_drawn_once(recorded, name):
         assert min(following) - t <= recording.FRAME_FLASH_S + 1e-9
     if any(r.lost for r in tx):
         _, colors = rec.column(recording.FRAMES, "LineStrips3D:colors")
-        red = rr.components.ColorBatch([recording._LOST_COLOR]).as_arrow_array()[0].as_py()
+        red = rr.components.ColorBatch([pal.LOST_COLOR]).as_arrow_array()[0].as_py()
         assert sum(c == red for row in colors for c in row) == sum(len(r.lost) for r in tx)
 
 
@@ -378,30 +422,32 @@ def test_uavs_end_in_the_colour_of_their_decision(recorded, name):
     sim = rec.result.sim
     palette = target_colors(len(rec.result.scenario.targets))
     killed = {e.uav for e in sim.log if e.kind == "kill"}
+    times, colors = rec.column(recording.UAVS, "Points3D:colors")
+    _, labels = rec.column(recording.UAVS, "Points3D:labels")
+    assert times[0] == 0.0 and set(colors[0]) == {packed(pal.UNDECIDED_COLOR)}
     for k in range(len(rec.ids)):
-        times, colors = rec.column(rec.uav(recording.UAVS, k), "Points3D:colors")
-        _, labels = rec.column(rec.uav(recording.UAVS, k), "Points3D:labels")
-        assert times[0] == 0.0 and colors[0] == [packed(recording._UNDECIDED_COLOR)]
         if k in killed:
-            want, label = recording._DEAD_COLOR, f"U{rec.ids[k]} killed"
+            want, label = pal.DEAD_COLOR, f"U{rec.ids[k]} killed"
         elif sim.decisions[k] is not None:
             j = sim.decisions[k]
             want, label = palette[j], f"U{rec.ids[k]}>T{rec.result.problem.target_ids[j]}"
         elif sim.finish_times_s[k] is not None:
-            want, label = recording._RESERVE_COLOR, f"U{rec.ids[k]}"
+            want, label = pal.RESERVE_COLOR, f"U{rec.ids[k]}"
         else:
-            want, label = recording._UNDECIDED_COLOR, f"U{rec.ids[k]}"
-        assert colors[-1] == [packed(want)]
+            want, label = pal.UNDECIDED_COLOR, f"U{rec.ids[k]}"
+        assert colors[-1][k] == packed(want)
         # The full name is for hovering; UAV_LABELS draws the legible ones.
-        assert labels[-1] == [label]
+        assert labels[-1][k] == label
 
 
 def test_a_kill_shows_in_events_graph_and_links(recorded):
     rec = recorded["swarmA-kill"]
     k = 2  # UAV 3
     kill_t = 0.01
-    times, levels = rec.column(rec.uav(recording.UAV_EVENTS, k), "TextLog:level")
-    assert ["WARN"] in levels and times[levels.index(["WARN"])] == pytest.approx(kill_t)
+    times, texts = rec.column(recording.UAV_EVENTS, "TextLog:text")
+    _, levels = rec.column(recording.UAV_EVENTS, "TextLog:level")
+    (row,) = [i for i, (text,) in enumerate(texts) if text == "[kill] UAV 3 killed"]
+    assert levels[row] == ["WARN"] and times[row] == pytest.approx(kill_t)
     edge_t, edges = rec.column(recording.GRAPH, "GraphEdges:edges")
     assert edge_t.tolist() == pytest.approx([0.0, kill_t])
     graph = rec.result.graph
@@ -517,7 +563,7 @@ def test_palette_keeps_24_targets_apart():
     # CIE76 distance: 2.3 is just noticeable; 25 is another colour at a glance.
     assert pdist(lab).min() > 25.0
     # ... and none is taken for a UAV's state colour (undecided, reserve, dead).
-    states = [recording._UNDECIDED_COLOR, recording._RESERVE_COLOR, recording._DEAD_COLOR]
+    states = [pal.UNDECIDED_COLOR, pal.RESERVE_COLOR, pal.DEAD_COLOR]
     assert cdist(lab, cielab([c[:3] for c in states])).min() > 15.0
     # A target keeps its colour whatever the number of targets, and more stay distinct.
     many = target_colors(40)
@@ -552,21 +598,23 @@ def test_one_commit_marker_per_committed_uav_at_its_commit_time(recorded, name):
     sim = rec.result.sim
     tids = rec.result.problem.target_ids
     palette = target_colors(len(tids))
-    commits: dict[int, list[float]] = {}
-    for j, t_s in zip(sim.decisions, commit_times_s(sim), strict=True):
-        if j is not None and t_s is not None:
-            commits.setdefault(j, []).append(t_s)
+    commits = {
+        (round(t_s * 1e6), j)  # to the microsecond: the timeline truncates to whole ns
+        for j, t_s in zip(sim.decisions, commit_times_s(sim), strict=True)
+        if j is not None and t_s is not None
+    }
     assert commits
-    markers = [p for p in rec.chunks if p.startswith(recording.COMMITS + "/")]
-    assert len(markers) == len(commits)
-    for j, times in commits.items():
-        path = rec.target(recording.COMMITS, j)
-        got_t, values = rec.column(path, "Scalars:scalars")
-        np.testing.assert_allclose(got_t, sorted(times), atol=1e-9)
-        # The height names the target; the marker wears its colour.
-        assert {v[0] for v in values} == {float(tids[j])}
-        (color,) = static_value(rec, path, "SeriesPoints:colors")
+    # One entity: a marker per commit at its instant, its height the target's id, its
+    # colour the target's (same-instant commits to one target are one marker).
+    times, values = rec.column(recording.COMMITS, "Scalars:scalars")
+    color_t, colors = rec.column(recording.COMMITS, "SeriesPoints:colors")
+    np.testing.assert_array_equal(color_t, times)
+    drawn = set()
+    for t_s, (value,), (color,) in zip(times, values, colors, strict=True):
+        (j,) = [j for j, tid in enumerate(tids) if float(tid) == value]
         assert rgba(color)[:3] == tuple(palette[j, :3])
+        drawn.add((round(t_s * 1e6), j))
+    assert len(drawn) == len(times) and drawn == commits
 
 
 @pytest.mark.parametrize("name", FLOWN)
@@ -574,29 +622,28 @@ def test_striker_distances_run_through_the_flight_and_meet_zero_together(recorde
     rec = recorded[name]
     flight = rec.flight
     targets_m = np.array([t.position_m for t in rec.result.scenario.targets])
+    strikers = rec.strikers()
+    times, rows = rec.column(recording.RANGES, "Scalars:scalars")
+    distances = np.array(rows)
+    # One series (instance) per striker, team by team; no reserve has one.
+    assert distances.shape == (len(times), len(strikers))
     hits: dict[int, list[float]] = {}
-    for k, j in enumerate(flight.assignment):
-        if j is None:
-            assert not any(
-                f"/U{rec.ids[k]:0{len(str(max(rec.ids)))}d}" in p
-                for p in rec.chunks
-                if p.startswith(recording.RANGES)
-            )
-            continue
-        path = rec.range(k)
-        times, values = rec.column(path, "Scalars:scalars")
-        distance_m = np.array([v[0] for v in values])
-        # From the start, past the decision, to the UAV's end (arrival or death).
-        assert times[0] == 0.0 and times[-1] > rec.result.sim.end_s
-        assert times[-1] == pytest.approx(flight.end_time_s[k], abs=1e-9)
+    for i, (j, k) in enumerate(strikers):
+        drawn = ~np.isnan(distances[:, i])
+        t, distance_m = times[drawn], distances[drawn, i]
+        # From the start, past the decision, to the UAV's end (arrival or death), then none.
+        assert t[0] == 0.0 and t[-1] > rec.result.sim.end_s
+        assert t[-1] == pytest.approx(flight.end_time_s[k], abs=1e-9)
+        assert not drawn[times > flight.end_time_s[k] + 1e-9].any()
         on_grid = ~np.isnan(flight.x_m[k])
         flown = np.column_stack([c[k, on_grid] for c in (flight.x_m, flight.y_m, flight.z_m)])
+        at = [row_at(t, s) for s in flight.t_s[on_grid]]
         np.testing.assert_allclose(
-            distance_m[: on_grid.sum()], np.linalg.norm(flown - targets_m[j], axis=1), rtol=1e-6
+            distance_m[at], np.linalg.norm(flown - targets_m[j], axis=1), rtol=1e-5, atol=1e-3
         )
         if flight.outcome[k] == "arrived":
             # Read back: when the line first reaches (about) 0.
-            hits.setdefault(j, []).append(float(times[np.argmax(distance_m < 0.5)]))
+            hits.setdefault(j, []).append(float(t[np.argmax(distance_m < 0.5)]))
     assert hits
     for j, when in hits.items():
         # Synchronised arrival, seen in the data: every striker of a target hits together.
@@ -730,12 +777,7 @@ def test_camera_sees_every_flown_point_and_fills_the_view(recorded, name):
     values = blueprint_values(rec.stats.path)
     (eye,) = values["EyeControls3D:position"][0]
     (look,) = values["EyeControls3D:look_target"][0]
-    points = [
-        p[0]
-        for k in range(len(rec.ids))
-        for p in rec.column(rec.uav(recording.UAVS, k), "Points3D:positions")[1]
-        if p
-    ]
+    points = [p for row in rec.column(recording.UAVS, "Points3D:positions")[1] for p in row]
     (centre,) = static_value(rec, recording.AREA, "Boxes3D:centers")
     (half,) = static_value(rec, recording.AREA, "Boxes3D:half_sizes")
     points += [
@@ -772,8 +814,10 @@ def test_strikers_stand_out_from_reserves(recorded, name):
     ]
     assert strikers and reserves
 
+    # As the decision ends (with a flight, strikers vanish later as they hit).
     def last(k: int, component: str):
-        return rec.column(rec.uav(recording.UAVS, k), f"Points3D:{component}")[1][-1][0]
+        times, rows = rec.column(recording.UAVS, f"Points3D:{component}")
+        return rows[row_at(times, sim.end_s)][k]
 
     assert min(last(k, "radii") for k in strikers) >= 2.0 * max(last(k, "radii") for k in reserves)
     for k in reserves:
@@ -808,9 +852,11 @@ def test_drawn_uav_names_are_dark_and_only_for_strikers_and_the_dead(recorded, n
 
 def test_recording_is_written_in_batches(recorded):
     # One send_columns per entity, not one rr.log per sample (which took several seconds
-    # for a 20-UAV flight): its thousands of rows come in a few chunks per entity.
+    # for a 20-UAV flight), and every UAV in each row of one entity: thousands of
+    # positions come in a few hundred rows and a few chunks per entity.
     rec = recorded["paper"]
-    assert sum(rec.stats.rows.values()) > 5000
+    _, rows = rec.column(recording.UAVS, "Points3D:positions")
+    assert sum(len(row) for row in rows) > 5000 and len(rows) < 500
     assert max(len(batches) for batches in rec.chunks.values()) <= 4
 
 
@@ -877,8 +923,8 @@ def test_collisions_on_a_shared_medium_are_drawn_apart_from_losses(tmp_path):
     collided = sum(len(r.collided) for r in tx)
     assert collided == result.sim.counters.collisions > 0
     for color, expected in (
-        (recording._COLLIDED_COLOR, collided),
-        (recording._LOST_COLOR, sum(len(r.lost) for r in tx)),
+        (pal.COLLIDED_COLOR, collided),
+        (pal.LOST_COLOR, sum(len(r.lost) for r in tx)),
     ):
         packed = rr.components.ColorBatch([color]).as_arrow_array()[0].as_py()
         assert sum(c == packed for c in colors) == expected
@@ -955,7 +1001,7 @@ def test_a_run_that_did_not_converge_says_so_on_the_map_and_marks_its_over_struc
         if any(rec.flight.outcome[k] == "arrived" for k in t.members)
     )
     for (_, i), color in zip(struck, colors[-1], strict=True):
-        want = recording._LOST_COLOR if i in wrong_targets(rec) else recording._IMPACT_COLOR
+        want = pal.LOST_COLOR if i in wrong_targets(rec) else pal.IMPACT_COLOR
         assert color == packed(want)
 
 
@@ -987,12 +1033,14 @@ def test_distances_run_past_the_last_end_grouped_by_team(recorded):
     decision = 1.05 * max(rec.result.sim.end_s, 1e-3)
     assert sorted(ends_ns)[:-1] == [pytest.approx(decision * 1e9, abs=1)] * 5
     assert max(ends_ns) == pytest.approx((1 + recording.RANGE_TAIL) * last_s * 1e9, abs=1)
+    # One series per striker, team by team, named by team and UAV, in the team's colour.
     tids = rec.result.problem.target_ids
-    for k, j in enumerate(rec.flight.assignment):
-        if j is not None:
-            assert rec.range(k).startswith(rec.target(recording.RANGES, j) + "/")
-            (name,) = static_value(rec, rec.range(k), "SeriesLines:names")
-            assert name == f"T{tids[j]}: U{rec.ids[k]}"
+    palette = target_colors(len(tids))
+    strikers = rec.strikers()
+    names = static_value(rec, recording.RANGES, "SeriesLines:names")
+    assert names == [f"T{tids[j]}: U{rec.ids[k]}" for j, k in strikers]
+    colors = static_value(rec, recording.RANGES, "SeriesLines:colors")
+    assert [rgba(c)[:3] for c in colors] == [tuple(palette[j, :3]) for j, _ in strikers]
 
 
 def test_frames_that_all_collide_show_in_the_plot_the_log_and_the_map(tmp_path):
@@ -1017,8 +1065,8 @@ def test_frames_that_all_collide_show_in_the_plot_the_log_and_the_map(tmp_path):
     assert "DID NOT CONVERGE" in words and "100% of receptions collided" in words
 
 
-def _scene(rec: Recorded) -> recording._Scene:
-    return recording._scene(rec.result, recording._Tracks(rec.result, rec.flight))
+def _scene(rec: Recorded) -> Scene:
+    return build_scene(rec.result, Tracks(rec.result, rec.flight))
 
 
 def _boxes_overlap(a, b) -> bool:
@@ -1096,12 +1144,7 @@ def test_links_on_a_start_line_are_drawn_apart(recorded):
     (t0, first), *_ = zip(*rec.column(recording.LINKS, "LineStrips3D:strips"), strict=True)
     assert t0 == 0.0
     start = np.array([u.position_m for u in rec.result.scenario.uavs])
-    radius = max(
-        r
-        for k in range(len(rec.ids))
-        for row in rec.column(rec.uav(recording.UAVS, k), "Points3D:radii")[1]
-        for r in row
-    )
+    radius = max(r for row in rec.column(recording.UAVS, "Points3D:radii")[1] for r in row)
     arcs = np.array(first)
     assert arcs.shape == (rec.result.graph.number_of_edges(), recording.ARC_POINTS, 3)
     ends = {tuple(np.round(p, 6)) for p in start}
@@ -1121,9 +1164,24 @@ def test_links_are_redrawn_on_a_grid_not_per_frame(recorded):
     assert len(times) <= grid + len(sim.link_changes) + 2 < len(frame_times)
 
 
-def test_a_200_uav_recording_stays_small(tmp_path):
+def test_a_200_uav_recording_is_small_and_one_entity_per_family(tmp_path):
     result = run(RunConfig(scenario="random:200x20", log_transmissions=True))
     stats = write_recording(result, result.flight, tmp_path / "large.rrd")
-    # 204 MB once (every link redrawn at every frame); a viewer loads 25 MB in well under
-    # a minute.
+    # 204 MB once (every link redrawn at every frame), 20.8 MB with an entity per UAV,
+    # per trail and per UAV's notes, which the web viewer took over 4 minutes to open.
     assert stats.bytes < 25e6
+    # The entities do not grow with the swarm: one per family of things.
+    assert len(stats.entity_paths) <= 30
+    # The UAVs: 200 instances in one row per instant, at the flight's positions.
+    flight = result.flight
+    rows = recorded_rows(stats.path, recording.UAVS, "Points3D:positions")
+    assert {len(row) for _, row in rows} == {200}
+    times = np.array([t for t, _ in rows])
+    for g in (1, len(flight.t_s) // 2, len(flight.t_s) - 1):
+        row = np.array(rows[row_at(times, float(flight.t_s[g]))][1])
+        flying = ~np.isnan(flight.x_m[:, g])
+        assert flying.any()
+        flown = np.column_stack([c[flying, g] for c in (flight.x_m, flight.y_m, flight.z_m)])
+        np.testing.assert_allclose(row[flying], flown, rtol=1e-5, atol=1e-2)
+    trails = recorded_rows(stats.path, recording.TRAILS, "LineStrips3D:strips")
+    assert max(len(row) for _, row in trails) == 200

@@ -19,6 +19,8 @@ from scipy.spatial import ConvexHull
 
 import netsim.recording as recording
 from netsim.recording import CAMERA_ELEVATIONS_DEG, fit_camera, outline_mask
+from netsim.recording.camera import aim, view_axes
+from netsim.recording.history import Tracks
 from netsim.runner import RunConfig, run
 
 ASPECTS = (0.6, 1.0, 16 / 10)
@@ -26,7 +28,7 @@ ASPECTS = (0.6, 1.0, 16 / 10)
 
 def unreduced(points: np.ndarray, aspect: float) -> recording.Camera:
     """fit_camera without the reduction: every elevation aimed at every point."""
-    cameras = [recording._aim(points, e, aspect) for e in CAMERA_ELEVATIONS_DEG]
+    cameras = [aim(points, e, aspect) for e in CAMERA_ELEVATIONS_DEG]
     return max(cameras, key=lambda camera: camera.fill)
 
 
@@ -46,7 +48,7 @@ def flown(request) -> np.ndarray:
     """What _scene fits the camera to: the ground rectangle and every flown sample."""
     config = RunConfig() if request.param == "paper" else RunConfig(scenario="swarmA")
     result = run(config)
-    tracks = recording._Tracks(result, result.flight)
+    tracks = Tracks(result, result.flight)
     low, high = tracks.bounds()
     ground = [[x, y, 0.0] for x in (low[0] - 9, high[0] + 9) for y in (low[1] - 9, high[1] + 9)]
     return np.vstack((ground, *tracks.points))
@@ -71,7 +73,7 @@ def test_flown_points_shrink_to_a_few_dozen(flown):
 def test_the_camera_sees_every_point_and_centres_the_picture(flown):
     aspect = 16 / 10
     camera = fit_camera(flown, aspect)
-    right, up, forward = recording._view_axes(camera.elevation_deg)
+    right, up, forward = view_axes(camera.elevation_deg)
     np.testing.assert_allclose(
         camera.look_m - camera.eye_m,
         forward * np.linalg.norm(camera.look_m - camera.eye_m),
@@ -155,7 +157,7 @@ def test_every_maximum_the_fit_takes_is_kept(points, angles):
     size = extent(points) or 1.0
     planes = [(np.array([0.0, 1.0, 0.0]), np.array([0.0, 0.0, 1.0]))]
     for elevation in CAMERA_ELEVATIONS_DEG:
-        right, _, forward = recording._view_axes(elevation)
+        right, _, forward = view_axes(elevation)
         planes.append((right, forward))
     for first, second in planes:
         for angle in angles:
