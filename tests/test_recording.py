@@ -1099,6 +1099,23 @@ def test_drawn_uav_names_never_cover_a_targets_name(recorded, name):
     assert drawn
 
 
+@pytest.mark.parametrize("name", FLOWN)
+def test_drawn_uav_names_never_cover_each_other(recorded, name):
+    # Strikers closing on one target (paper's U2 and U3 on T1) would stack their names.
+    rec = recorded[name]
+    scene = _scene(rec)
+    _, positions = rec.column(recording.UAV_LABELS, "Points3D:positions")
+    _, labels = rec.column(recording.UAV_LABELS, "Points3D:labels")
+    assert any(len(row) > 1 for row in labels)
+    for row, texts in zip(positions, labels, strict=True):
+        boxes = [
+            (scene.screen(np.array(at)), *scene.label_half_m(len(text), np.array(at)))
+            for at, text in zip(row, texts, strict=True)
+        ]
+        for a, b in itertools.combinations(boxes, 2):
+            assert not _boxes_overlap(a, b), texts
+
+
 def test_target_names_do_not_pile_up(recorded):
     rec = recorded["paper"]
     scene = _scene(rec)

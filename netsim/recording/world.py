@@ -168,7 +168,8 @@ def log_trails(rec: Recorder, ctx: Context) -> None:
 
 
 def log_uav_names(rec: Recorder, ctx: Context) -> None:
-    """Dark names above the UAVs that hold a target (until they hit) or were killed.
+    """Dark names above the UAVs that hold a target (until they hit) or were killed,
+    left out where they would cover a target's name or another UAV's.
 
     Nothing when more than :data:`LABEL_LIMIT` UAVs are ever named.
     """
@@ -192,6 +193,19 @@ def log_uav_names(rec: Recorder, ctx: Context) -> None:
         named &= (np.abs(xy[..., 0] - name_xy[0]) >= half_w + name_w) | (
             np.abs(xy[..., 1] - name_xy[1]) >= half_h + name_h
         )
+    # Nor may two UAV names cover each other (strikers closing on one target): in each
+    # row the lower id keeps its name, the other is left to hovering until they part.
+    for row in range(len(times)):
+        kept: list[int] = []
+        for k in np.flatnonzero(named[row]):
+            gap = np.abs(xy[row, k] - xy[row, kept])
+            if np.any(
+                (gap[:, 0] < half_w[row, k] + half_w[row, kept])
+                & (gap[:, 1] < half_h[row, k] + half_h[row, kept])
+            ):
+                named[row, k] = False
+            else:
+                kept.append(int(k))
     rows, cols = np.nonzero(named)
     rec.static_log(
         UAV_LABELS,
