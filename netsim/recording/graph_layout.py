@@ -49,7 +49,9 @@ def graph_layout(graph: nx.Graph, start_m: np.ndarray) -> np.ndarray:
         nodes = sorted(members)
         if len(nodes) < 2 or len(nodes) > LAYOUT_NODE_LIMIT:
             continue
-        component = graph.subgraph(nodes)
+        # A copy, not a view: shortest paths on a subgraph view filter every neighbour
+        # lookup (20 s for a 200-UAV range graph, a second on the copy).
+        component = graph.subgraph(nodes).copy()
         layout = stress_layout(component)
         target = start_m[nodes]
         index = {v: i for i, v in enumerate(nodes)}
