@@ -112,7 +112,7 @@ of settling. (Measured on the medium study's ``random:50x5:0`` at 50 m,
 ``analysis.medium``: with a score read at each bid, 8,113 frames and a disagreement
 after 15.8 s; with the scores of the start, 1,234 frames and agreement at 2.6 s.) As
 CBBA does between its replans, an agent therefore bids with the gain row it starts with,
-``problem.gain[uav]``. Fresh information (``netsim.mobility``) is DCSDM's: each of its
+``problem.gain[uav]``. Fresh information (``netsim.swarm.mobility``) is DCSDM's: each of its
 rounds is decided on the records of that round alone, so a record may carry the gains of
 its own instant.
 
