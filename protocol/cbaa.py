@@ -4,7 +4,9 @@ CBAA is the standard distributed baseline for single-assignment task allocation:
 agents alternate an *auction phase* (bid on the best task one can win) and a
 *consensus phase* (agree with one's neighbours on the winning bids by a maximum),
 and with consistent scores it converges to the centralised sequential-greedy
-assignment. Here the tasks are the *slots* of the targets.
+assignment. Here the tasks are the *slots* of the targets. The module is the
+baseline whole (the model, the wire format of a table, the agent and its reference),
+a little over 600 lines that read best together.
 
 The model
 ---------
