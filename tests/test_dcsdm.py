@@ -36,6 +36,7 @@ from protocol.dcsdm_agent import DcsdmAgent, DcsdmConfig, _BidTable, decision_bo
 from protocol.gossip import Frame, Section, SharedRounds, bitmap_bytes, set_bytes, summary_bytes
 from protocol.loopback import run_loopback
 from protocol.problem import AllocationProblem
+from protocol.readings import Passes
 
 NAN = math.nan
 VARIANTS = [Variant.PAPER, Variant.VECTOR]
@@ -464,6 +465,24 @@ def test_fingerprints_name_the_history():
     assert advance(state, {0: records[0]}).fingerprint != a.fingerprint
 
 
+def test_a_single_pass_can_leave_a_high_value_target_to_a_stuck_spokesperson():
+    """UAV 5 alone is eligible for T1 (V=200, needs 2), T2 (V=100) and T4 (V=200, needs 1),
+    equal gains. It bids on T1 (the lower index), becomes its spokesperson and cannot fill
+    it. With epochs, T4 is offered again and UAV 5 takes it; with a single pass the top
+    tier's one epoch is spent, so UAV 5 ends on T2 and Eq. 7 is broken as the checker reads
+    it (found by the property test above). Resigning mends it."""
+    gain = [[NAN] * 4] * 4 + [[10.0, 10.0, NAN, 10.0]]
+    problem = AllocationProblem.from_gains(gain, [200, 100, 100, 200], [2, 1, 2, 1])
+    decided = {
+        name: solve_reference(problem, Rules(reading=Reading.parse(name))).assignment[4]
+        for name in ("default", "single-pass", "single-pass+resign")
+    }
+    assert decided == {"default": 3, "single-pass": 1, "single-pass+resign": 3}
+    single = solve_reference(problem, Rules(reading=Reading.parse("single-pass"))).assignment
+    assert any("priority (Eq. 7)" in v for v in violations(problem, single))
+    assert violations(problem, single, priority=False) == []
+
+
 # --- properties --------------------------------------------------------------------------
 
 
@@ -471,8 +490,11 @@ def test_fingerprints_name_the_history():
 @given(problem=problems(), rules=rule_sets())
 def test_reference_passes_the_checker_and_its_round_bound(problem, rules):
     result = solve_reference(problem, rules)
-    # Without tiers Eq. 7 is not a rule of the decision, so it may be broken.
-    assert violations(problem, result.assignment, priority=rules.reading.tiers) == []
+    # Without tiers Eq. 7 is not a rule of the decision, so it may be broken; nor is it
+    # kept by a single pass, where a spokesperson stuck on one target of a tier can keep
+    # the tier's other target from being offered again (the test below).
+    keeps_eq7 = rules.reading.tiers and rules.reading.passes is Passes.EPOCHS
+    assert violations(problem, result.assignment, priority=keeps_eq7) == []
     assert result.rounds <= round_bound(problem.n_uavs, problem.n_targets, rules)
     for k, j in enumerate(result.assignment):
         if j is not None:
