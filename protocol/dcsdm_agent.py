@@ -937,29 +937,28 @@ class DcsdmAgent:
             have &= n.covered
         return have
 
-    def _neighbour_window_s(self) -> float:
-        """How recently a neighbour must have been heard to count as one: at least
-        ``neighbour_window_s``, and at least four retransmission timeouts. A neighbour
-        still deciding sends a frame at least every RTO or so (a pull while its round
-        is incomplete, its record when it enters the next), and on a shared radio the
-        RTO follows the jitter: a shorter window forgets live neighbours between their
-        frames, and an agent that forgets a neighbour may find itself covered and stop
-        relaying what only it can carry to that neighbour."""
-        return max(self.config.neighbour_window_s, 4.0 * self._rto_s())
-
     def _neighbour_list(self, now_s: float) -> int | None:
         """With backbone relaying, decide again (if due) whether we relay, and return the
-        neighbour list a frame built now should carry (None: none is due)."""
+        neighbour list a frame built now should carry (None: none is due).
+
+        A neighbour counts as one if heard within ``neighbour_window_s`` or four RTOs,
+        whichever is longer. A neighbour still deciding sends a frame at least every RTO
+        or so (a pull while its round is incomplete, its record when it enters the next),
+        and on a shared radio the RTO follows the jitter: a shorter window forgets live
+        neighbours between their frames, and an agent that forgets a neighbour may find
+        itself covered and stop relaying what only it can carry to that neighbour.
+        """
         if self.config.relay is Relay.ALL:
             return None
-        window_s = self._neighbour_window_s()
+        rto_s = self._rto_s()
+        window_s = max(self.config.neighbour_window_s, 4.0 * rto_s)
         mine = mask_of(k for k, n in self._neighbours.items() if now_s - n.heard_s <= window_s)
         if now_s - self._relay_s >= RELAY_REFRESH_S:
             self._relay_s = now_s
             lists = {k: self._neighbours[k].listed for k in bits(mine)}
             # Until two RTOs have passed since the last new neighbour, others may be
             # unheard yet: covered by the ones we know, we could be the only way to them.
-            self._relay = now_s - self._met_s < 2.0 * self._rto_s() or not covered_by_higher(
+            self._relay = now_s - self._met_s < 2.0 * rto_s or not covered_by_higher(
                 self.uav, mine, lists
             )
         if mine == self._listed and now_s - self._listed_s < window_s / 2:

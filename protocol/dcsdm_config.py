@@ -32,8 +32,8 @@ class DcsdmConfig:
         crossing, and latency has tails. Default 4.0.
     max_round_timeout_s : the longest round timeout. Default 60.0: on a shared radio
         each hop can cost a second of jitter and a lost frame a few seconds of repair,
-        so on a ring or line of 50 UAVs one crossing takes 20-30 s, and a round timed out
-        sooner leaves live speakers out (``bench/soak.py --class connected``). The
+        so on the soak's 57-UAV ring under slotted ALOHA the first round took 29 s, and a
+        round timed out sooner leaves live speakers out (``bench/soak.py --class connected``). The
         timeout reaches it only on a network that showed itself that slow.
     patience_s : the longest a round is extended, from its start, on evidence that its
         missing speakers spoke, and the longest gap between the lineages a finished
